@@ -1,0 +1,26 @@
+"""Multi-particle simulator of boom-deployed membranes and a rotatable hub (numpy + numba, standalone)."""
+
+from .errors import SceneError, SimulationDiverged
+from .model import Model, build_model
+from .results import Results
+from .scene import Scene, bundled_scenes, load_scene
+from .schedule import NAMED as NAMED_SCHEDULES
+from .schedule import ReleaseReport, Schedule, parse_schedule
+from .simulator import Simulator, simulate
+
+__all__ = [
+    "NAMED_SCHEDULES",
+    "Model",
+    "ReleaseReport",
+    "Results",
+    "Scene",
+    "SceneError",
+    "Schedule",
+    "SimulationDiverged",
+    "Simulator",
+    "build_model",
+    "bundled_scenes",
+    "load_scene",
+    "parse_schedule",
+    "simulate",
+]

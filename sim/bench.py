@@ -1,0 +1,69 @@
+"""Benchmarks: ``python -m sim.bench speed`` (wall seconds per simulated second and us per step).
+
+Speed targets are reported here as numbers and ratios, never asserted in timed tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from .schedule import parse_schedule
+from .simulator import Simulator
+
+SPEED_CASES = (
+    ("booms_fixed_hub", "paper", 4.0),
+    ("booms_rotatable_hub", "paper", 4.0),
+    ("booms_rotatable_hub (all released at 0)", "0:0.826", 1.0),
+    ("cantilever", None, 2.0),
+)
+PROTOTYPE_US_PER_STEP = 3.8  # throwaway explicit prototype of the six-boom scene on this machine (issue 2)
+
+
+def _time_run(scene_name: str, schedule: str | None, t_end: float, **overrides) -> dict:
+    name = scene_name.split(" ")[0]
+    Simulator(name, **overrides).advance(1e-4)  # compile (or load cached kernels) outside the timing
+    sim = Simulator(name, **overrides)
+    sched = parse_schedule(schedule, sim.scene.schedule)
+    t0 = time.perf_counter()
+    for t, s in sched.releases:
+        sim.advance(t)
+        sim.release(s)
+    sim.advance(t_end)
+    wall = time.perf_counter() - t0
+    return {"case": scene_name, "sim_s": t_end, "steps": sim.steps, "dt": sim.dt, "wall_s": wall,
+            "wall_per_sim_s": wall / t_end, "us_per_step": 1e6 * sim.wall_time / sim.steps,
+            "particles": sim.model.n_booms * sim.model.n_particles}
+
+
+def speed(out: Path | None = None) -> list[dict]:
+    """Time every speed case once (kernels compiled beforehand); print and optionally write a table."""
+    rows = [_time_run(*case) for case in SPEED_CASES]
+    lines = ["| case | particles | dt [s] | steps | wall [s] | wall s / sim s | us / step | vs prototype |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ratio = r["us_per_step"] / PROTOTYPE_US_PER_STEP
+        lines.append(f"| {r['case']} | {r['particles']} | {r['dt']:.3e} | {r['steps']} | {r['wall_s']:.2f} | "
+                     f"{r['wall_per_sim_s']:.3f} | {r['us_per_step']:.2f} | {ratio:.2f}x |")
+    text = "\n".join(lines)
+    print(text)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text("# Speed (explicit Verlet)\n\n" + text + "\n")
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim.bench", description="Benchmarks of the simulator.")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    sp = sub.add_parser("speed", help="wall seconds per simulated second of the bundled scenes")
+    sp.add_argument("--out", type=Path, help="also write the table as markdown here")
+    args = p.parse_args(argv)
+    if args.cmd == "speed":
+        speed(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

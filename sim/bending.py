@@ -1,0 +1,115 @@
+"""Bending stiffness laws EI(phi) of eq. 7 and their energy integrals.
+
+A law is a table of branches ``[x_start, c0, c1, c2]`` (x = |phi_ref| in rad, ascending x_start, the first 0):
+on each branch EI(x) = c0 + c1 x + c2 x^2 (N m^2). The hinge energy needs G(x) = int_0^x EI(s) s ds, which is
+exact on polynomial branches, so the bending force is exactly minus the gradient of the stored energy even
+for the discontinuous law.
+
+Laws: ``paper`` (eq. 7 verbatim, jumps at pi/30 and pi/9), ``smooth`` (continuous and monotone through the
+same anchor values 0.0879 at pi/30, 3.8e-3 at pi/9, then the paper's linear branch) and ``constant``.
+Both measured laws are floored at a small positive EI so the linear branch never reaches zero (it would at
+|phi| ~ 2.6 rad).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .jit import kernel
+
+X1 = math.pi / 30.0
+X2 = math.pi / 9.0
+EI_SMALL = 0.0879  # N m^2, eq. 7 for |phi| < pi/30
+EI_KNEE = 3.8e-3  # N m^2, eq. 7 linear branch at pi/9
+EI_SLOPE = 1.68e-3  # N m^2 per rad, eq. 7 linear branch
+EI_QUAD_A = 0.307  # eq. 7 quadratic branch
+EI_QUAD_B = 3.48e-3
+
+LAWS = ("paper", "smooth", "constant")
+
+
+def _linear_and_floor(floor: float) -> list[list[float]]:
+    """Eq. 7 linear branch from pi/9, then the floor where it would fall below it."""
+    rows = [[X2, EI_KNEE + EI_SLOPE * X2, -EI_SLOPE, 0.0]]
+    x_floor = X2 + (EI_KNEE - floor) / EI_SLOPE
+    rows.append([x_floor, floor, 0.0, 0.0])
+    return rows
+
+
+def law_table(law: str, ei_constant: float = EI_SMALL, floor: float = 1e-4) -> np.ndarray:
+    """Branch table of the named law (see module docstring), shape (n_branches, 4)."""
+    if law == "constant":
+        return np.array([[0.0, ei_constant, 0.0, 0.0]])
+    if not 0.0 < floor < EI_QUAD_B:
+        raise ValueError(f"EI floor {floor} must lie in (0, {EI_QUAD_B}) N m^2")
+    if law == "paper":
+        a, p, b = EI_QUAD_A, X2, EI_QUAD_B
+    elif law == "smooth":
+        a, p, b = (EI_SMALL - EI_KNEE) / (X2 - X1) ** 2, X2, EI_KNEE
+    else:
+        raise ValueError(f"unknown EI law {law!r}; choose one of {LAWS}")
+    rows = [[0.0, EI_SMALL, 0.0, 0.0], [X1, a * p * p + b, -2.0 * a * p, a]]
+    return np.array(rows + _linear_and_floor(floor))
+
+
+@kernel(inline=True)
+def _branch(table, x):
+    # rows ascend in x and most hinges sit in the first branch: stop at the first row beyond x
+    k = 0
+    n = table.shape[0]
+    while k + 1 < n and x >= table[k + 1, 0]:
+        k += 1
+    return k
+
+
+@kernel(inline=True)
+def ei_value(table, x):
+    """EI at |phi_ref| = x, N m^2."""
+    k = _branch(table, x)
+    return table[k, 1] + x * (table[k, 2] + x * table[k, 3])
+
+
+@kernel(inline=True)
+def _g_poly(c0, c1, c2, x):
+    x2 = x * x
+    return x2 * (0.5 * c0 + x * (c1 / 3.0 + 0.25 * c2 * x))
+
+
+@kernel
+def ei_energy_integral(table, x):
+    """G(x) = int_0^x EI(s) s ds, J m^0 per (rad^2 N m^2) scale; x = |phi_ref|."""
+    g = 0.0
+    n = table.shape[0]
+    for k in range(n):
+        a = table[k, 0]
+        if x <= a:
+            break
+        b = x if k == n - 1 else min(x, table[k + 1, 0])
+        c0, c1, c2 = table[k, 1], table[k, 2], table[k, 3]
+        g += _g_poly(c0, c1, c2, b) - _g_poly(c0, c1, c2, a)
+    return g
+
+
+@kernel(inline=True)
+def hinge_moment(table, phi, hinge_len, ref_len):
+    """Bending moment of a hinge of length hinge_len at angle phi (eq. 3), N m.
+
+    The law is evaluated on curvature: phi_ref = phi * ref_len / hinge_len.
+    """
+    x = abs(phi) * ref_len / hinge_len
+    return ei_value(table, x) * phi / hinge_len
+
+
+@kernel
+def hinge_energy(table, phi, hinge_len, ref_len):
+    """Stored energy of a hinge, J: (hinge_len / ref_len^2) * G(|phi| ref_len / hinge_len)."""
+    x = abs(phi) * ref_len / hinge_len
+    return hinge_len / (ref_len * ref_len) * ei_energy_integral(table, x)
+
+
+def ei_max(table: np.ndarray) -> float:
+    """Largest EI the law takes (bounds the bending stiffness for the stable-step estimate), N m^2."""
+    xs = np.concatenate([table[:, 0], table[1:, 0] - 1e-12, [10.0]])
+    return float(max(ei_value(table, float(x)) for x in xs if x >= 0))

@@ -1,0 +1,112 @@
+"""Command line: ``python -m sim run SCENE ...`` and ``python -m sim scenes``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .errors import SceneError, SimulationDiverged
+from .scene import bundled_scenes, load_scene
+from .schedule import NAMED, parse_schedule
+from .simulator import Simulator
+
+
+def run_with_progress(scene, schedule, t_end: float, progress: bool = True):
+    """Run a schedule with a progress bar over simulated time; returns (Simulator, Results)."""
+    sim = Simulator(scene)
+    sched = parse_schedule(schedule, sim.scene.schedule)
+    sched.validate(sim.scene.booms.length, sim.model.element_length)
+    events = [(t, s) for t, s in sched.releases if t <= t_end]
+    chunk = max(t_end / 100.0, 1e-3)
+    with tqdm(total=round(t_end, 6), unit="sim s", disable=not progress, leave=False) as bar:
+        def go(target):
+            while sim.t < target - 0.5 * sim.dt:
+                sim.advance(min(target, sim.t + chunk))
+                bar.n = round(sim.t, 6)
+                bar.refresh()
+        for t, s in events:
+            go(t)
+            sim.release(s)
+        go(t_end)
+    return sim, sim.results()
+
+
+def _cmd_run(args) -> int:
+    from .plots import plot_all
+
+    overrides = {}
+    if args.particles is not None:
+        overrides["booms.particles"] = args.particles
+    if args.stepper is not None:
+        overrides["run.stepper"] = args.stepper
+    if args.ei_law is not None:
+        overrides["booms.ei_law"] = args.ei_law
+    for item in args.set or []:
+        key, _, value = item.partition("=")
+        overrides[key] = json.loads(value) if value[:1] in "[{0123456789-.tfn" else value
+    scene = load_scene(args.scene)
+    if overrides:
+        scene = scene.replace(**overrides)
+    if args.t_end is not None:
+        scene = scene.replace(**{"run.t_end": args.t_end})
+    out = Path(args.out)
+    try:
+        sim, res = run_with_progress(scene, args.schedule, scene.run.t_end, not args.quiet)
+    except SimulationDiverged as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 3
+    res.save(out)
+    figs = plot_all(res, scene.hub.radius, out)
+    s = res.summary()
+    radius = sum(s["final_tip_radius_m"]) / len(s["final_tip_radius_m"])
+    print(f"{scene.name}: {s['steps']} steps of {s['dt']:.3e} s in {s['wall_time_s']:.2f} s wall; "
+          f"energy error {s['energy_error']:.2e}; final tip radius {radius:.4f} m")
+    for rep in s["schedule"]:
+        print(f"  release at {rep['time']:.3f} s: {rep['requested_length'] * 1e3:.1f} mm requested, "
+              f"{rep['applied_length'] * 1e3:.1f} mm applied ({rep['particles']} particles)")
+    print(f"wrote {out / 'history.csv'}, {out / 'summary.json'} and figures: " + ", ".join(str(p) for p in figs))
+    return 0
+
+
+def demo(out: Path) -> int:
+    """The paper's two boom experiments (Tables 1-2): fixed and rotatable hub, figures into out/."""
+    for name in ("booms_fixed_hub", "booms_rotatable_hub"):
+        rc = main(["run", name, "--out", str(out / name)])
+        if rc:
+            return rc
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim", description="Multi-particle simulator of stepwise "
+                                "boom (and membrane) deployment around a hub.")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="run a scene and write history.csv, summary.json and figures")
+    r.add_argument("scene", help=f"bundled name {bundled_scenes()} or a TOML path")
+    r.add_argument("--schedule", help=f"a name {sorted(NAMED)} or 't:len,t:len,...' (s:m); default: the scene's")
+    r.add_argument("--t-end", type=float, help="simulated time, s (default: the scene's)")
+    r.add_argument("--particles", type=int, help="particles per boom")
+    r.add_argument("--stepper", help="time stepper")
+    r.add_argument("--ei-law", choices=["paper", "smooth", "constant"], help="bending stiffness law (eq. 7)")
+    r.add_argument("--set", action="append", metavar="SECTION.FIELD=VALUE", help="override any scene field")
+    r.add_argument("--out", default="out/run", help="output folder (default out/run)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    sub.add_parser("scenes", help="list the bundled scenes")
+    d = sub.add_parser("demo", help="run both paper boom scenes with the paper schedule into a folder")
+    d.add_argument("--out", default="out", help="output folder (default out)")
+    args = p.parse_args(argv)
+    try:
+        if args.cmd == "scenes":
+            for name in bundled_scenes():
+                print(f"{name}: {load_scene(name).description}")
+            return 0
+        if args.cmd == "demo":
+            return demo(Path(args.out))
+        return _cmd_run(args)
+    except SceneError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

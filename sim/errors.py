@@ -1,0 +1,26 @@
+"""Exceptions raised by the simulator."""
+
+from __future__ import annotations
+
+
+class SceneError(ValueError):
+    """A scene or schedule value is invalid; the message names the field, its value and the allowed range."""
+
+    def __init__(self, field: str, value: object, allowed: str):
+        self.field, self.value, self.allowed = field, value, allowed
+        super().__init__(f"{field} = {value!r} is invalid: allowed {allowed}")
+
+
+class SimulationDiverged(RuntimeError):
+    """The integration became unstable; raised before any non-finite value is returned.
+
+    Attributes name the simulated time (s), the term that tripped the guard, the particle (boom, index) and
+    what to change.
+    """
+
+    def __init__(self, time: float, term: str, particle: tuple[int, int], detail: str, advice: str):
+        self.time, self.term, self.particle, self.detail, self.advice = time, term, particle, detail, advice
+        super().__init__(
+            f"simulation diverged at t = {time:.6g} s in term '{term}' at boom {particle[0]}, "
+            f"particle {particle[1]}: {detail}. {advice}"
+        )

@@ -1,0 +1,206 @@
+"""Time steppers. ``verlet``: explicit velocity Verlet (kick-drift-kick), symplectic for the conservative
+part, all steps between two events inside one numba call with samples written in place.
+
+The hub angle is a generalized coordinate: particles that are not released ride at R(theta) p_stowed and
+their inertia is part of the hub's, so the mass matrix is constant and Verlet stays symplectic and conserves
+the total angular momentum to round-off. Bearing friction is applied implicitly inside the hub kick (a
+set-valued Coulomb law), which gives an exact stick phase with no chattering about zero rate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .forces import boom_energy, boom_forces
+from .jit import kernel
+from .layout import (
+    DIVERGED_ENERGY,
+    DIVERGED_NONFINITE,
+    DIVERGED_STRAIN,
+    E_AXIAL,
+    E_BENDING,
+    E_CONTACT,
+    E_DISSIPATED,
+    E_EXTERNAL,
+    E_KINETIC,
+    F_FRICTION,
+    F_GRAVITY,
+    F_HUB_FREE,
+    F_TIP_FORCE,
+    N_ENERGY,
+    OK,
+    P_ENERGY_LIMIT,
+    P_GX,
+    P_GY,
+    P_TAU_FRICTION,
+)
+
+STEPPERS = ("verlet",)
+
+
+@kernel
+def hub_kick(omega, tau, h, inertia, tau_friction, friction):
+    """Half-kick of the hub rate with Coulomb friction treated implicitly (stick when |tau| <= tau_f)."""
+    w = omega + h * tau / inertia
+    if friction:
+        dw = h * tau_friction / inertia
+        if abs(w) <= dw:
+            return 0.0
+        w -= math.copysign(dw, w)
+    return w
+
+
+@kernel
+def place_fixed(pos, vel, stow, free_start, cos_t, sin_t, omega, only_clamp):
+    """Put riding particles at R(theta) p_stowed with velocity omega z x r (only the clamp if only_clamp)."""
+    for b in range(pos.shape[0]):
+        fs = free_start[b]
+        lo = fs - 1 if only_clamp else 0
+        for i in range(lo, fs):
+            x = cos_t * stow[b, i, 0] - sin_t * stow[b, i, 1]
+            y = sin_t * stow[b, i, 0] + cos_t * stow[b, i, 1]
+            pos[b, i, 0] = x
+            pos[b, i, 1] = y
+            vel[b, i, 0] = -omega * y
+            vel[b, i, 1] = omega * x
+
+
+@kernel
+def _external_power(vel, free_start, mass, params, flags, tip_force):
+    p = 0.0
+    nb, n = vel.shape[0], vel.shape[1]
+    if flags[F_GRAVITY] != 0:
+        for b in range(nb):
+            for i in range(free_start[b], n):
+                p += mass[i] * (params[P_GX] * vel[b, i, 0] + params[P_GY] * vel[b, i, 1])
+    if flags[F_TIP_FORCE] != 0:
+        for b in range(nb):
+            if free_start[b] < n:
+                p += tip_force[b, 0] * vel[b, n - 1, 0] + tip_force[b, 1] * vel[b, n - 1, 1]
+    return p
+
+
+@kernel
+def _first_nonfinite(pos, vel, free_start):
+    nb, n = pos.shape[0], pos.shape[1]
+    for b in range(nb):
+        for i in range(free_start[b], n):
+            if not (np.isfinite(pos[b, i, 0]) and np.isfinite(pos[b, i, 1])
+                    and np.isfinite(vel[b, i, 0]) and np.isfinite(vel[b, i, 1])):
+                return b, i
+    return -1, -1
+
+
+@kernel
+def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table,
+               tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag,
+               out_t, out_hub, out_tip, out_e):
+    """Advance n_steps of size dt (s) from global step k0, sampling when the global step is a multiple of
+    ``stride`` (so samples do not depend on how a run is split into calls).
+
+    hub = [theta rad, omega rad/s, inertia_total kg m^2, dissipated work J, external work J, hub accel
+    rad/s^2, torque on the hub N m] is updated in place. F and the torque carry over between calls (the
+    dampers saw the half-step velocity), so a run split into calls is bit-identical to one call; ``fresh``
+    recomputes them (first call, after a release). Returns (status, steps done, samples written); on a
+    non-OK status the state is the failing one and diag[4:6] name the boom and particle. Samples are
+    written only when finite.
+    """
+    n = pos.shape[1]
+    hub_free = flags[F_HUB_FREE] != 0
+    friction = flags[F_FRICTION] != 0
+    tau_f = params[P_TAU_FRICTION]
+    inv_m = 1.0 / mass
+    theta = hub[0]
+    omega = hub[1]
+    inertia = hub[2]
+    w_diss = hub[3]
+    w_ext = hub[4]
+    h = 0.5 * dt
+    nb = pos.shape[0]
+    energies = np.zeros(N_ENERGY)
+    ct = math.cos(theta)
+    st = math.sin(theta)
+    if fresh:
+        tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, tip_force,
+                          ct, st, omega, F, u, ln, diag)
+    else:
+        tau = hub[6]
+    n_samples = 0
+    status = OK
+    accel = hub[5]
+    done = 0
+    for s in range(n_steps):
+        omega_old = omega
+        for b in range(nb):
+            for i in range(free_start[b], n):
+                vel[b, i, 0] += h * F[b, i, 0] * inv_m[i]
+                vel[b, i, 1] += h * F[b, i, 1] * inv_m[i]
+                pos[b, i, 0] += dt * vel[b, i, 0]
+                pos[b, i, 1] += dt * vel[b, i, 1]
+        if hub_free:
+            omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
+            theta += dt * omega
+            ct = math.cos(theta)
+            st = math.sin(theta)
+            w_diss += dt * tau_f * abs(omega) if friction else 0.0
+            place_fixed(pos, vel, stow, free_start, ct, st, omega, True)
+        tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table,
+                          tip_force, ct, st, omega, F, u, ln, diag)
+        w_diss += dt * diag[3]
+        w_ext += dt * _external_power(vel, free_start, mass, params, flags, tip_force)
+        for b in range(nb):
+            for i in range(free_start[b], n):
+                vel[b, i, 0] += h * F[b, i, 0] * inv_m[i]
+                vel[b, i, 1] += h * F[b, i, 1] * inv_m[i]
+        if hub_free:
+            omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
+            accel = (omega - omega_old) / dt
+        done = s + 1
+        if diag[2] >= 0:
+            status = DIVERGED_STRAIN
+            diag[4] = diag[1]
+            diag[5] = diag[2]
+            break
+        if (k0 + done) % stride == 0:
+            bb, ii = _first_nonfinite(pos, vel, free_start)
+            if bb >= 0 or not np.isfinite(omega):
+                status = DIVERGED_NONFINITE
+                diag[4] = max(bb, 0)
+                diag[5] = max(ii, 0)
+                break
+            place_fixed(pos, vel, stow, free_start, ct, st, omega, False)
+            boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table,
+                        ct, st, omega, inertia, energies)
+            energies[E_DISSIPATED] = w_diss
+            energies[E_EXTERNAL] = w_ext
+            mech = energies[E_KINETIC] + energies[E_AXIAL] + energies[E_BENDING] + energies[E_CONTACT]
+            if mech > params[P_ENERGY_LIMIT] * (e_ref + max(w_ext, 0.0)) + 1e-12:
+                status = DIVERGED_ENERGY
+                vmax = -1.0
+                for b in range(nb):
+                    for i in range(free_start[b], n):
+                        v2 = vel[b, i, 0] ** 2 + vel[b, i, 1] ** 2
+                        if v2 > vmax:
+                            vmax = v2
+                            diag[4] = b
+                            diag[5] = i
+                break
+            out_t[n_samples] = (k0 + done) * dt
+            out_hub[n_samples, 0] = theta
+            out_hub[n_samples, 1] = omega
+            out_hub[n_samples, 2] = accel
+            for b in range(nb):
+                out_tip[n_samples, b, 0] = pos[b, n - 1, 0]
+                out_tip[n_samples, b, 1] = pos[b, n - 1, 1]
+            for k in range(N_ENERGY):
+                out_e[n_samples, k] = energies[k]
+            n_samples += 1
+    hub[0] = theta
+    hub[1] = omega
+    hub[3] = w_diss
+    hub[4] = w_ext
+    hub[5] = accel
+    hub[6] = tau
+    return status, done, n_samples

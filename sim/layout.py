@@ -1,0 +1,50 @@
+"""Index constants of the flat parameter, flag and diagnostic arrays passed to the numba kernels.
+
+Kernels take one float64 parameter vector and one int64 flag vector instead of many scalars, so one
+compiled signature serves every scene. Globals are compile-time constants in numba.
+"""
+
+# float parameters
+P_EA = 0  # axial stiffness E*A, N
+P_L0 = 1  # natural element length, m
+P_C_AXIAL = 2  # axial dashpot coefficient, N s / m
+P_ALPHA_LAT = 3  # lateral damping rate (mass proportional, relative to the hub frame), 1/s
+P_K_CONTACT = 4  # radial penalty stiffness of hub contact, N/m
+P_EI_REF = 5  # reference element length on which the EI law is evaluated, m
+P_TAU_FRICTION = 6  # Coulomb bearing torque mu*W*r_eff, N m
+P_I_HUB = 7  # inertia of the bare hub, kg m^2
+P_GX = 8  # in-plane gravity, m/s^2
+P_GY = 9
+P_STRAIN_LIMIT = 10  # guard: largest |axial strain| before the run is declared diverged
+P_ENERGY_LIMIT = 11  # guard: largest ratio of mechanical energy to its budget
+P_CONTACT_DELTA = 12  # penetration over which the contact force ramps up quadratically, m
+N_PARAMS = 13
+
+# integer flags (0/1): a term whose flag is 0 is never evaluated
+F_HUB_FREE = 0
+F_FRICTION = 1
+F_CONTACT = 2
+F_AXIAL_DAMPING = 3
+F_LATERAL_DAMPING = 4
+F_GRAVITY = 5
+F_TIP_FORCE = 6
+N_FLAGS = 7
+
+# energy/diagnostic columns recorded at every sample
+E_KINETIC = 0  # kinetic energy of free particles and of the hub with its riding particles, J
+E_AXIAL = 1  # axial strain energy, J
+E_BENDING = 2  # bending energy including root half-hinges and the constant stowed part, J
+E_CONTACT = 3  # penalty energy of hub contact, J
+E_DISSIPATED = 4  # cumulative work of dampers and friction, J
+E_EXTERNAL = 5  # cumulative work of gravity and tip forces, J
+E_ANGULAR_MOMENTUM = 6  # total angular momentum about the hub axis, kg m^2/s
+E_MAX_STRAIN = 7  # largest |axial strain| over the free part
+N_ENERGY = 8
+
+# guard status codes
+OK = 0
+DIVERGED_STRAIN = 1
+DIVERGED_NONFINITE = 2
+DIVERGED_ENERGY = 3
+
+TERM_NAMES = {DIVERGED_STRAIN: "boom_axial", DIVERGED_NONFINITE: "state", DIVERGED_ENERGY: "energy"}

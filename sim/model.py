@@ -1,0 +1,146 @@
+"""Assemble a Scene into the arrays the kernels use, the list of active terms and the stable-step bound.
+
+Leave out what a scene does not need: a term whose coefficient is zero or whose part is absent gets flag 0 and
+is never evaluated; ``Model.active_terms`` names exactly what the stepper runs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import layout as L
+from .bending import ei_max, ei_value, law_table
+from .geometry import clamp_directions, root_geometry, stowed_spiral, straight_booms
+from .scene import Scene
+
+BETA1 = 1.8751040687119611  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
+CONTACT_FRACTION = 0.1  # contact penalty = 0.1 EA/l0: < 1e-5 m penetration under 100 N, +5 % on omega_max^2
+
+
+@dataclass(frozen=True)
+class Model:
+    """Arrays of one scene (hub frame, hub angle 0). Shapes: (n_booms, n_particles, 2) unless noted."""
+
+    scene: Scene
+    n_booms: int
+    n_particles: int
+    element_length: float  # m
+    stowed: np.ndarray  # initial positions (spiral or straight), m
+    clamp_dir: np.ndarray  # direction imposed by each particle when it is the clamp
+    r_stow: np.ndarray  # (n_booms, n_particles) radius below which hub contact pushes out, m
+    mass: np.ndarray  # (n_particles,) lumped masses, kg
+    params: np.ndarray  # (layout.N_PARAMS,)
+    flags: np.ndarray  # (layout.N_FLAGS,) int64
+    ei_table: np.ndarray
+    tip_force: np.ndarray  # (n_booms, 2) inertial frame, N
+    initial_free_start: np.ndarray  # (n_booms,) int64
+    active_terms: tuple[str, ...]
+    omega_max: float  # upper bound of the highest natural frequency, rad/s
+    damping_rate_max: float  # upper bound of the damping rate of any mode, 1/s
+    first_mode: float  # analytic first bending frequency of the deployed cantilever, rad/s
+
+    @property
+    def stable_dt(self) -> float:
+        """Largest stable explicit step (s): 2/omega_max reduced for damping, (sqrt(1+z^2)-z)."""
+        z = self.damping_rate_max / (2.0 * self.omega_max)
+        return 2.0 / self.omega_max * (math.sqrt(1.0 + z * z) - z)
+
+    @property
+    def boom_mass(self) -> float:
+        return float(self.mass.sum())
+
+
+def first_bending_frequency(ei: float, rho_a: float, length: float) -> float:
+    """Euler-Bernoulli clamped-free first mode, rad/s: beta1^2 sqrt(EI / (rho A L^4))."""
+    return BETA1**2 * math.sqrt(ei / (rho_a * length**4))
+
+
+def build_model(scene: Scene) -> Model:
+    """Arrays, coefficients and active terms of the boom-hub system of a scene."""
+    hub, bm, loads = scene.hub, scene.booms, scene.loads
+    nb, n = bm.count, bm.particles
+    l0 = bm.element_length
+    ea = bm.youngs_modulus * bm.area
+    rho_a = bm.density * bm.area
+    m_e = rho_a * l0
+    mass = np.full(n, m_e)
+    mass[0] = mass[-1] = 0.5 * m_e
+    table = law_table(bm.ei_law, bm.ei_constant, bm.ei_floor)
+    ei0 = float(ei_value(table, 0.0))
+    k_ax = ea / l0
+    if bm.layout == "spiral":
+        t_stow = bm.thickness if bm.stowed_thickness is None else bm.stowed_thickness
+        stowed = stowed_spiral(nb, n, l0, hub.radius, t_stow)
+        free0 = np.full(nb, n, dtype=np.int64)
+    else:
+        t_stow = bm.thickness
+        stowed = straight_booms(nb, n, l0, hub.radius)
+        free0 = np.ones(nb, dtype=np.int64)
+    clamp = clamp_directions(stowed, hub.radius)
+    r_stow = np.linalg.norm(stowed, axis=2)
+
+    omega1 = first_bending_frequency(ei0, rho_a, bm.length)
+    c_ax = bm.axial_damping_ratio * math.sqrt(k_ax * m_e)  # zeta at the chain's top axial mode 2 sqrt(k/m)
+    alpha = 2.0 * bm.damping_ratio * omega1  # mass-proportional: zeta_1 = alpha / (2 omega_1)
+    k_c = (hub.contact_stiffness or CONTACT_FRACTION * k_ax) if hub.contact else 0.0
+
+    g = loads.gravity
+    if hub.normal_load is not None:
+        w = hub.normal_load
+    else:
+        w = abs(g[2]) * (hub.mass + nb * float(mass.sum()))
+    tau_f = hub.friction_coefficient * w * hub.friction_radius if hub.rotatable else 0.0
+
+    _, tangents = root_geometry(nb, hub.radius)
+    normals = np.stack([-tangents[:, 1], tangents[:, 0]], axis=1)
+    tip = loads.tip_force[0] * tangents + loads.tip_force[1] * normals
+
+    params = np.zeros(L.N_PARAMS)
+    params[L.P_EA] = ea
+    params[L.P_L0] = l0
+    params[L.P_C_AXIAL] = c_ax
+    params[L.P_ALPHA_LAT] = alpha
+    params[L.P_K_CONTACT] = k_c
+    params[L.P_EI_REF] = bm.ei_reference_length
+    params[L.P_TAU_FRICTION] = tau_f
+    params[L.P_I_HUB] = hub.inertia
+    params[L.P_GX], params[L.P_GY] = g[0], g[1]
+    params[L.P_STRAIN_LIMIT] = scene.run.strain_limit
+    params[L.P_ENERGY_LIMIT] = scene.run.energy_limit
+    params[L.P_CONTACT_DELTA] = 0.01 * t_stow
+
+    flags = np.zeros(L.N_FLAGS, dtype=np.int64)
+    flags[L.F_HUB_FREE] = hub.rotatable
+    flags[L.F_FRICTION] = tau_f > 0.0
+    flags[L.F_CONTACT] = k_c > 0.0
+    flags[L.F_AXIAL_DAMPING] = c_ax > 0.0
+    flags[L.F_LATERAL_DAMPING] = alpha > 0.0
+    flags[L.F_GRAVITY] = g[0] != 0.0 or g[1] != 0.0
+    flags[L.F_TIP_FORCE] = bool(np.any(tip != 0.0))
+
+    names = [
+        ("boom_axial", True),
+        ("boom_bending", True),
+        ("boom_root_clamp", True),
+        ("boom_axial_damping", flags[L.F_AXIAL_DAMPING]),
+        ("boom_lateral_damping", flags[L.F_LATERAL_DAMPING]),
+        ("hub_contact", flags[L.F_CONTACT]),
+        ("hub_rotation", flags[L.F_HUB_FREE]),
+        ("bearing_friction", flags[L.F_FRICTION]),
+        ("gravity", flags[L.F_GRAVITY]),
+        ("tip_force", flags[L.F_TIP_FORCE]),
+    ]
+    active = tuple(name for name, on in names if on)
+
+    # Gershgorin bound on omega^2 (rows of M^-1 K): axial 4k/m, bending stencil 16 (+8 at the root half-hinge)
+    # EI/l0^3, contact; the tip has half mass but fewer neighbours.
+    k_b = ei_max(table) / l0**3
+    interior = (4.0 * k_ax + 24.0 * k_b + k_c) / m_e
+    tip_row = (4.0 * k_ax + 8.0 * k_b + 2.0 * k_c) / m_e
+    omega_max = math.sqrt(max(interior, tip_row))
+    damping_rate = 4.0 * c_ax / m_e + alpha
+    return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, tip, free0, active,
+                 omega_max, damping_rate, omega1)

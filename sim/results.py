@@ -1,0 +1,109 @@
+"""Time histories of a run (tip positions, hub angle and rate, energies), snapshots, and their files."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import layout as L
+from .schedule import ReleaseReport
+
+
+@dataclass
+class Results:
+    """Samples of one run. t (k,) s; hub_angle rad, hub_rate rad/s, hub_accel rad/s^2 (k,);
+    tip (k, n_booms, 2) m; energy (k, layout.N_ENERGY) J (columns layout.E_*)."""
+
+    scene_name: str
+    t: np.ndarray
+    hub_angle: np.ndarray
+    hub_rate: np.ndarray
+    hub_accel: np.ndarray
+    tip: np.ndarray
+    energy: np.ndarray
+    releases: list[ReleaseReport] = field(default_factory=list)
+    release_energy_jumps: list[float] = field(default_factory=list)
+    snapshots: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    stepper: str = "verlet"
+    dt: float = 0.0
+    steps: int = 0
+    wall_time: float = 0.0
+    active_terms: tuple[str, ...] = ()
+    conserves_angular_momentum: bool = False
+
+    @property
+    def tip_radius(self) -> np.ndarray:
+        """(k, n_booms) distance of each tip from the hub axis, m."""
+        return np.linalg.norm(self.tip, axis=2)
+
+    @property
+    def mechanical_energy(self) -> np.ndarray:
+        e = self.energy
+        return e[:, L.E_KINETIC] + e[:, L.E_AXIAL] + e[:, L.E_BENDING] + e[:, L.E_CONTACT]
+
+    def energy_error(self) -> float:
+        """Largest |E + W_dissipated - W_external - release jumps - E(0)| relative to the largest E."""
+        jumps = np.zeros_like(self.t)
+        for rep, dj in zip(self.releases, self.release_energy_jumps, strict=True):
+            jumps[self.t > rep.time + 1e-12] += dj  # the sample at the release instant is pre-release
+        balance = self.mechanical_energy + self.energy[:, L.E_DISSIPATED] - self.energy[:, L.E_EXTERNAL] - jumps
+        scale = max(float(np.max(np.abs(self.mechanical_energy))), 1e-300)
+        return float(np.max(np.abs(balance - balance[0])) / scale)
+
+    def angular_momentum_error(self) -> float:
+        """Largest |J - J(0)| relative to the largest |J| of the hub part (meaningful without friction)."""
+        j = self.energy[:, L.E_ANGULAR_MOMENTUM]
+        scale = max(float(np.max(np.abs(j - j[0]), initial=0.0)), 1e-300)
+        ref = max(float(np.max(np.abs(self.energy[:, L.E_ANGULAR_MOMENTUM]))), scale)
+        return float(np.max(np.abs(j - j[0])) / ref) if ref > 0 else 0.0
+
+    def summary(self) -> dict:
+        """What summary.json holds."""
+        return {
+            "scene": self.scene_name,
+            "stepper": self.stepper,
+            "dt": self.dt,
+            "steps": self.steps,
+            "wall_time_s": self.wall_time,
+            "t_end": float(self.t[-1]),
+            "active_terms": list(self.active_terms),
+            "schedule": [
+                {"time": r.time, "requested_length": r.requested_length, "applied_length": r.applied_length,
+                 "rounding": r.rounding, "particles": r.particles, "free_particles": r.free_particles}
+                for r in self.releases
+            ],
+            "release_energy_jumps_J": self.release_energy_jumps,
+            "energy_error": self.energy_error(),
+            "angular_momentum_error": self.angular_momentum_error(),
+            "angular_momentum_conserved_by_physics": self.conserves_angular_momentum,
+            "final_tip_radius_m": self.tip_radius[-1].tolist(),
+            "final_hub_angle_rad": float(self.hub_angle[-1]),
+            "max_abs_hub_rate_rad_s": float(np.max(np.abs(self.hub_rate))),
+        }
+
+    def write_csv(self, path: Path) -> None:
+        """history.csv: t, hub_angle, hub_rate, then tip_x_i, tip_y_i, tip_radius_i per boom."""
+        nb = self.tip.shape[1]
+        header = ["t", "hub_angle", "hub_rate"]
+        for i in range(nb):
+            header += [f"tip_x_{i}", f"tip_y_{i}", f"tip_radius_{i}"]
+        radius = self.tip_radius
+        cols = [self.t, self.hub_angle, self.hub_rate]
+        for i in range(nb):
+            cols += [self.tip[:, i, 0], self.tip[:, i, 1], radius[:, i]]
+        data = np.column_stack(cols)
+        with Path(path).open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            w.writerows(np.round(data, 10).tolist())
+
+    def save(self, out_dir: Path) -> None:
+        """Write history.csv and summary.json into out_dir."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        self.write_csv(out / "history.csv")
+        (out / "summary.json").write_text(json.dumps(self.summary(), indent=2))

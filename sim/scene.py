@@ -1,0 +1,233 @@
+"""Scene parameters as frozen dataclasses, loaded from TOML and validated on construction.
+
+Every numeric field declares its allowed range; a bad value raises SceneError naming the field, the value and
+the range. Bundled scenes live in ``sim/scenes/*.toml`` and load by name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import SceneError
+from .schedule import Schedule, parse_schedule
+
+SCENE_DIR = Path(__file__).parent / "scenes"
+INF = math.inf
+
+
+def _num(default, lo=-INF, hi=INF, lo_open=False, hi_open=False, integer=False):
+    return field(default=default, metadata={"range": (lo, hi, lo_open, hi_open), "integer": integer})
+
+
+def _choice(default, choices):
+    return field(default=default, metadata={"choices": tuple(choices)})
+
+
+def _range_text(lo, hi, lo_open, hi_open) -> str:
+    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+
+
+def _validate(obj, section: str) -> None:
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        name = f"{section}.{f.name}"
+        if "range" in f.metadata:
+            if value is None:
+                continue
+            lo, hi, lo_open, hi_open = f.metadata["range"]
+            allowed = _range_text(lo, hi, lo_open, hi_open)
+            if f.metadata["integer"]:
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise SceneError(name, value, f"an integer in {allowed}")
+            elif isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise SceneError(name, value, f"a finite number in {allowed}")
+            bad = (value <= lo if lo_open else value < lo) or (value >= hi if hi_open else value > hi)
+            if bad:
+                raise SceneError(name, value, allowed)
+        elif "choices" in f.metadata and value not in f.metadata["choices"]:
+            raise SceneError(name, value, f"one of {list(f.metadata['choices'])}")
+
+
+@dataclass(frozen=True)
+class HubParams:
+    """Central body (Table 1, Sec. 3.3). Lengths m, mass kg, inertia kg m^2, load N, stiffness N/m."""
+
+    radius: float = _num(0.065, 0.0, 10.0, lo_open=True)
+    mass: float = _num(1.2, 0.0, 1e6, lo_open=True)
+    inertia: float = _num(2.05e-3, 0.0, 1e6, lo_open=True)
+    rotatable: bool = False
+    friction_coefficient: float = _num(0.001, 0.0, 10.0)
+    friction_radius: float = _num(0.01, 0.0, 10.0)
+    normal_load: float | None = _num(None, 0.0, 1e9)  # None: weight of the rotating assembly, |g_z| * mass
+    contact: bool = True
+    contact_stiffness: float | None = _num(None, 0.0, 1e12, lo_open=True)  # None: EA / l0
+
+    def __post_init__(self):
+        _validate(self, "hub")
+
+
+@dataclass(frozen=True)
+class BoomParams:
+    """Booms (Table 1, Sec. 3.1, 4.2). SI units; E defaults to EI(0)/I = 0.0879 / 2.15e-12 Pa (eq. 7)."""
+
+    count: int = _num(6, 1, 64, integer=True)
+    length: float = _num(0.826, 0.0, 1000.0, lo_open=True)
+    width: float = _num(0.016, 0.0, 10.0, lo_open=True)
+    thickness: float = _num(0.0055, 0.0, 1.0, lo_open=True)
+    density: float = _num(3178.0, 0.0, 1e5, lo_open=True)
+    area: float = _num(7.52e-6, 0.0, 1.0, lo_open=True)
+    second_moment: float = _num(2.15e-12, 0.0, 1.0, lo_open=True)
+    youngs_modulus: float = _num(0.0879 / 2.15e-12, 0.0, 1e13, lo_open=True)
+    particles: int = _num(32, 3, 4096, integer=True)
+    ei_law: str = _choice("smooth", ("paper", "smooth", "constant"))
+    ei_constant: float = _num(0.0879, 0.0, 1e9, lo_open=True)  # N m^2, used by the constant law
+    ei_floor: float = _num(1e-4, 0.0, 3.48e-3, lo_open=True, hi_open=True)
+    ei_reference_length: float = _num(0.826 / 31, 0.0, 100.0, lo_open=True)  # m, paper's element length
+    damping_ratio: float = _num(0.035, 0.0, 10.0)  # first bending mode of the deployed cantilever
+    axial_damping_ratio: float = _num(0.1, 0.0, 10.0)  # highest axial mode of the chain
+    layout: str = _choice("spiral", ("spiral", "straight"))
+    stowed_thickness: float | None = _num(None, 0.0, 1.0)  # None: thickness
+
+    def __post_init__(self):
+        _validate(self, "booms")
+
+    @property
+    def element_length(self) -> float:
+        return self.length / (self.particles - 1)
+
+
+@dataclass(frozen=True)
+class LoadParams:
+    """External loads: gravity (m/s^2, hub axis = z) and a force at every boom tip (N, in the boom's root
+    frame: x along the deployed boom, y 90 degrees counter-clockwise), fixed in inertial space."""
+
+    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tip_force: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self):
+        for name, vec, n in (("gravity", self.gravity, 3), ("tip_force", self.tip_force, 2)):
+            if len(vec) != n or not all(isinstance(v, int | float) and math.isfinite(v) for v in vec):
+                raise SceneError(f"loads.{name}", vec, f"{n} finite numbers")
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """Integration settings. Times s; dt None = derived from the stiffest active term."""
+
+    t_end: float = _num(4.0, 0.0, 1e6, lo_open=True)
+    stepper: str = _choice("verlet", ("verlet",))
+    dt: float | None = _num(None, 0.0, 1.0, lo_open=True)
+    cfl: float = _num(0.9, 0.0, 4.0, lo_open=True)
+    sample_dt: float = _num(1e-3, 0.0, 10.0, lo_open=True)
+    snapshot_times: tuple[float, ...] = ()
+    strain_limit: float = _num(0.2, 0.0, 10.0, lo_open=True)
+    energy_limit: float = _num(2.0, 1.0, 1e6, lo_open=True)
+
+    def __post_init__(self):
+        _validate(self, "run")
+        for k, t in enumerate(self.snapshot_times):
+            if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 <= t < INF:
+                raise SceneError(f"run.snapshot_times[{k}]", t, "a time >= 0 s (times after the end are not reached)")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A complete scene: hub, booms, loads, run settings and the default release schedule."""
+
+    name: str = "custom"
+    description: str = ""
+    hub: HubParams = field(default_factory=HubParams)
+    booms: BoomParams = field(default_factory=BoomParams)
+    loads: LoadParams = field(default_factory=LoadParams)
+    run: RunParams = field(default_factory=RunParams)
+    schedule: Schedule = field(default_factory=Schedule)
+
+    def __post_init__(self):
+        if self.booms.layout == "spiral":
+            self.schedule.validate(self.booms.length, self.booms.element_length)
+        elif self.schedule.releases:
+            raise SceneError("schedule.releases", self.schedule.releases, "empty for layout 'straight'")
+
+    def replace(self, **overrides: Any) -> Scene:
+        """A copy with overrides given as ``section__field`` or ``section.field`` (or a short alias)."""
+        sections: dict[str, dict[str, Any]] = {}
+        top: dict[str, Any] = {}
+        for key, value in overrides.items():
+            key = ALIASES.get(key, key).replace("__", ".")
+            if key == "schedule":
+                top["schedule"] = parse_schedule(value)
+                continue
+            if "." not in key:
+                raise SceneError(key, value, f"an override 'section.field' or one of {sorted(ALIASES)}")
+            sec, name = key.split(".", 1)
+            if sec not in SECTIONS or name not in {f.name for f in dataclasses.fields(SECTIONS[sec])}:
+                raise SceneError(key, value, "a known 'section.field' of the scene")
+            sections.setdefault(sec, {})[name] = value
+        kwargs = {sec: dataclasses.replace(getattr(self, sec), **vals) for sec, vals in sections.items()}
+        return dataclasses.replace(self, **kwargs, **top)
+
+
+SECTIONS = {"hub": HubParams, "booms": BoomParams, "loads": LoadParams, "run": RunParams}
+ALIASES = {
+    "particles": "booms.particles",
+    "stepper": "run.stepper",
+    "dt": "run.dt",
+    "t_end": "run.t_end",
+    "ei_law": "booms.ei_law",
+    "rotatable": "hub.rotatable",
+}
+
+
+def _section(cls, data: dict, name: str):
+    known = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in known:
+            raise SceneError(f"{name}.{key}", data[key], f"a known key of [{name}]: {sorted(known)}")
+    data = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+    return cls(**data)
+
+
+def scene_from_dict(data: dict, default_name: str = "custom") -> Scene:
+    """Build a Scene from parsed TOML; unknown sections or keys are errors."""
+    data = dict(data)
+    allowed = {"name", "description", "schedule", *SECTIONS}
+    for key in data:
+        if key not in allowed:
+            raise SceneError(key, data[key], f"a known top-level key: {sorted(allowed)}")
+    kwargs: dict[str, Any] = {s: _section(cls, data.get(s, {}), s) for s, cls in SECTIONS.items()}
+    sched = data.get("schedule", {})
+    for key in sched:
+        if key not in ("name", "releases"):
+            raise SceneError(f"schedule.{key}", sched[key], "'name' or 'releases'")
+    if "releases" in sched:
+        try:
+            pairs = tuple((float(t), float(s)) for t, s in sched["releases"])
+        except (TypeError, ValueError) as exc:
+            raise SceneError("schedule.releases", sched["releases"], "a list of [time_s, length_m]") from exc
+        kwargs["schedule"] = Schedule(pairs, sched.get("name", "custom"))
+    elif "name" in sched:
+        kwargs["schedule"] = parse_schedule(sched["name"])
+    return Scene(name=data.get("name", default_name), description=data.get("description", ""), **kwargs)
+
+
+def bundled_scenes() -> list[str]:
+    """Names of the scenes shipped in sim/scenes."""
+    return sorted(p.stem for p in SCENE_DIR.glob("*.toml"))
+
+
+def load_scene(name_or_path: str | Path | Scene) -> Scene:
+    """A bundled scene by name, or a scene TOML file by path."""
+    if isinstance(name_or_path, Scene):
+        return name_or_path
+    path = Path(name_or_path)
+    if not path.suffix and (SCENE_DIR / f"{name_or_path}.toml").exists():
+        path = SCENE_DIR / f"{name_or_path}.toml"
+    if not path.exists():
+        raise SceneError("scene", str(name_or_path), f"a TOML path or a bundled name in {bundled_scenes()}")
+    with path.open("rb") as fh:
+        return scene_from_dict(tomllib.load(fh), default_name=path.stem)

@@ -1,0 +1,91 @@
+"""Release schedules: (time, length) pairs, the paper's named schedules, parsing and rounding to particles."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SceneError
+
+# Table 2 (experiment) and Table 4 (cases A-C, steps one second apart); lengths in m.
+NAMED = {
+    "paper": ((0.0, 0.215), (0.6, 0.340), (2.3, 0.271)),
+    "case_a": ((0.0, 0.220), (1.0, 0.209), (2.0, 0.397)),
+    "case_b": ((0.0, 0.430), (1.0, 0.214), (2.0, 0.183)),
+    "case_c": ((0.0, 0.342), (1.0, 0.326), (2.0, 0.158)),
+}
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Releases as (time s, length m) pairs; every release frees that length at the tip side of every boom."""
+
+    releases: tuple[tuple[float, float], ...] = ()
+    name: str = "custom"
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.array([t for t, _ in self.releases], dtype=float)
+
+    @property
+    def lengths(self) -> np.ndarray:
+        return np.array([s for _, s in self.releases], dtype=float)
+
+    def validate(self, boom_length: float, element_length: float) -> None:
+        """Times non-negative and strictly increasing, lengths positive, total within the boom.
+
+        The total may exceed the boom by less than half an element (it rounds to the whole boom): the
+        paper's case B sums to 827 mm on an 826 mm boom.
+        """
+        prev = -np.inf
+        total = 0.0
+        for k, (t, s) in enumerate(self.releases):
+            if not np.isfinite(t) or t < 0.0 or t <= prev:
+                raise SceneError(f"schedule.releases[{k}].time", t, f"finite, >= 0 and > {prev} (increasing)")
+            if not np.isfinite(s) or s <= 0.0:
+                raise SceneError(f"schedule.releases[{k}].length", s, "> 0 m")
+            prev, total = t, total + s
+        limit = boom_length + 0.5 * element_length
+        if total > limit:
+            raise SceneError("schedule.releases (sum of lengths)", round(total, 9), f"<= {limit:.6g} m")
+
+
+def parse_schedule(spec: str | Schedule | None, default: Schedule | None = None) -> Schedule:
+    """A Schedule from a name (``paper``, ``case_a``...), a ``"t:len,t:len"`` string (s:m) or a Schedule."""
+    if spec is None:
+        return default if default is not None else Schedule()
+    if isinstance(spec, Schedule):
+        return spec
+    key = spec.strip()
+    if key in NAMED:
+        return Schedule(NAMED[key], key)
+    pairs = []
+    for item in filter(None, (p.strip() for p in key.split(","))):
+        try:
+            t, s = item.split(":")
+            pairs.append((float(t), float(s)))
+        except ValueError as exc:
+            raise SceneError("schedule", spec, f"a name in {sorted(NAMED)} or 't:len,t:len,...' in s:m") from exc
+    return Schedule(tuple(pairs), "custom")
+
+
+@dataclass(frozen=True)
+class ReleaseReport:
+    """How one release was applied: lengths in m, particles per boom."""
+
+    time: float
+    requested_length: float
+    applied_length: float
+    particles: int
+    free_particles: int
+
+    @property
+    def rounding(self) -> float:
+        """Applied minus requested length, m."""
+        return self.applied_length - self.requested_length
+
+
+def particles_to_free(cumulative_length: float, element_length: float, n_free_max: int) -> int:
+    """Cumulative released particles per boom for a cumulative length (rounded, so errors never add up)."""
+    return int(min(n_free_max, max(0, round(cumulative_length / element_length))))

@@ -1,0 +1,258 @@
+"""The Simulator: state of one run, advanced between events by the stepper; ``simulate`` runs a schedule."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from . import layout as L
+from .errors import SceneError, SimulationDiverged
+from .forces import boom_energy
+from .integrators import STEPPERS, place_fixed, verlet_run
+from .model import Model, build_model
+from .results import Results
+from .scene import Scene, load_scene
+from .schedule import ReleaseReport, Schedule, parse_schedule, particles_to_free
+
+
+class Simulator:
+    """Step-by-step driver: ``advance(t)`` integrates to time t (s), ``release(length)`` frees length (m) at the
+    tip side of every boom. The environment drives it; ``simulate`` runs a whole schedule."""
+
+    def __init__(self, scene: Scene | str, **overrides):
+        scene = load_scene(scene)
+        if overrides:
+            scene = scene.replace(**overrides)
+        if scene.run.stepper not in STEPPERS:
+            raise SceneError("run.stepper", scene.run.stepper, f"one of {STEPPERS}")
+        self.scene = scene
+        self.model: Model = build_model(scene)
+        m = self.model
+        self.dt = scene.run.dt if scene.run.dt is not None else scene.run.cfl * m.stable_dt
+        self.stride = max(1, round(scene.run.sample_dt / self.dt))
+        self.pos = m.stowed.copy()
+        self.vel = np.zeros_like(self.pos)
+        self.free_start = m.initial_free_start.copy()
+        self.hub = np.zeros(7)
+        self._fresh = True
+        self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
+        self.steps = 0
+        self.wall_time = 0.0
+        self.diverged: SimulationDiverged | None = None
+        self._F = np.zeros_like(self.pos)
+        self._u = np.zeros_like(self.pos)
+        self._ln = np.ones(self.pos.shape[:2])
+        self._diag = np.zeros(8)
+        self._cum_length = 0.0
+        self.releases: list[ReleaseReport] = []
+        self.release_energy_jumps: list[float] = []
+        self.snapshots: list[tuple[float, np.ndarray]] = []
+        self._snap_pending = sorted(scene.run.snapshot_times)
+        self._chunks: list[tuple] = []
+        self._e_ref = 1e-12
+        self._record_sample()
+        self._take_snapshots()
+
+    # ----- state
+    def _record_sample(self) -> None:
+        """Append the current state as a sample (replacing a sample already taken at this time)."""
+        e = self.energies()
+        self._e_ref = max(self._e_ref, self._mech(e))
+        sample = (np.array([self.t]), np.array([[self.hub[0], self.hub[1], self.hub[5]]]),
+                  self.pos[:, -1][None].copy(), e[None].copy())
+        if self._chunks and len(self._chunks[-1][0]) and self._chunks[-1][0][-1] == self.t:
+            last = self._chunks.pop()
+            if len(last[0]) > 1:
+                self._chunks.append(tuple(a[:-1] for a in last))
+        self._chunks.append(sample)
+
+    @property
+    def t(self) -> float:
+        """Simulated time, s. Time lives on the fixed step grid k * dt, so a trajectory does not depend on
+        how advance() calls split it; event times are rounded to the nearest step (|error| <= dt / 2)."""
+        return self.steps * self.dt
+
+    def _riding_inertia(self) -> float:
+        r2 = np.sum(self.pos**2, axis=2)
+        idx = np.arange(self.model.n_particles)[None, :] < self.free_start[:, None]
+        return float(np.sum(r2 * idx * self.model.mass[None, :]))
+
+    @staticmethod
+    def _mech(e: np.ndarray) -> float:
+        return float(e[L.E_KINETIC] + e[L.E_AXIAL] + e[L.E_BENDING] + e[L.E_CONTACT])
+
+    def energies(self) -> np.ndarray:
+        """Current diagnostics (layout.E_* columns): energies J, angular momentum kg m^2/s, max strain."""
+        m = self.model
+        out = np.zeros(L.N_ENERGY)
+        ct, st = math.cos(self.hub[0]), math.sin(self.hub[0])
+        place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[1], False)
+        boom_energy(self.pos, self.vel, self.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
+                    m.ei_table, ct, st, self.hub[1], self.hub[2], out)
+        out[L.E_DISSIPATED] = self.hub[3]
+        out[L.E_EXTERNAL] = self.hub[4]
+        return out
+
+    @property
+    def hub_angle(self) -> float:
+        """Hub rotation angle, rad (counter-clockwise positive)."""
+        return float(self.hub[0])
+
+    @property
+    def hub_rate(self) -> float:
+        """Hub angular rate, rad/s."""
+        return float(self.hub[1])
+
+    @property
+    def hub_accel(self) -> float:
+        """Hub angular acceleration over the last step, rad/s^2."""
+        return float(self.hub[5])
+
+    @property
+    def tip_positions(self) -> np.ndarray:
+        """(n_booms, 2) tip positions, m."""
+        return self.pos[:, -1].copy()
+
+    @property
+    def free_particles(self) -> int:
+        """Released particles per boom (the same on every boom)."""
+        return int(self.model.n_particles - self.free_start[0])
+
+    @property
+    def released_fraction(self) -> float:
+        return self.free_particles / (self.model.n_particles - 1)
+
+    def set_state(self, pos: np.ndarray | None = None, vel: np.ndarray | None = None) -> None:
+        """Overwrite free-particle positions (m) and velocities (m/s), shapes (n_booms, n_particles, 2), e.g.
+        to start from a static solution; riding particles are placed back on the hub."""
+        if pos is not None:
+            self.pos[:] = pos
+        if vel is not None:
+            self.vel[:] = vel
+        self._fresh = True
+        self._record_sample()
+
+    # ----- events
+    def release(self, length: float) -> ReleaseReport:
+        """Free the next ``length`` m of every boom, rounded so the cumulative released length is whole
+        particles. Released particles keep the velocity they had riding with the hub."""
+        if self.diverged is not None:
+            raise self.diverged
+        if not math.isfinite(length) or length < 0.0:
+            raise SceneError("release.length", length, ">= 0 m")
+        m = self.model
+        n_max = m.n_particles - 1
+        before = self.free_particles
+        self._cum_length += length
+        target = particles_to_free(self._cum_length, m.element_length, n_max)
+        e0 = self._mech(self.energies())
+        if target > before:
+            self._fresh = True
+            self.free_start[:] = m.n_particles - target
+            self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
+        jump = self._mech(self.energies()) - e0
+        applied = (target - before) * m.element_length
+        rep = ReleaseReport(self.t, length, applied, target - before, target)
+        self.releases.append(rep)
+        self.release_energy_jumps.append(jump)
+        return rep
+
+    def release_particles(self, count: int) -> ReleaseReport:
+        """Free ``count`` more particles per boom (exact, no rounding)."""
+        return self.release(count * self.model.element_length + (self.free_particles * self.model.element_length
+                                                                  - self._cum_length))
+
+    # ----- integration
+    def advance(self, t_target: float) -> None:
+        """Integrate to t_target (s), stopping at snapshot times on the way."""
+        if self.diverged is not None:
+            raise self.diverged
+        if not math.isfinite(t_target) or t_target < self.t - 0.5 * self.dt:
+            raise SceneError("advance.t_target", t_target, f">= current time {self.t}")
+        while self._snap_pending and self._snap_pending[0] <= t_target + 1e-12:
+            self._advance_to(self._snap_pending[0])
+            self._take_snapshots()
+        self._advance_to(t_target)
+
+    def _take_snapshots(self) -> None:
+        while self._snap_pending and self._snap_pending[0] <= self.t + 0.5 * self.dt:
+            self._snap_pending.pop(0)
+            self.energies()  # places riding particles
+            self.snapshots.append((self.t, self.pos.copy()))
+
+    def _advance_to(self, t_target: float) -> None:
+        n_steps = round((t_target - self.t) / self.dt)
+        if n_steps <= 0:
+            return
+        m = self.model
+        n_out = n_steps // self.stride + 1
+        out_t = np.zeros(n_out)
+        out_hub = np.zeros((n_out, 3))
+        out_tip = np.zeros((n_out, m.n_booms, 2))
+        out_e = np.zeros((n_out, L.N_ENERGY))
+        if self._fresh:
+            # the guard's budget: largest mechanical energy at any fresh start (initial state, releases)
+            self._e_ref = max(self._e_ref, self._mech(self.energies()))
+        else:
+            self.energies()
+        t0 = time.perf_counter()
+        status, done, k = verlet_run(
+            self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
+            m.flags, m.ei_table, m.tip_force, self.dt, n_steps, self.stride, self.steps, self._e_ref, self._fresh,
+            self._F, self._u, self._ln, self._diag, out_t, out_hub, out_tip, out_e)
+        self.wall_time += time.perf_counter() - t0
+        self._fresh = False
+        t_fail = (self.steps + done) * self.dt
+        self.steps += done
+        self._chunks.append((out_t[:k], out_hub[:k], out_tip[:k], out_e[:k]))
+        if status != L.OK:
+            self.diverged = self._divergence(status, t_fail, self.dt)
+            raise self.diverged
+
+    def _divergence(self, status: int, t_fail: float, dt: float) -> SimulationDiverged:
+        b, i = int(self._diag[4]), int(self._diag[5])
+        limit = self.model.stable_dt
+        if status == L.DIVERGED_STRAIN:
+            detail = f"axial strain beyond the limit {self.scene.run.strain_limit:g}"
+        elif status == L.DIVERGED_NONFINITE:
+            detail = "position or velocity is not finite"
+        else:
+            detail = f"mechanical energy exceeded {self.scene.run.energy_limit:g} x its budget"
+        advice = (f"The step was {dt:.3e} s against an estimated stable limit of {limit:.3e} s: use a smaller "
+                  f"run.dt (or run.cfl < 1), or another stepper.")
+        return SimulationDiverged(t_fail, L.TERM_NAMES[status], (b, i), detail, advice)
+
+    def results(self) -> Results:
+        """Samples so far on the global grid (every stride steps), plus the current state when it falls
+        between samples; only finite samples (a diverged run keeps those before the failure)."""
+        chunks = list(self._chunks)
+        last_t = next((float(c[0][-1]) for c in reversed(chunks) if len(c[0])), 0.0)
+        if self.diverged is None and self.t > last_t + 1e-12:
+            e = self.energies()
+            chunks.append((np.array([self.t]), np.array([[self.hub[0], self.hub[1], self.hub[5]]]),
+                           self.pos[:, -1][None].copy(), e[None].copy()))
+        t, hub, tip, e = (np.concatenate(parts) for parts in zip(*chunks, strict=True))
+        m = self.model
+        conserves = not (m.flags[L.F_FRICTION] or m.flags[L.F_GRAVITY] or m.flags[L.F_TIP_FORCE])
+        return Results(self.scene.name, t, hub[:, 0], hub[:, 1], hub[:, 2], tip, e, list(self.releases),
+                       list(self.release_energy_jumps), list(self.snapshots), self.scene.run.stepper,
+                       self.dt, self.steps, self.wall_time, m.active_terms, bool(conserves))
+
+
+def simulate(scene: Scene | str, schedule: Schedule | str | None = None, t_end: float | None = None,
+             **overrides) -> Results:
+    """Run a scene with a schedule (default: the scene's) to t_end (default: the scene's), s."""
+    sim = Simulator(scene, **overrides)
+    sched = parse_schedule(schedule, sim.scene.schedule)
+    m = sim.model
+    sched.validate(sim.scene.booms.length, m.element_length)
+    t_end = sim.scene.run.t_end if t_end is None else t_end
+    for t, length in sched.releases:
+        if t > t_end:
+            break
+        sim.advance(t)
+        sim.release(length)
+    sim.advance(t_end)
+    return sim.results()

@@ -1,0 +1,28 @@
+"""``python -m sim run`` writes the history, the summary and the figures."""
+
+import csv
+import json
+
+from sim.cli import main
+
+
+def test_run_writes_files(tmp_path):
+    out = tmp_path / "run"
+    rc = main(["run", "booms_rotatable_hub", "--schedule", "0:0.2,0.1:0.2", "--t-end", "0.2", "--particles",
+               "12", "--out", str(out), "--quiet"])
+    assert rc == 0
+    header = next(csv.reader((out / "history.csv").open()))
+    assert header[:3] == ["t", "hub_angle", "hub_rate"]
+    assert {f"tip_x_{i}" for i in range(6)} | {f"tip_radius_{i}" for i in range(6)} <= set(header)
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("scene", "schedule", "stepper", "dt", "steps", "wall_time_s", "energy_error",
+                "angular_momentum_error"):
+        assert key in summary
+    assert [r["particles"] for r in summary["schedule"]] == [3, 2]  # l0 = 75.1 mm: 2.66 -> 3, 5.33 -> 5
+    for fig in ("tip_radius.png", "hub.png"):
+        assert (out / fig).stat().st_size > 1000
+
+
+def test_bad_input_exit_code(tmp_path, capsys):
+    assert main(["run", "booms_fixed_hub", "--schedule", "1:0.1,0.5:0.1", "--out", str(tmp_path)]) == 2
+    assert "schedule.releases[1].time" in capsys.readouterr().err

@@ -1,0 +1,60 @@
+"""The paper's boom scenes (Tables 1-2) run to 4 s: final radius, overshoot after each release, hub sense."""
+
+import numpy as np
+import pytest
+
+import sim
+from sim import layout as L
+
+STRAIGHT_TIP_RADIUS = np.hypot(0.065 + 0.0055 / 2, 0.826)  # tangential root at R + t/2: 0.8288 m
+
+
+@pytest.fixture(scope="module")
+def fixed():
+    return sim.simulate("booms_fixed_hub")
+
+
+@pytest.fixture(scope="module")
+def rotatable():
+    return sim.simulate("booms_rotatable_hub")
+
+
+@pytest.mark.parametrize("name", ["fixed", "rotatable"])
+def test_final_tip_radius(name, request):
+    r = request.getfixturevalue(name)
+    assert r.t[-1] == pytest.approx(4.0)
+    assert np.all(np.isfinite(r.tip))
+    # mean over the six booms and the last 0.2 s: the first mode (1.6 Hz) still rings at 4 s
+    last = r.t > 3.8
+    assert np.mean(r.tip_radius[last]) == pytest.approx(STRAIGHT_TIP_RADIUS, rel=0.02)
+
+
+def test_schedule_rounding_reported(fixed):
+    reps = fixed.releases
+    assert [rp.particles for rp in reps] == [8, 13, 10]
+    assert sum(rp.particles for rp in reps) == 31
+    assert abs(sum(rp.rounding for rp in reps)) < 0.5 * 0.826 / 31
+
+
+def test_fixed_hub_overshoots_after_each_release(fixed):
+    """After each release the mean tip radius passes above the level it settles at before the next step."""
+    r = fixed
+    radius = r.tip_radius.mean(axis=1)
+    ends = [rp.time for rp in r.releases[1:]] + [4.0]
+    for rp, end in zip(r.releases, ends, strict=True):
+        window = (r.t > rp.time) & (r.t <= end)
+        settled = np.mean(radius[(r.t > end - 0.2) & (r.t <= end)])
+        assert radius[window].max() > settled * 1.03
+    assert np.all(r.hub_angle == 0.0)
+
+
+def test_rotatable_hub_turns_against_unrolling(rotatable):
+    """Booms unroll clockwise (their angular momentum is negative); the hub turns counter-clockwise."""
+    r = rotatable
+    j = r.energy[:, L.E_ANGULAR_MOMENTUM]
+    hub_share = (2.05e-3) * r.hub_rate
+    first = (r.t > 0) & (r.t < 0.05)
+    booms_share = j[first] - hub_share[first]  # the rest of J: booms (free and riding)
+    assert np.mean(booms_share) < 0
+    assert np.mean(r.hub_rate[first]) > 0
+    assert r.hub_angle[-1] > 0
