@@ -7,8 +7,9 @@ for the discontinuous law.
 
 Laws: ``paper`` (eq. 7 verbatim, jumps at pi/30 and pi/9), ``smooth`` (continuous and monotone through the
 same anchor values 0.0879 at pi/30, 3.8e-3 at pi/9, then the paper's linear branch) and ``constant``.
-Both measured laws are floored at a small positive EI so the linear branch never reaches zero (it would at
-|phi| ~ 2.6 rad).
+Both measured laws are floored at a positive EI so the linear branch never reaches zero (it would at
+|phi| ~ 2.6 rad); scenes floor it at the flattened section's EI = E A^3 / (48 w^2) = 1.42e-3 N m^2 (reached at
+1.77 rad), which removes the falling moment that otherwise folds the root of a boom permanently.
 """
 
 from __future__ import annotations

@@ -37,7 +37,7 @@ from .layout import (
     P_TAU_FRICTION,
 )
 
-STEPPERS = ("verlet",)
+STEPPERS = ("auto", "verlet", "verlet_cyclic")
 
 
 @kernel

@@ -1,8 +1,19 @@
 """One decorator for every numba kernel: cached on disk (workers and tests do not recompile) and with
-numpy's error model (no per-division zero check; the divergence guard catches non-finite values)."""
+numpy's error model (no per-division zero check; the divergence guard catches non-finite values).
+
+numba keys its cache on each function's own file, so a kernel that inlines a function from another module
+keeps a stale copy after that module changes. Unless NUMBA_CACHE_DIR is set, the cache therefore lives in a
+folder named by a hash of all sim sources: any edit starts a fresh cache.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+import numba
 from numba import njit
 
 # LLVM fast-math flags that keep NaN and infinity semantics (the guard relies on them): fused multiply-add,
@@ -10,8 +21,29 @@ from numba import njit
 FASTMATH = {"contract", "arcp", "reassoc", "nsz"}
 
 
+def _source_keyed_cache_dir() -> Path:
+    here = Path(__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted(here.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    key = f"numba-{digest.hexdigest()[:16]}"
+    for base in (here / "__pycache__", Path(tempfile.gettempdir()) / "stepwise-deploy"):
+        try:
+            base.mkdir(parents=True, exist_ok=True)
+            if os.access(base, os.W_OK):
+                return base / key
+        except OSError:
+            continue
+    return Path(tempfile.mkdtemp()) / key
+
+
+if not os.environ.get("NUMBA_CACHE_DIR"):
+    numba.config.CACHE_DIR = str(_source_keyed_cache_dir())
+
+
 def kernel(fn=None, *, inline: bool = False):
-    """``@kernel`` or ``@kernel(inline=True)``: njit(cache=True, error_model='numpy')."""
+    """``@kernel`` or ``@kernel(inline=True)``: njit(cache=True, error_model='numpy', fastmath=FASTMATH)."""
     opts = {"cache": True, "error_model": "numpy", "fastmath": FASTMATH}
     if inline:
         opts["inline"] = "always"

@@ -13,11 +13,13 @@ import numpy as np
 
 from . import layout as L
 from .bending import ei_max, ei_value, law_table
+from .errors import SceneError
 from .geometry import clamp_directions, root_geometry, stowed_spiral, straight_booms
 from .scene import Scene
 
 BETA1 = 1.8751040687119611  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
 CONTACT_FRACTION = 0.1  # contact penalty = 0.1 EA/l0: < 1e-5 m penetration under 100 N, +5 % on omega_max^2
+CONTACT_RAMP = 0.1  # contact force ramps up quadratically over 10 % of the stowed thickness (C1 onset)
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,7 @@ class Model:
     tip_force: np.ndarray  # (n_booms, 2) inertial frame, N
     initial_free_start: np.ndarray  # (n_booms,) int64
     active_terms: tuple[str, ...]
+    copies: int  # 1, or n_booms when one boom stands for all by cyclic symmetry
     omega_max: float  # upper bound of the highest natural frequency, rad/s
     damping_rate_max: float  # upper bound of the damping rate of any mode, 1/s
     first_mode: float  # analytic first bending frequency of the deployed cantilever, rad/s
@@ -58,26 +61,47 @@ def first_bending_frequency(ei: float, rho_a: float, length: float) -> float:
     return BETA1**2 * math.sqrt(ei / (rho_a * length**4))
 
 
-def build_model(scene: Scene) -> Model:
-    """Arrays, coefficients and active terms of the boom-hub system of a scene."""
+def cyclic_obstacle(scene: Scene) -> str | None:
+    """Why the scene is not n-fold cyclically symmetric (None when it is): every boom must be a rotated copy
+    of boom 0 under the same loads and releases."""
+    if scene.booms.count < 2:
+        return "booms.count = 1 has no symmetry to use"
+    g = scene.loads.gravity
+    if g[0] != 0.0 or g[1] != 0.0:
+        return f"in-plane gravity loads.gravity = {g} breaks the symmetry"
+    return None
+
+
+def build_model(scene: Scene, cyclic: bool = False) -> Model:
+    """Arrays, coefficients and active terms of the boom-hub system of a scene.
+
+    cyclic: simulate boom 0 only, with the hub's inertia and friction divided by the boom count. Exact for a
+    cyclically symmetric scene because booms interact only through the hub (raise SceneError otherwise)."""
     hub, bm, loads = scene.hub, scene.booms, scene.loads
-    nb, n = bm.count, bm.particles
+    if cyclic and (why := cyclic_obstacle(scene)):
+        raise SceneError("run.stepper", scene.run.stepper, f"a stepper without cyclic reduction: {why}")
+    copies = bm.count if cyclic else 1
+    nb, n = bm.count // copies, bm.particles
     l0 = bm.element_length
     ea = bm.youngs_modulus * bm.area
     rho_a = bm.density * bm.area
     m_e = rho_a * l0
     mass = np.full(n, m_e)
     mass[0] = mass[-1] = 0.5 * m_e
-    table = law_table(bm.ei_law, bm.ei_constant, bm.ei_floor)
+    floor = bm.flattened_ei if bm.ei_floor is None else bm.ei_floor
+    if bm.ei_law != "constant" and not 0.0 < floor < 3.48e-3:
+        raise SceneError("booms.ei_floor (flattened section E A^3 / 48 w^2)", floor,
+                         "(0, 3.48e-3) N m^2, below the measured law; set booms.ei_floor")
+    table = law_table(bm.ei_law, bm.ei_constant, floor)
     ei0 = float(ei_value(table, 0.0))
     k_ax = ea / l0
     if bm.layout == "spiral":
         t_stow = bm.thickness if bm.stowed_thickness is None else bm.stowed_thickness
-        stowed = stowed_spiral(nb, n, l0, hub.radius, t_stow)
+        stowed = stowed_spiral(bm.count, n, l0, hub.radius, t_stow)[:nb]
         free0 = np.full(nb, n, dtype=np.int64)
     else:
         t_stow = bm.thickness
-        stowed = straight_booms(nb, n, l0, hub.radius)
+        stowed = straight_booms(bm.count, n, l0, hub.radius)[:nb]
         free0 = np.ones(nb, dtype=np.int64)
     clamp = clamp_directions(stowed, hub.radius)
     r_stow = np.linalg.norm(stowed, axis=2)
@@ -91,10 +115,11 @@ def build_model(scene: Scene) -> Model:
     if hub.normal_load is not None:
         w = hub.normal_load
     else:
-        w = abs(g[2]) * (hub.mass + nb * float(mass.sum()))
-    tau_f = hub.friction_coefficient * w * hub.friction_radius if hub.rotatable else 0.0
+        w = abs(g[2]) * (hub.mass + bm.count * float(mass.sum()))
+    tau_f = hub.friction_coefficient * w * hub.friction_radius / copies if hub.rotatable else 0.0
 
-    _, tangents = root_geometry(nb, hub.radius)
+    _, tangents = root_geometry(bm.count, hub.radius)
+    tangents = tangents[:nb]
     normals = np.stack([-tangents[:, 1], tangents[:, 0]], axis=1)
     tip = loads.tip_force[0] * tangents + loads.tip_force[1] * normals
 
@@ -106,11 +131,11 @@ def build_model(scene: Scene) -> Model:
     params[L.P_K_CONTACT] = k_c
     params[L.P_EI_REF] = bm.ei_reference_length
     params[L.P_TAU_FRICTION] = tau_f
-    params[L.P_I_HUB] = hub.inertia
+    params[L.P_I_HUB] = hub.inertia / copies
     params[L.P_GX], params[L.P_GY] = g[0], g[1]
     params[L.P_STRAIN_LIMIT] = scene.run.strain_limit
     params[L.P_ENERGY_LIMIT] = scene.run.energy_limit
-    params[L.P_CONTACT_DELTA] = 0.01 * t_stow
+    params[L.P_CONTACT_DELTA] = CONTACT_RAMP * t_stow
 
     flags = np.zeros(L.N_FLAGS, dtype=np.int64)
     flags[L.F_HUB_FREE] = hub.rotatable
@@ -143,4 +168,4 @@ def build_model(scene: Scene) -> Model:
     omega_max = math.sqrt(max(interior, tip_row))
     damping_rate = 4.0 * c_ax / m_e + alpha
     return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, tip, free0, active,
-                 omega_max, damping_rate, omega1)
+                 copies, omega_max, damping_rate, omega1)

@@ -86,7 +86,7 @@ class BoomParams:
     particles: int = _num(32, 3, 4096, integer=True)
     ei_law: str = _choice("smooth", ("paper", "smooth", "constant"))
     ei_constant: float = _num(0.0879, 0.0, 1e9, lo_open=True)  # N m^2, used by the constant law
-    ei_floor: float = _num(1e-4, 0.0, 3.48e-3, lo_open=True, hi_open=True)
+    ei_floor: float | None = _num(None, 0.0, 3.48e-3, lo_open=True, hi_open=True)  # None: flattened section
     ei_reference_length: float = _num(0.826 / 31, 0.0, 100.0, lo_open=True)  # m, paper's element length
     damping_ratio: float = _num(0.035, 0.0, 10.0)  # first bending mode of the deployed cantilever
     axial_damping_ratio: float = _num(0.1, 0.0, 10.0)  # highest axial mode of the chain
@@ -99,6 +99,13 @@ class BoomParams:
     @property
     def element_length(self) -> float:
         return self.length / (self.particles - 1)
+
+    @property
+    def flattened_ei(self) -> float:
+        """EI of the fully flattened section, N m^2: two flat tapes of width w sharing the area A,
+        2 E w (A / 2w)^3 / 12 = E A^3 / (48 w^2) (1.42e-3 for Table 1). The floor of the measured laws:
+        a flattened lenticular boom cannot bend more easily than its tapes."""
+        return self.youngs_modulus * self.area**3 / (48.0 * self.width**2)
 
 
 @dataclass(frozen=True)
@@ -120,7 +127,7 @@ class RunParams:
     """Integration settings. Times s; dt None = derived from the stiffest active term."""
 
     t_end: float = _num(4.0, 0.0, 1e6, lo_open=True)
-    stepper: str = _choice("verlet", ("verlet",))
+    stepper: str = _choice("auto", ("auto", "verlet", "verlet_cyclic"))
     dt: float | None = _num(None, 0.0, 1.0, lo_open=True)
     cfl: float = _num(0.9, 0.0, 4.0, lo_open=True)
     sample_dt: float = _num(1e-3, 0.0, 10.0, lo_open=True)

@@ -11,10 +11,20 @@ from . import layout as L
 from .errors import SceneError, SimulationDiverged
 from .forces import boom_energy
 from .integrators import STEPPERS, place_fixed, verlet_run
-from .model import Model, build_model
+from .model import Model, build_model, cyclic_obstacle
 from .results import Results
 from .scene import Scene, load_scene
 from .schedule import ReleaseReport, Schedule, parse_schedule, particles_to_free
+
+
+def resolve_stepper(scene: Scene) -> str:
+    """The stepper a scene runs with. ``auto``: ``verlet_cyclic`` (one boom for all, exact) when the scene is
+    cyclically symmetric, else ``verlet``. Both are the explicit velocity Verlet reference; the cyclic one
+    does 1/n of the work and keeps the exact symmetric solution, where the full one lets round-off grow
+    into asymmetry (the bending law makes deployment sensitive, see the work-precision report)."""
+    if scene.run.stepper == "auto":
+        return "verlet_cyclic" if cyclic_obstacle(scene) is None else "verlet"
+    return scene.run.stepper
 
 
 class Simulator:
@@ -27,8 +37,9 @@ class Simulator:
             scene = scene.replace(**overrides)
         if scene.run.stepper not in STEPPERS:
             raise SceneError("run.stepper", scene.run.stepper, f"one of {STEPPERS}")
+        self.stepper = resolve_stepper(scene)
         self.scene = scene
-        self.model: Model = build_model(scene)
+        self.model: Model = build_model(scene, cyclic=self.stepper == "verlet_cyclic")
         m = self.model
         self.dt = scene.run.dt if scene.run.dt is not None else scene.run.cfl * m.stable_dt
         self.stride = max(1, round(scene.run.sample_dt / self.dt))
@@ -110,10 +121,35 @@ class Simulator:
         """Hub angular acceleration over the last step, rad/s^2."""
         return float(self.hub[5])
 
+    def _expand(self, a: np.ndarray, boom_axis: int) -> np.ndarray:
+        """Booms simulated by cyclic symmetry copied to all of them (rotations by 2 pi k / n)."""
+        c = self.model.copies
+        if c == 1:
+            return a.copy()
+        ang = 2.0 * np.pi * np.arange(c) / c
+        rot = np.stack([np.stack([np.cos(ang), -np.sin(ang)], -1), np.stack([np.sin(ang), np.cos(ang)], -1)], -2)
+        a = np.moveaxis(a, boom_axis, -2)  # (..., 1, 2) with the boom axis next to last
+        out = np.einsum("kij,...j->...ki", rot, a[..., 0, :])
+        return np.moveaxis(out, -2, boom_axis)
+
+    def _scale_energy(self, e: np.ndarray) -> np.ndarray:
+        e = e * self.model.copies
+        e[..., L.E_MAX_STRAIN] /= self.model.copies
+        return e
+
     @property
     def tip_positions(self) -> np.ndarray:
         """(n_booms, 2) tip positions, m."""
-        return self.pos[:, -1].copy()
+        return self._expand(self.pos[:, -1], 0)
+
+    def positions(self) -> np.ndarray:
+        """(n_booms, n_particles, 2) positions of every particle, m (riding ones on the hub)."""
+        self.energies()
+        return self._expand(self.pos, 0)
+
+    def total_energies(self) -> np.ndarray:
+        """Like energies(), for the whole system even when one boom stands for all by symmetry."""
+        return self._scale_energy(self.energies())
 
     @property
     def free_particles(self) -> int:
@@ -179,8 +215,7 @@ class Simulator:
     def _take_snapshots(self) -> None:
         while self._snap_pending and self._snap_pending[0] <= self.t + 0.5 * self.dt:
             self._snap_pending.pop(0)
-            self.energies()  # places riding particles
-            self.snapshots.append((self.t, self.pos.copy()))
+            self.snapshots.append((self.t, self.positions()))
 
     def _advance_to(self, t_target: float) -> None:
         n_steps = round((t_target - self.t) / self.dt)
@@ -234,10 +269,13 @@ class Simulator:
             chunks.append((np.array([self.t]), np.array([[self.hub[0], self.hub[1], self.hub[5]]]),
                            self.pos[:, -1][None].copy(), e[None].copy()))
         t, hub, tip, e = (np.concatenate(parts) for parts in zip(*chunks, strict=True))
+        tip = self._expand(tip, 1)
+        e = self._scale_energy(e)
         m = self.model
         conserves = not (m.flags[L.F_FRICTION] or m.flags[L.F_GRAVITY] or m.flags[L.F_TIP_FORCE])
+        jumps = [j * m.copies for j in self.release_energy_jumps]
         return Results(self.scene.name, t, hub[:, 0], hub[:, 1], hub[:, 2], tip, e, list(self.releases),
-                       list(self.release_energy_jumps), list(self.snapshots), self.scene.run.stepper,
+                       jumps, list(self.snapshots), self.stepper,
                        self.dt, self.steps, self.wall_time, m.active_terms, bool(conserves))
 
 

@@ -22,6 +22,14 @@ def test_paper_law_verbatim_values():
     assert ei_value(t, 1.0) == pytest.approx((-1.68 * (1.0 - X2) + 3.8) * 1e-3)
 
 
+def test_default_floor_is_flattened_section():
+    from sim.scene import BoomParams
+
+    b = BoomParams()
+    assert b.flattened_ei == pytest.approx(b.youngs_modulus * 7.52e-6**3 / (48 * 0.016**2))
+    assert b.flattened_ei == pytest.approx(1.415e-3, rel=1e-3)
+
+
 def test_laws_are_floored_positive():
     for law in ("paper", "smooth"):
         t = law_table(law, floor=1e-4)

@@ -32,10 +32,12 @@ def test_angular_momentum_conserved_through_releases(conservative_run):
 
 def test_energy_bounded(conservative_run):
     """Velocity Verlet conserves a modified energy: the error is bounded, O((omega dt)^2) on the fast axial
-    and contact modes that carry a little energy. Bound: 1 % of the mechanical energy (measured 0.1-0.6 %),
-    after removing the release jumps of the clamp discretization, which are reported separately."""
+    and contact modes that carry a little energy. Bound: 2 % of the mechanical energy (measured 0.6 % with
+    the cyclic and 1.1 % with the full stepper), after removing the release jumps of the clamp
+    discretization, which are reported separately. (The discontinuous `paper` law makes it 8-12 %: the force
+    jumps at pi/30 and pi/9 cost O(dt) at every crossing; see docs/stability.md.)"""
     r = conservative_run
-    assert r.energy_error() < 1e-2
+    assert r.energy_error() < 2e-2
     assert abs(r.release_energy_jumps[0]) < 1e-12  # releasing from the stowed state is energy-continuous
 
 

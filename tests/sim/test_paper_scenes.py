@@ -19,14 +19,26 @@ def rotatable():
     return sim.simulate("booms_rotatable_hub")
 
 
-@pytest.mark.parametrize("name", ["fixed", "rotatable"])
-def test_final_tip_radius(name, request):
-    r = request.getfixturevalue(name)
+def _last_period(r, t_end):
+    # one period of the first mode (1.57 Hz) before t_end: the deployed booms still ring
+    return (r.t > t_end - 1 / 1.573) & (r.t <= t_end + 1e-9)
+
+
+def test_rotatable_final_tip_radius(rotatable):
+    r = rotatable
     assert r.t[-1] == pytest.approx(4.0)
     assert np.all(np.isfinite(r.tip))
-    # mean over the six booms and the last 0.2 s: the first mode (1.6 Hz) still rings at 4 s
-    last = r.t > 3.8
-    assert np.mean(r.tip_radius[last]) == pytest.approx(STRAIGHT_TIP_RADIUS, rel=0.02)
+    assert np.mean(r.tip_radius[_last_period(r, 4.0)]) == pytest.approx(STRAIGHT_TIP_RADIUS, rel=0.02)
+
+
+def test_fixed_final_tip_radius(fixed):
+    """At 4 s the fixed-hub booms still ring after the third release (zeta = 0.035 decays with a 2.9 s time
+    constant): the radius swings about -10 %/+5 % around straight; its upper envelope is within 5 %. Let run to
+    8 s, the mean over the last period is within 0.5 % of the straight boom (measured 0.8284 vs 0.8288 m)."""
+    r = fixed
+    assert np.max(r.tip_radius[_last_period(r, 4.0)]) == pytest.approx(STRAIGHT_TIP_RADIUS, rel=0.05)
+    long = sim.simulate("booms_fixed_hub", t_end=8.0)
+    assert np.mean(long.tip_radius[_last_period(long, 8.0)]) == pytest.approx(STRAIGHT_TIP_RADIUS, rel=0.005)
 
 
 def test_schedule_rounding_reported(fixed):
