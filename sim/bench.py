@@ -9,43 +9,55 @@ import argparse
 import time
 from pathlib import Path
 
+from tqdm import tqdm
+
 from .schedule import parse_schedule
 from .simulator import Simulator
 
-SPEED_CASES = (
-    ("booms_fixed_hub", "paper", 4.0),
-    ("booms_rotatable_hub", "paper", 4.0),
-    ("booms_rotatable_hub (all released at 0)", "0:0.826", 1.0),
-    ("cantilever", None, 2.0),
+SPEED_CASES = (  # (scene, stepper, schedule, simulated seconds)
+    ("booms_fixed_hub", "verlet", "paper", 4.0),
+    ("booms_rotatable_hub", "verlet", "paper", 4.0),
+    ("booms_rotatable_hub (all released at 0)", "verlet", "0:0.826", 1.0),
+    ("booms_fixed_hub", "verlet_cyclic", "paper", 4.0),
+    ("booms_rotatable_hub", "verlet_cyclic", "paper", 4.0),
+    ("cantilever", "verlet", None, 2.0),
 )
 PROTOTYPE_US_PER_STEP = 3.8  # throwaway explicit prototype of the six-boom scene on this machine (issue 2)
 
 
-def _time_run(scene_name: str, schedule: str | None, t_end: float, **overrides) -> dict:
+def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float, repeats: int = 3,
+              **overrides) -> dict:
+    """Best of ``repeats`` runs (kernels compiled or loaded from the cache beforehand)."""
     name = scene_name.split(" ")[0]
-    Simulator(name, **overrides).advance(1e-4)  # compile (or load cached kernels) outside the timing
-    sim = Simulator(name, **overrides)
-    sched = parse_schedule(schedule, sim.scene.schedule)
-    t0 = time.perf_counter()
-    for t, s in sched.releases:
-        sim.advance(t)
-        sim.release(s)
-    sim.advance(t_end)
-    wall = time.perf_counter() - t0
-    return {"case": scene_name, "sim_s": t_end, "steps": sim.steps, "dt": sim.dt, "wall_s": wall,
+    Simulator(name, stepper=stepper, **overrides).advance(1e-4)
+    best = None
+    for _ in range(repeats):
+        sim = Simulator(name, stepper=stepper, **overrides)
+        sched = parse_schedule(schedule, sim.scene.schedule)
+        t0 = time.perf_counter()
+        for t, s in sched.releases:
+            sim.advance(t)
+            sim.release(s)
+        sim.advance(t_end)
+        wall = time.perf_counter() - t0
+        if best is None or wall < best[0]:
+            best = (wall, sim)
+    wall, sim = best
+    return {"case": scene_name, "stepper": stepper, "sim_s": t_end, "steps": sim.steps, "dt": sim.dt,
+            "wall_s": wall,
             "wall_per_sim_s": wall / t_end, "us_per_step": 1e6 * sim.wall_time / sim.steps,
-            "particles": sim.model.n_booms * sim.model.n_particles}
+            "particles": sim.model.n_booms * sim.model.n_particles * sim.model.copies}
 
 
 def speed(out: Path | None = None) -> list[dict]:
     """Time every speed case once (kernels compiled beforehand); print and optionally write a table."""
-    rows = [_time_run(*case) for case in SPEED_CASES]
-    lines = ["| case | particles | dt [s] | steps | wall [s] | wall s / sim s | us / step | vs prototype |",
-             "|---|---|---|---|---|---|---|---|"]
+    rows = [_time_run(*case) for case in tqdm(SPEED_CASES, desc="speed", leave=False)]
+    lines = ["| case | stepper | particles | dt [s] | steps | wall [s] | wall s / sim s | us / step | vs prototype |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ratio = r["us_per_step"] / PROTOTYPE_US_PER_STEP
-        lines.append(f"| {r['case']} | {r['particles']} | {r['dt']:.3e} | {r['steps']} | {r['wall_s']:.2f} | "
-                     f"{r['wall_per_sim_s']:.3f} | {r['us_per_step']:.2f} | {ratio:.2f}x |")
+        lines.append(f"| {r['case']} | {r['stepper']} | {r['particles']} | {r['dt']:.3e} | {r['steps']} | "
+                     f"{r['wall_s']:.2f} | {r['wall_per_sim_s']:.3f} | {r['us_per_step']:.2f} | {ratio:.2f}x |")
     text = "\n".join(lines)
     print(text)
     if out is not None:
