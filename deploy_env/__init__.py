@@ -1,0 +1,16 @@
+"""Gymnasium environment over ``sim``: choose the next release length and time, penalize hub vibration.
+
+Importing the package registers ``StepwiseDeployment-v0``, so ``gymnasium.make(
+"deploy_env:StepwiseDeployment-v0", **kwargs)`` works in any process, SubprocVecEnv workers included.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from .env import StepwiseDeploymentEnv
+from .spaces import OBS_NAMES, Decision, action_for, map_action
+
+ENV_ID = "StepwiseDeployment-v0"
+if ENV_ID not in registry:
+    register(id=ENV_ID, entry_point="deploy_env.env:StepwiseDeploymentEnv")
+
+__all__ = ["ENV_ID", "OBS_NAMES", "Decision", "StepwiseDeploymentEnv", "action_for", "map_action"]

@@ -12,6 +12,7 @@ Straight: the boom deployed along its root tangent, for validation scenes.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -33,8 +34,14 @@ def stowed_spiral(n_booms: int, n_particles: int, l0: float, hub_radius: float, 
     """Particle positions of the wound booms, shape (n_booms, n_particles, 2), m.
 
     The centre line starts at radius R + t/2; each next particle is found by bisection on the spiral
-    parameter so that its chord to the previous one is l0 (to 1e-13 m).
+    parameter so that its chord to the previous one is l0 (to 1e-13 m). Cached: environments rebuild scenes
+    at every reset.
     """
+    return _stowed_spiral(n_booms, n_particles, l0, hub_radius, thickness).copy()
+
+
+@lru_cache(maxsize=64)
+def _stowed_spiral(n_booms: int, n_particles: int, l0: float, hub_radius: float, thickness: float) -> np.ndarray:
     r0 = hub_radius + 0.5 * thickness
     pitch = n_booms * thickness / (2.0 * np.pi)
     pos = np.empty((n_booms, n_particles, 2))

@@ -93,6 +93,7 @@ def build_model(scene: Scene, cyclic: bool = False) -> Model:
         raise SceneError("booms.ei_floor (flattened section E A^3 / 48 w^2)", floor,
                          "(0, 3.48e-3) N m^2, below the measured law; set booms.ei_floor")
     table = law_table(bm.ei_law, bm.ei_constant, floor)
+    table[:, 1:] *= bm.ei_scale
     ei0 = float(ei_value(table, 0.0))
     k_ax = ea / l0
     if bm.layout == "spiral":

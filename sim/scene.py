@@ -86,6 +86,7 @@ class BoomParams:
     particles: int = _num(32, 3, 4096, integer=True)
     ei_law: str = _choice("smooth", ("paper", "smooth", "constant"))
     ei_constant: float = _num(0.0879, 0.0, 1e9, lo_open=True)  # N m^2, used by the constant law
+    ei_scale: float = _num(1.0, 0.0, 100.0, lo_open=True)  # multiplies the whole law (uncertainty studies)
     ei_floor: float | None = _num(None, 0.0, 3.48e-3, lo_open=True, hi_open=True)  # None: flattened section
     ei_reference_length: float = _num(0.826 / 31, 0.0, 100.0, lo_open=True)  # m, paper's element length
     damping_ratio: float = _num(0.035, 0.0, 10.0)  # first bending mode of the deployed cantilever

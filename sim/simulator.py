@@ -259,6 +259,28 @@ class Simulator:
                   f"run.dt (or run.cfl < 1), or another stepper.")
         return SimulationDiverged(t_fail, L.TERM_NAMES[status], (b, i), detail, advice)
 
+    def samples_since(self, t0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Samples with time > t0 (s): times, hub rates (rad/s), hub accelerations (rad/s^2). Every sample
+        belongs to exactly one interval (t0, t1], so sums over consecutive intervals add up exactly."""
+        parts = []
+        for c in reversed(self._chunks):
+            if not len(c[0]):
+                continue
+            parts.append(c)
+            if c[0][0] <= t0 + 1e-12:
+                break
+        if not parts:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        t = np.concatenate([c[0] for c in reversed(parts)])
+        hub = np.concatenate([c[1] for c in reversed(parts)])
+        keep = t > t0 + 1e-12
+        return t[keep], hub[keep, 1], hub[keep, 2]
+
+    @property
+    def sample_interval(self) -> float:
+        """Spacing of the samples, s."""
+        return self.stride * self.dt
+
     def results(self) -> Results:
         """Samples so far on the global grid (every stride steps), plus the current state when it falls
         between samples; only finite samples (a diverged run keeps those before the failure)."""

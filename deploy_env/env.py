@@ -1,0 +1,290 @@
+"""The Gymnasium environment: choose the next release length and when to release it."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+import sim
+from sim import layout as L
+
+from .rewards import COSTS, vibration_cost
+from .spaces import ACCEL_SCALE, OBS_BOUND, OBS_NAMES, RATE_SCALE, map_action, particles_for
+
+RANDOMIZE_FIELDS = {  # name -> scene field it scales
+    "damping": "booms.damping_ratio",
+    "friction": "hub.friction_coefficient",
+    "ei_scale": "booms.ei_scale",
+    "hub_inertia": "hub.inertia",
+}
+
+
+class StepwiseDeploymentEnv(gym.Env):
+    """Stepwise release of rolled-up booms around a hub, scored by the hub's vibration.
+
+    ## Description
+    Six elastic booms (optionally with a membrane) are wound around a hub and released from their tips in
+    steps (the paper's Sec. 5.3). Each decision chooses how much of the remaining boom to release and how long
+    to wait before releasing it; the multi-particle simulator ``sim`` integrates the dynamics in between. The
+    goal is a deployment that shakes the hub as little as possible within the time budget.
+
+    ## Action Space
+    ``Box(-1, 1, (2,), float32)``. ``a[0]`` maps linearly to the fraction of the remaining length released,
+    [0, 1], rounded to whole particles with at least one; ``a[1]`` maps linearly to the delay before the
+    release, [delay_min, delay_max] s. Out-of-range values are clipped; NaN or infinite values raise
+    ValueError. The decision numbered ``max_releases`` releases whatever remains, whatever ``a[0]`` says.
+
+    ## Observation Space
+    ``Box(-100, 100, (12,), float32)``, scaled to order one (values clipped to the bounds):
+
+    | index | name | meaning |
+    |---|---|---|
+    | 0 | hub_angle | hub rotation angle / pi |
+    | 1 | hub_rate | hub angular rate / 10 rad/s |
+    | 2 | hub_accel | hub angular acceleration / 1000 rad/s^2 |
+    | 3 | released_fraction | released particles / releasable particles |
+    | 4 | time_used | simulated time / time budget |
+    | 5 | time_left | 1 - time_used, at least 0 |
+    | 6 | releases_left | decisions left / max_releases |
+    | 7 | tip_radius_mean | mean tip radius / boom length |
+    | 8 | tip_radius_spread | standard deviation of tip radii / boom length |
+    | 9 | elastic_energy | stored elastic energy / stowed elastic energy |
+    | 10 | last_length_action | previous a[0] (0 at reset) |
+    | 11 | last_delay_action | previous a[1] (0 at reset) |
+
+    The time budget is ``max_releases * delay_max + settle_time``.
+
+    ## Rewards
+    Per step, ``-weight * vibration cost over the step's simulated interval - time_penalty * interval``.
+    Costs (``cost``): ``rms`` integrates the hub rate squared, ``acceleration`` the hub angular acceleration
+    squared, ``peak`` charges the rise of the running maximum of |hub rate| (so the return is minus the
+    worst peak, the measure of the paper's Fig. 21). Every cost is additive over steps, so an episode's return
+    does not depend on how its time was split. ``info`` holds ``reward_vibration``, ``reward_time`` (they sum
+    to the reward) and ``reward_divergence`` when it applies.
+
+    ## Starting State
+    All booms wound on the hub at rest (the stowed spiral), hub at angle 0. With ``randomize`` the scene's
+    damping ratio, bearing friction, bending stiffness scale and hub inertia are each multiplied by a factor
+    drawn uniformly from the given ranges with ``self.np_random`` at every reset.
+
+    ## Episode End
+    Terminates after the release that frees the last particle, followed by ``settle_time`` seconds of
+    simulation inside that same step. Truncates when the simulator diverges: ``info["diverged"] = True``,
+    ``info["error"]`` holds the message and the step's reward includes ``-divergence_penalty``.
+
+    ## Arguments
+    | argument | default | meaning |
+    |---|---|---|
+    | scene | "booms_rotatable_hub" | bundled scene name, TOML path or sim.Scene |
+    | max_releases | 3 | decisions per episode; the last one releases the rest |
+    | delay_min, delay_max | 0.1, 2.0 | delay range, s |
+    | settle_time | 2.0 | simulated time after the last release, s |
+    | cost | "rms" | "rms", "peak" or "acceleration" |
+    | vibration_weight | 1.0 | weight of the vibration cost |
+    | time_penalty | 0.0 | penalty per simulated second |
+    | divergence_penalty | 100.0 | penalty when the simulator diverges |
+    | stepper | "auto" | sim stepper |
+    | randomize | None | dict name -> (low, high) factors; names: damping, friction, ei_scale, hub_inertia |
+    | render_mode | None | "rgb_array" or "human" |
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
+
+    def __init__(self, scene: str | sim.Scene = "booms_rotatable_hub", max_releases: int = 3,
+                 delay_min: float = 0.1, delay_max: float = 2.0, settle_time: float = 2.0, cost: str = "rms",
+                 vibration_weight: float = 1.0, time_penalty: float = 0.0, divergence_penalty: float = 100.0,
+                 stepper: str = "auto", randomize: dict[str, tuple[float, float]] | None = None,
+                 render_mode: str | None = None):
+        if not isinstance(max_releases, int) or max_releases < 1:
+            raise ValueError(f"max_releases = {max_releases!r}: an integer >= 1")
+        if not (0.0 <= delay_min <= delay_max) or not math.isfinite(delay_max):
+            raise ValueError(f"delay range [{delay_min}, {delay_max}]: need 0 <= delay_min <= delay_max < inf")
+        if settle_time < 0 or not math.isfinite(settle_time):
+            raise ValueError(f"settle_time = {settle_time}: finite and >= 0 s")
+        if cost not in COSTS:
+            raise ValueError(f"cost = {cost!r}: one of {COSTS}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r}: one of {self.metadata['render_modes']}")
+        randomize = dict(randomize or {})
+        for name, rng in randomize.items():
+            if name not in RANDOMIZE_FIELDS:
+                raise ValueError(f"randomize key {name!r}: one of {sorted(RANDOMIZE_FIELDS)}")
+            if len(rng) != 2 or not 0.0 < rng[0] <= rng[1]:
+                raise ValueError(f"randomize[{name!r}] = {rng!r}: (low, high) with 0 < low <= high")
+        self.base_scene = sim.load_scene(scene).replace(**{"run.stepper": stepper})
+        self.max_releases = max_releases
+        self.delay_min, self.delay_max = float(delay_min), float(delay_max)
+        self.settle_time = float(settle_time)
+        self.cost = cost
+        self.vibration_weight = float(vibration_weight)
+        self.time_penalty = float(time_penalty)
+        self.divergence_penalty = float(divergence_penalty)
+        self.randomize = randomize
+        self.render_mode = render_mode
+        self.time_budget = max_releases * self.delay_max + self.settle_time
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(OBS_NAMES),), np.float32)
+        self.sim: sim.Simulator | None = None
+        self.scene = self.base_scene
+        self._window = None
+
+    # ----- episode
+    def _draw_scene(self) -> sim.Scene:
+        if not self.randomize:
+            return self.base_scene
+        overrides = {}
+        for name in sorted(self.randomize):
+            lo, hi = self.randomize[name]
+            field = RANDOMIZE_FIELDS[name]
+            sec, key = field.split(".")
+            base = getattr(getattr(self.base_scene, sec), key)
+            overrides[field] = float(base * self.np_random.uniform(lo, hi))
+        return self.base_scene.replace(**overrides)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self.scene = self._draw_scene()
+        self.sim = sim.Simulator(self.scene)
+        self._decisions = 0
+        self._peak = 0.0
+        self._last_action = np.zeros(2)
+        self._n_releasable = self.sim.model.n_particles - 1
+        self._e_stowed = max(self._elastic(), 1e-12)
+        return self._observation(), {"sim_time": 0.0, "scene": self.scene.name}
+
+    def _elastic(self) -> float:
+        e = self.sim.total_energies()
+        return float(e[L.E_AXIAL] + e[L.E_BENDING] + e[L.E_CONTACT])
+
+    def _observation(self) -> np.ndarray:
+        s = self.sim
+        radius = np.linalg.norm(s.tip_positions, axis=1)
+        length = self.scene.booms.length
+        used = s.t / self.time_budget
+        obs = np.array([
+            s.hub_angle / math.pi,
+            s.hub_rate / RATE_SCALE,
+            s.hub_accel / ACCEL_SCALE,
+            s.free_particles / self._n_releasable,
+            used,
+            max(0.0, 1.0 - used),
+            (self.max_releases - self._decisions) / self.max_releases,
+            float(radius.mean()) / length,
+            float(radius.std()) / length,
+            self._elastic() / self._e_stowed,
+            self._last_action[0],
+            self._last_action[1],
+        ], dtype=np.float32)
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND)
+
+    def _advance(self, t_target: float) -> tuple[float, float]:
+        """Advance and score the interval; returns (vibration cost, peak |rate| in the interval)."""
+        t0 = self.sim.t
+        self.sim.advance(t_target)
+        _, rate, accel = self.sim.samples_since(t0)
+        c = vibration_cost(self.cost, rate, accel, self.sim.sample_interval, self._peak)
+        peak = float(np.max(np.abs(rate), initial=0.0))
+        self._peak = max(self._peak, peak)
+        return c, peak
+
+    def step(self, action):
+        if self.sim is None:
+            raise RuntimeError("call reset() before step()")
+        if self._decisions >= self.max_releases or self.sim.free_particles >= self._n_releasable:
+            raise RuntimeError("the episode has ended; call reset()")
+        decision = map_action(action, self.delay_min, self.delay_max)
+        self._last_action = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
+        t_start = self.sim.t
+        info: dict[str, Any] = {"diverged": False}
+        cost = 0.0
+        peak = 0.0
+        terminated = truncated = False
+        reward_div = 0.0
+        try:
+            c, p = self._advance(t_start + decision.delay)
+            cost += c
+            peak = max(peak, p)
+            remaining = self._n_releasable - self.sim.free_particles
+            self._decisions += 1
+            last = self._decisions >= self.max_releases
+            n = remaining if last else particles_for(decision.fraction, remaining)
+            requested = decision.fraction * remaining * self.sim.model.element_length
+            rep = self.sim.release_particles(n)
+            info["released_length"] = rep.applied_length
+            info["release_rounding"] = rep.applied_length - (rep.applied_length if last else requested)
+            info["released_particles"] = n
+            if self.sim.free_particles >= self._n_releasable:
+                c, p = self._advance(self.sim.t + self.settle_time)
+                cost += c
+                peak = max(peak, p)
+                terminated = True
+        except sim.SimulationDiverged as exc:
+            truncated = True
+            reward_div = -self.divergence_penalty
+            info["diverged"] = True
+            info["error"] = str(exc)
+        interval = self.sim.t - t_start
+        reward_vib = -self.vibration_weight * cost
+        reward_time = -self.time_penalty * interval
+        info.update({
+            "reward_vibration": reward_vib,
+            "reward_time": reward_time,
+            "dt": interval,
+            "sim_time": self.sim.t,
+            "peak_hub_rate": peak,
+        })
+        if info["diverged"]:
+            info["reward_divergence"] = reward_div
+        info.setdefault("released_length", 0.0)
+        info.setdefault("release_rounding", 0.0)
+        obs = self._observation() if not truncated else self._safe_observation()
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward_vib + reward_time + reward_div), bool(terminated), bool(truncated), info
+
+    def _safe_observation(self) -> np.ndarray:
+        """Observation after a divergence: the last finite sample's hub state, the rest as before."""
+        r = self.sim.results()
+        obs = np.zeros(len(OBS_NAMES), dtype=np.float32)
+        obs[0] = r.hub_angle[-1] / math.pi
+        obs[1] = r.hub_rate[-1] / RATE_SCALE
+        obs[3] = self.sim.free_particles / self._n_releasable
+        obs[4] = r.t[-1] / self.time_budget
+        obs[5] = max(0.0, 1.0 - obs[4])
+        obs[6] = (self.max_releases - self._decisions) / self.max_releases
+        obs[10:] = self._last_action
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND)
+
+    # ----- rendering
+    def render(self):
+        if self.sim is None or self.render_mode is None:
+            return None
+        from .render import top_view_rgb
+
+        extent = 1.05 * (self.scene.booms.length + self.scene.hub.radius)
+        pos = self.sim.positions() if self.sim.diverged is None else np.zeros((1, 2, 2))
+        frame = top_view_rgb(pos, self.scene.hub.radius, self.sim.hub_angle, extent,
+                             f"{self.scene.name}  t = {self.sim.t:.2f} s")
+        if self.render_mode == "rgb_array":
+            return frame
+        try:
+            import matplotlib.pyplot as plt
+
+            if self._window is None:
+                self._window = plt.figure("StepwiseDeployment")
+            self._window.clf()
+            self._window.figimage(frame)
+            plt.pause(0.001)
+        except Exception:  # no display: human mode degrades to drawing nothing
+            self._window = None
+        return None
+
+    def close(self):
+        self._window = None

@@ -1,0 +1,63 @@
+"""Action and observation layout of the environment, and the one helper that maps actions to physics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+OBS_NAMES = (
+    "hub_angle",  # rad / pi
+    "hub_rate",  # rad/s / RATE_SCALE
+    "hub_accel",  # rad/s^2 / ACCEL_SCALE
+    "released_fraction",  # released particles / particles that can be released
+    "time_used",  # sim time / time budget
+    "time_left",  # 1 - time_used (clipped at 0)
+    "releases_left",  # decisions left / max_releases
+    "tip_radius_mean",  # m / boom length
+    "tip_radius_spread",  # standard deviation over booms, m / boom length
+    "elastic_energy",  # J / stowed elastic energy
+    "last_length_action",
+    "last_delay_action",
+)
+RATE_SCALE = 10.0  # rad/s: hub rates of the paper's rotatable scene peak at ~20 rad/s
+ACCEL_SCALE = 1000.0  # rad/s^2
+OBS_BOUND = 100.0  # observations are clipped to [-100, 100]
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One decision in physical units: the fraction of the remaining boom to release and the delay (s)."""
+
+    fraction: float
+    delay: float
+
+
+def map_action(action, delay_min: float, delay_max: float) -> Decision:
+    """Box(-1, 1, (2,)) -> Decision. Out-of-range values are clipped; NaN or infinite values are errors.
+
+    a[0] in [-1, 1] -> fraction of the remaining length in [0, 1] (at least one particle is released);
+    a[1] in [-1, 1] -> delay in [delay_min, delay_max] s, linearly.
+    """
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    if a.shape != (2,):
+        raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {a.tolist()}")
+    a = np.clip(a, -1.0, 1.0)
+    fraction = 0.5 * (a[0] + 1.0)
+    delay = delay_min + 0.5 * (a[1] + 1.0) * (delay_max - delay_min)
+    return Decision(float(fraction), float(delay))
+
+
+def action_for(fraction: float, delay: float, delay_min: float, delay_max: float) -> np.ndarray:
+    """Inverse of map_action (for schedules expressed in physical units)."""
+    span = delay_max - delay_min
+    a1 = -1.0 if span <= 0 else 2.0 * (delay - delay_min) / span - 1.0
+    return np.array([2.0 * fraction - 1.0, a1], dtype=np.float32)
+
+
+def particles_for(fraction: float, remaining: int) -> int:
+    """Particles to release for a fraction of the remaining ones: rounded, at least one."""
+    return int(min(remaining, max(1, math.floor(fraction * remaining + 0.5))))

@@ -1,0 +1,183 @@
+"""The deployment environment: API checks, determinism, additivity of the return, agreement with sim."""
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import deploy_env
+import sim
+from deploy_env import StepwiseDeploymentEnv, action_for
+from deploy_env.spaces import map_action, particles_for
+
+FAST = {"settle_time": 0.5, "delay_max": 0.6}
+
+
+@pytest.mark.parametrize("scene", ["booms_rotatable_hub", "booms_fixed_hub"])
+def test_checkers_pass_without_warnings(scene):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make("deploy_env:StepwiseDeployment-v0", scene=scene, render_mode="rgb_array",
+                           **FAST).unwrapped)
+        sb3_check_env(StepwiseDeploymentEnv(scene=scene, **FAST), warn=True)
+
+
+def _rollout(env, actions, seed):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs, r, term, trunc, info))
+        if term or trunc:
+            break
+    return out
+
+
+def _same(a, b):
+    if isinstance(a, tuple):
+        return all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray):
+        return np.array_equal(a, b)
+    return a == b
+
+
+def test_same_seed_same_actions_identical():
+    kw = {"randomize": {"damping": (0.8, 1.2), "ei_scale": (0.8, 1.2), "hub_inertia": (0.8, 1.2),
+                        "friction": (0.5, 2.0)}, **FAST}
+    acts = [np.array([-0.4, 0.3], np.float32), np.array([0.2, -1.0], np.float32), np.zeros(2, np.float32)]
+    a = _rollout(StepwiseDeploymentEnv(**kw), acts, seed=3)
+    b = _rollout(StepwiseDeploymentEnv(**kw), acts, seed=3)
+    assert all(_same(x, y) for x, y in zip(a, b, strict=True))
+    e3, e4 = StepwiseDeploymentEnv(**kw), StepwiseDeploymentEnv(**kw)
+    e3.reset(seed=3)
+    e4.reset(seed=4)
+    assert e3.scene.booms.damping_ratio != e4.scene.booms.damping_ratio
+
+
+def test_pickle_roundtrip_mid_episode():
+    env = StepwiseDeploymentEnv(**FAST)
+    env.reset(seed=0)
+    env.step(np.array([-0.5, 0.0], np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    a = env.step(np.array([0.0, 0.0], np.float32))
+    b = clone.step(np.array([0.0, 0.0], np.float32))
+    assert _same(a, b)
+
+
+def test_subproc_vec_env_rollout():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = make_vec_env("deploy_env:StepwiseDeployment-v0", n_envs=2, vec_env_cls=SubprocVecEnv,
+                        env_kwargs=FAST, seed=0)
+    try:
+        venv.reset()
+        for _ in range(4):
+            obs, rewards, dones, infos = venv.step(np.zeros((2, 2), np.float32))
+            assert obs.shape == (2, 12) and np.all(np.isfinite(obs)) and np.all(np.isfinite(rewards))
+    finally:
+        venv.close()
+
+
+@pytest.mark.parametrize("cost", ["rms", "acceleration", "peak"])
+def test_return_is_integral_over_whole_deployment(cost):
+    """The episode return equals the cost of the same deployment simulated in one piece with sim."""
+    env = StepwiseDeploymentEnv(cost=cost, time_penalty=0.3, **FAST)
+    env.reset(seed=0)
+    total, counts, done = 0.0, [], False
+    while not done:
+        obs, r, term, trunc, info = env.step(np.array([-0.3, 0.1], np.float32))
+        total += r
+        counts.append(info["released_particles"])
+        done = term or trunc
+    s = sim.Simulator(env.scene)
+    for n, rep in zip(counts, env.sim.releases, strict=True):
+        s.advance(rep.time)
+        s.release_particles(n)
+    s.advance(env.sim.t)
+    times, rate, accel = s.samples_since(0.0)
+    dt = s.sample_interval
+    expected = {"rms": np.sum(rate**2) * dt, "acceleration": np.sum(accel**2) * dt,
+                "peak": np.max(np.abs(rate))}[cost]
+    assert np.array_equal(s.results().hub_rate, env.sim.results().hub_rate)
+    assert total == pytest.approx(-expected - 0.3 * env.sim.t, rel=1e-12, abs=1e-12)
+
+
+def test_paper_schedule_through_env_reproduces_simulate():
+    ref = sim.simulate("booms_rotatable_hub", schedule="paper")
+    env = StepwiseDeploymentEnv(delay_min=0.0, delay_max=2.0, settle_time=4.0 - 2.3)
+    env.reset(seed=0)
+    for rep in ref.releases:
+        remaining = env._n_releasable - env.sim.free_particles
+        frac = rep.particles / remaining
+        env.step(action_for(frac, rep.time - env.sim.t, 0.0, 2.0))
+    got = env.sim.results()
+    assert [r.particles for r in env.sim.releases] == [r.particles for r in ref.releases]
+    assert np.array_equal(got.t, ref.t)
+    assert np.array_equal(got.hub_rate, ref.hub_rate)
+    assert np.array_equal(got.tip, ref.tip)
+
+
+def test_invalid_actions():
+    env = StepwiseDeploymentEnv(**FAST)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan, 0.0], np.float32))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([0.0, np.inf], np.float32))
+    d = map_action(np.array([5.0, -7.0]), 0.1, 2.0)
+    assert d.fraction == 1.0 and d.delay == 0.1
+    assert particles_for(0.0, 10) == 1 and particles_for(1.0, 10) == 10
+
+
+def test_divergence_truncates_with_penalty():
+    scene = sim.load_scene("booms_rotatable_hub").replace(**{"run.dt": 3e-5})
+    env = StepwiseDeploymentEnv(scene=scene, stepper="verlet", divergence_penalty=50.0, **FAST)
+    env.reset(seed=0)
+    obs, r, term, trunc, info = env.step(np.array([1.0, -1.0], np.float32))
+    if not trunc:
+        obs, r, term, trunc, info = env.step(np.array([1.0, -1.0], np.float32))
+    assert trunc and not term and info["diverged"]
+    assert "diverged" in info["error"] and info["reward_divergence"] == -50.0
+    assert np.all(np.isfinite(obs)) and np.isfinite(r)
+
+
+def test_render_rgb_array():
+    env = StepwiseDeploymentEnv(render_mode="rgb_array", **FAST)
+    env.reset(seed=0)
+    env.step(np.array([0.0, 0.0], np.float32))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.std() > 5  # something is drawn
+    assert StepwiseDeploymentEnv.metadata["render_fps"] > 0
+
+
+def test_last_decision_releases_the_rest_and_terminates():
+    env = StepwiseDeploymentEnv(max_releases=2, **FAST)
+    env.reset(seed=0)
+    _, _, term, _, info = env.step(np.array([-1.0, -1.0], np.float32))
+    assert not term and info["released_particles"] == 1
+    _, _, term, _, info = env.step(np.array([-1.0, -1.0], np.float32))
+    assert term and info["released_particles"] == 30
+    assert info["sim_time"] == pytest.approx(0.1 + 0.1 + 0.5, abs=1e-5)
+    with pytest.raises(RuntimeError):
+        env.step(np.zeros(2, np.float32))
+
+
+def test_registered_on_import():
+    assert deploy_env.ENV_ID in gym.registry
+
+
+def test_bad_kwargs():
+    with pytest.raises(ValueError, match="cost"):
+        StepwiseDeploymentEnv(cost="loud")
+    with pytest.raises(ValueError, match="randomize"):
+        StepwiseDeploymentEnv(randomize={"colour": (1, 2)})
+    with pytest.raises(ValueError, match="delay"):
+        StepwiseDeploymentEnv(delay_min=2.0, delay_max=1.0)
