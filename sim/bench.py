@@ -71,9 +71,26 @@ def main(argv: list[str] | None = None) -> int:
     sub = p.add_subparsers(dest="cmd", required=True)
     sp = sub.add_parser("speed", help="wall seconds per simulated second of the bundled scenes")
     sp.add_argument("--out", type=Path, help="also write the table as markdown here")
+    wp = sub.add_parser("work-precision", help="error against run time of every stepper (docs/work_precision.md)")
+    wp.add_argument("--scene", default="booms_rotatable_hub", help="boom scene (default booms_rotatable_hub)")
+    wp.add_argument("--laws", default="constant,paper,smooth", help="EI laws, comma-separated")
+    wp.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
+    stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
+    stb.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     args = p.parse_args(argv)
+    if args.cmd == "stability":
+        from .stability import stability
+
+        rows = stability(args.out)
+        print(f"wrote {args.out / 'stability.md'} ({len(rows)} runs)")
     if args.cmd == "speed":
         speed(args.out)
+    elif args.cmd == "work-precision":
+        from .workprecision import work_precision
+
+        work_precision(args.scene, tuple(args.laws.split(",")), args.out)
+        print(f"wrote {args.out / 'work_precision.md'}, work_precision.csv, work_precision.png, "
+              "work_precision_particles.png")
     return 0
 
 

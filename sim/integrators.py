@@ -13,9 +13,13 @@ import math
 
 import numpy as np
 
+from .constraints import rattle_velocities, save_old, shake_positions
 from .forces import boom_energy, boom_forces
 from .jit import kernel
 from .layout import (
+    CONSTRAINT_MAX_ITER,
+    CONSTRAINT_TOL,
+    DIVERGED_CONSTRAINT,
     DIVERGED_ENERGY,
     DIVERGED_NONFINITE,
     DIVERGED_STRAIN,
@@ -25,6 +29,7 @@ from .layout import (
     E_DISSIPATED,
     E_EXTERNAL,
     E_KINETIC,
+    F_CONSTRAINED,
     F_FRICTION,
     F_GRAVITY,
     F_HUB_FREE,
@@ -34,10 +39,11 @@ from .layout import (
     P_ENERGY_LIMIT,
     P_GX,
     P_GY,
+    P_L0,
     P_TAU_FRICTION,
 )
 
-STEPPERS = ("auto", "verlet", "verlet_cyclic")
+STEPPERS = ("auto", "verlet", "verlet_cyclic", "rattle", "rattle_cyclic")
 
 
 @kernel
@@ -95,7 +101,7 @@ def _first_nonfinite(pos, vel, free_start):
 
 @kernel
 def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table,
-               tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag,
+               tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag, W, bvec,
                out_t, out_hub, out_tip, out_e):
     """Advance n_steps of size dt (s) from global step k0, sampling when the global step is a multiple of
     ``stride`` (so samples do not depend on how a run is split into calls).
@@ -103,12 +109,15 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     hub = [theta rad, omega rad/s, inertia_total kg m^2, dissipated work J, external work J, hub accel
     rad/s^2, torque on the hub N m] is updated in place. F and the torque carry over between calls (the
     dampers saw the half-step velocity), so a run split into calls is bit-identical to one call; ``fresh``
-    recomputes them (first call, after a release). Returns (status, steps done, samples written); on a
-    non-OK status the state is the failing one and diag[4:6] name the boom and particle. Samples are
-    written only when finite.
+    recomputes them (first call, after a release). With the constrained flag the drift is followed by the
+    SHAKE projection and the second kick by the RATTLE velocity projection (W, bvec: scratch).
+    Returns (status, steps done, samples written); on a non-OK status the state is the failing one and
+    diag[4:6] name the boom and particle. Samples are written only when finite.
     """
     n = pos.shape[1]
     hub_free = flags[F_HUB_FREE] != 0
+    constrained = flags[F_CONSTRAINED] != 0
+    l0 = params[P_L0]
     friction = flags[F_FRICTION] != 0
     tau_f = params[P_TAU_FRICTION]
     inv_m = 1.0 / mass
@@ -133,6 +142,9 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     done = 0
     for s in range(n_steps):
         omega_old = omega
+        theta_old = theta
+        if constrained:
+            save_old(pos, free_start, W)
         for b in range(nb):
             for i in range(free_start[b], n):
                 vel[b, i, 0] += h * F[b, i, 0] * inv_m[i]
@@ -145,6 +157,21 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             ct = math.cos(theta)
             st = math.sin(theta)
             w_diss += dt * tau_f * abs(omega) if friction else 0.0
+        if constrained:
+            theta, omega_c, iters = shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta,
+                                                    inertia, hub_free, dt, W, bvec, CONSTRAINT_TOL,
+                                                    CONSTRAINT_MAX_ITER)
+            if iters < 0:
+                status = DIVERGED_CONSTRAINT
+                diag[4] = 0
+                diag[5] = 0
+                done = s
+                break
+            if hub_free:
+                omega = omega_c
+                ct = math.cos(theta)
+                st = math.sin(theta)
+        if hub_free:
             place_fixed(pos, vel, stow, free_start, ct, st, omega, True)
         tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table,
                           tip_force, ct, st, omega, F, u, ln, diag)
@@ -156,6 +183,9 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                 vel[b, i, 1] += h * F[b, i, 1] * inv_m[i]
         if hub_free:
             omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
+        if constrained:
+            omega = rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, bvec)
+        if hub_free:
             accel = (omega - omega_old) / dt
         done = s + 1
         if diag[2] >= 0:

@@ -28,7 +28,8 @@ F_AXIAL_DAMPING = 3
 F_LATERAL_DAMPING = 4
 F_GRAVITY = 5
 F_TIP_FORCE = 6
-N_FLAGS = 7
+F_CONSTRAINED = 7  # inextensible chords (RATTLE)
+N_FLAGS = 8
 
 # energy/diagnostic columns recorded at every sample
 E_KINETIC = 0  # kinetic energy of free particles and of the hub with its riding particles, J
@@ -46,5 +47,9 @@ OK = 0
 DIVERGED_STRAIN = 1
 DIVERGED_NONFINITE = 2
 DIVERGED_ENERGY = 3
+DIVERGED_CONSTRAINT = 4
 
-TERM_NAMES = {DIVERGED_STRAIN: "boom_axial", DIVERGED_NONFINITE: "state", DIVERGED_ENERGY: "energy"}
+TERM_NAMES = {DIVERGED_STRAIN: "boom_axial", DIVERGED_NONFINITE: "state", DIVERGED_ENERGY: "energy",
+              DIVERGED_CONSTRAINT: "boom_axial_constraint"}
+CONSTRAINT_TOL = 1e-9  # |chord^2 - l0^2| / l0^2 after projection: length error < 1e-9 l0
+CONSTRAINT_MAX_ITER = 30

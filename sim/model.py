@@ -18,7 +18,8 @@ from .geometry import clamp_directions, root_geometry, stowed_spiral, straight_b
 from .scene import Scene
 
 BETA1 = 1.8751040687119611  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
-CONTACT_FRACTION = 0.1  # contact penalty = 0.1 EA/l0: < 1e-5 m penetration under 100 N, +5 % on omega_max^2
+CONTACT_BENDING_FACTOR = 24.0  # contact penalty = 24 EI_max / l0^3, the bending stiffness scale of a particle:
+# it never limits the step of any stepper, and the ~3 N radial loads of the stowed booms sink ~25 um.
 CONTACT_RAMP = 0.1  # contact force ramps up quadratically over 10 % of the stowed thickness (C1 onset)
 
 
@@ -72,11 +73,12 @@ def cyclic_obstacle(scene: Scene) -> str | None:
     return None
 
 
-def build_model(scene: Scene, cyclic: bool = False) -> Model:
+def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) -> Model:
     """Arrays, coefficients and active terms of the boom-hub system of a scene.
 
     cyclic: simulate boom 0 only, with the hub's inertia and friction divided by the boom count. Exact for a
-    cyclically symmetric scene because booms interact only through the hub (raise SceneError otherwise)."""
+    cyclically symmetric scene because booms interact only through the hub (raise SceneError otherwise).
+    inextensible: chords keep length l0 by constraints (RATTLE); the axial spring and dashpot drop out."""
     hub, bm, loads = scene.hub, scene.booms, scene.loads
     if cyclic and (why := cyclic_obstacle(scene)):
         raise SceneError("run.stepper", scene.run.stepper, f"a stepper without cyclic reduction: {why}")
@@ -110,7 +112,7 @@ def build_model(scene: Scene, cyclic: bool = False) -> Model:
     omega1 = first_bending_frequency(ei0, rho_a, bm.length)
     c_ax = bm.axial_damping_ratio * math.sqrt(k_ax * m_e)  # zeta at the chain's top axial mode 2 sqrt(k/m)
     alpha = 2.0 * bm.damping_ratio * omega1  # mass-proportional: zeta_1 = alpha / (2 omega_1)
-    k_c = (hub.contact_stiffness or CONTACT_FRACTION * k_ax) if hub.contact else 0.0
+    k_c = (hub.contact_stiffness or CONTACT_BENDING_FACTOR * ei_max(table) / l0**3) if hub.contact else 0.0
 
     g = loads.gravity
     if hub.normal_load is not None:
@@ -125,7 +127,7 @@ def build_model(scene: Scene, cyclic: bool = False) -> Model:
     tip = loads.tip_force[0] * tangents + loads.tip_force[1] * normals
 
     params = np.zeros(L.N_PARAMS)
-    params[L.P_EA] = ea
+    params[L.P_EA] = 0.0 if inextensible else ea
     params[L.P_L0] = l0
     params[L.P_C_AXIAL] = c_ax
     params[L.P_ALPHA_LAT] = alpha
@@ -142,13 +144,14 @@ def build_model(scene: Scene, cyclic: bool = False) -> Model:
     flags[L.F_HUB_FREE] = hub.rotatable
     flags[L.F_FRICTION] = tau_f > 0.0
     flags[L.F_CONTACT] = k_c > 0.0
-    flags[L.F_AXIAL_DAMPING] = c_ax > 0.0
+    flags[L.F_AXIAL_DAMPING] = c_ax > 0.0 and not inextensible
     flags[L.F_LATERAL_DAMPING] = alpha > 0.0
     flags[L.F_GRAVITY] = g[0] != 0.0 or g[1] != 0.0
     flags[L.F_TIP_FORCE] = bool(np.any(tip != 0.0))
+    flags[L.F_CONSTRAINED] = inextensible
 
     names = [
-        ("boom_axial", True),
+        ("boom_axial_constraint" if inextensible else "boom_axial", True),
         ("boom_bending", True),
         ("boom_root_clamp", True),
         ("boom_axial_damping", flags[L.F_AXIAL_DAMPING]),
@@ -163,10 +166,12 @@ def build_model(scene: Scene, cyclic: bool = False) -> Model:
 
     # Gershgorin bound on omega^2 (rows of M^-1 K): axial 4k/m, bending stencil 16 (+8 at the root half-hinge)
     # EI/l0^3, contact; the tip has half mass but fewer neighbours.
+    # With inextensible booms (constrained steppers) the axial rows drop out and so does the dashpot.
     k_b = ei_max(table) / l0**3
-    interior = (4.0 * k_ax + 24.0 * k_b + k_c) / m_e
-    tip_row = (4.0 * k_ax + 8.0 * k_b + 2.0 * k_c) / m_e
+    k_axial = 0.0 if inextensible else k_ax
+    interior = (4.0 * k_axial + 24.0 * k_b + k_c) / m_e
+    tip_row = (4.0 * k_axial + 8.0 * k_b + 2.0 * k_c) / m_e
     omega_max = math.sqrt(max(interior, tip_row))
-    damping_rate = 4.0 * c_ax / m_e + alpha
+    damping_rate = (0.0 if inextensible else 4.0 * c_ax / m_e) + alpha
     return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, tip, free0, active,
                  copies, omega_max, damping_rate, omega1)

@@ -61,6 +61,12 @@ class Results:
         ref = max(float(np.max(np.abs(self.energy[:, L.E_ANGULAR_MOMENTUM]))), scale)
         return float(np.max(np.abs(j - j[0])) / ref) if ref > 0 else 0.0
 
+    def step_peaks(self) -> np.ndarray:
+        """Peak |hub rate| (rad/s) within each release step: from a release to the next one or the end."""
+        edges = [r.time for r in self.releases] + [float(self.t[-1]) + 1e-9]
+        return np.array([np.max(np.abs(self.hub_rate[(self.t > a) & (self.t <= b)]), initial=0.0)
+                         for a, b in zip(edges[:-1], edges[1:], strict=True)])
+
     def summary(self) -> dict:
         """What summary.json holds."""
         return {
@@ -81,6 +87,8 @@ class Results:
             "angular_momentum_error": self.angular_momentum_error(),
             "angular_momentum_conserved_by_physics": self.conserves_angular_momentum,
             "final_tip_radius_m": self.tip_radius[-1].tolist(),
+            "peak_hub_rate_per_step_rad_s": self.step_peaks().tolist(),
+            "rms_hub_rate_rad_s": float(np.sqrt(np.mean(self.hub_rate**2))),
             "final_hub_angle_rad": float(self.hub_angle[-1]),
             "max_abs_hub_rate_rad_s": float(np.max(np.abs(self.hub_rate))),
         }

@@ -82,7 +82,7 @@ class BoomParams:
     density: float = _num(3178.0, 0.0, 1e5, lo_open=True)
     area: float = _num(7.52e-6, 0.0, 1.0, lo_open=True)
     second_moment: float = _num(2.15e-12, 0.0, 1.0, lo_open=True)
-    youngs_modulus: float = _num(0.0879 / 2.15e-12, 0.0, 1e13, lo_open=True)
+    youngs_modulus: float = _num(0.0879 / 2.15e-12, 0.0, 1e16, lo_open=True)
     particles: int = _num(32, 3, 4096, integer=True)
     ei_law: str = _choice("smooth", ("paper", "smooth", "constant"))
     ei_constant: float = _num(0.0879, 0.0, 1e9, lo_open=True)  # N m^2, used by the constant law
@@ -128,13 +128,15 @@ class RunParams:
     """Integration settings. Times s; dt None = derived from the stiffest active term."""
 
     t_end: float = _num(4.0, 0.0, 1e6, lo_open=True)
-    stepper: str = _choice("auto", ("auto", "verlet", "verlet_cyclic"))
+    stepper: str = _choice("auto", ("auto", "verlet", "verlet_cyclic", "rattle", "rattle_cyclic"))
     dt: float | None = _num(None, 0.0, 1.0, lo_open=True)
     cfl: float = _num(0.9, 0.0, 4.0, lo_open=True)
     sample_dt: float = _num(1e-3, 0.0, 10.0, lo_open=True)
     snapshot_times: tuple[float, ...] = ()
     strain_limit: float = _num(0.2, 0.0, 10.0, lo_open=True)
-    energy_limit: float = _num(2.0, 1.0, 1e6, lo_open=True)
+    # guard: mechanical energy may not exceed this multiple of its budget (initial energy, plus external
+    # work); releases add at most ~25 % through the clamp discretization, more is numerical
+    energy_limit: float = _num(1.5, 1.0, 1e6, lo_open=True)
 
     def __post_init__(self):
         _validate(self, "run")

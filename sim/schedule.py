@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -51,12 +53,30 @@ class Schedule:
             raise SceneError("schedule.releases (sum of lengths)", round(total, 9), f"<= {limit:.6g} m")
 
 
-def parse_schedule(spec: str | Schedule | None, default: Schedule | None = None) -> Schedule:
-    """A Schedule from a name (``paper``, ``case_a``...), a ``"t:len,t:len"`` string (s:m) or a Schedule."""
+def load_schedule_file(path: str | Path) -> Schedule:
+    """A schedule file: TOML with ``releases = [[time_s, length_m], ...]`` (top level or under [schedule])."""
+    path = Path(path)
+    with path.open("rb") as fh:
+        data = tomllib.load(fh)
+    data = data.get("schedule", data)
+    if "releases" not in data:
+        raise SceneError(f"{path}: releases", None, "a list of [time_s, length_m] pairs")
+    try:
+        pairs = tuple((float(t), float(s)) for t, s in data["releases"])
+    except (TypeError, ValueError) as exc:
+        raise SceneError(f"{path}: releases", data["releases"], "a list of [time_s, length_m] pairs") from exc
+    return Schedule(pairs, str(data.get("name", path.stem)))
+
+
+def parse_schedule(spec: str | Path | Schedule | None, default: Schedule | None = None) -> Schedule:
+    """A Schedule from a name (``paper``, ``case_a``...), a ``"t:len,t:len"`` string (s:m), a schedule TOML
+    file, or a Schedule."""
     if spec is None:
         return default if default is not None else Schedule()
     if isinstance(spec, Schedule):
         return spec
+    if isinstance(spec, Path) or str(spec).strip().endswith(".toml"):
+        return load_schedule_file(spec)
     key = spec.strip()
     if key in NAMED:
         return Schedule(NAMED[key], key)
@@ -66,7 +86,8 @@ def parse_schedule(spec: str | Schedule | None, default: Schedule | None = None)
             t, s = item.split(":")
             pairs.append((float(t), float(s)))
         except ValueError as exc:
-            raise SceneError("schedule", spec, f"a name in {sorted(NAMED)} or 't:len,t:len,...' in s:m") from exc
+            raise SceneError("schedule", spec, f"a name in {sorted(NAMED)}, 't:len,t:len,...' in s:m or a .toml "
+                             "file") from exc
     return Schedule(tuple(pairs), "custom")
 
 

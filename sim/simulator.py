@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from . import layout as L
+from .constraints import N_W
 from .errors import SceneError, SimulationDiverged
 from .forces import boom_energy
 from .integrators import STEPPERS, place_fixed, verlet_run
@@ -39,10 +40,15 @@ class Simulator:
             raise SceneError("run.stepper", scene.run.stepper, f"one of {STEPPERS}")
         self.stepper = resolve_stepper(scene)
         self.scene = scene
-        self.model: Model = build_model(scene, cyclic=self.stepper == "verlet_cyclic")
+        self.model: Model = build_model(scene, cyclic=self.stepper.endswith("_cyclic"),
+                                        inextensible=self.stepper.startswith("rattle"))
         m = self.model
-        self.dt = scene.run.dt if scene.run.dt is not None else scene.run.cfl * m.stable_dt
-        self.stride = max(1, round(scene.run.sample_dt / self.dt))
+        if scene.run.dt is not None:
+            self.dt = scene.run.dt
+            self.stride = max(1, round(scene.run.sample_dt / self.dt))
+        else:  # the largest step within cfl * limit that divides sample_dt: samples at multiples of it
+            self.stride = max(1, math.ceil(scene.run.sample_dt / (scene.run.cfl * m.stable_dt) - 1e-12))
+            self.dt = scene.run.sample_dt / self.stride
         self.pos = m.stowed.copy()
         self.vel = np.zeros_like(self.pos)
         self.free_start = m.initial_free_start.copy()
@@ -56,6 +62,8 @@ class Simulator:
         self._u = np.zeros_like(self.pos)
         self._ln = np.ones(self.pos.shape[:2])
         self._diag = np.zeros(8)
+        self._W = np.zeros((*self.pos.shape[:2], N_W))
+        self._bvec = np.zeros(self.pos.shape[0])
         self._cum_length = 0.0
         self.releases: list[ReleaseReport] = []
         self.release_energy_jumps: list[float] = []
@@ -236,7 +244,7 @@ class Simulator:
         status, done, k = verlet_run(
             self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
             m.flags, m.ei_table, m.tip_force, self.dt, n_steps, self.stride, self.steps, self._e_ref, self._fresh,
-            self._F, self._u, self._ln, self._diag, out_t, out_hub, out_tip, out_e)
+            self._F, self._u, self._ln, self._diag, self._W, self._bvec, out_t, out_hub, out_tip, out_e)
         self.wall_time += time.perf_counter() - t0
         self._fresh = False
         t_fail = (self.steps + done) * self.dt
@@ -253,6 +261,8 @@ class Simulator:
             detail = f"axial strain beyond the limit {self.scene.run.strain_limit:g}"
         elif status == L.DIVERGED_NONFINITE:
             detail = "position or velocity is not finite"
+        elif status == L.DIVERGED_CONSTRAINT:
+            detail = f"the chord-length projection did not converge in {L.CONSTRAINT_MAX_ITER} iterations"
         else:
             detail = f"mechanical energy exceeded {self.scene.run.energy_limit:g} x its budget"
         advice = (f"The step was {dt:.3e} s against an estimated stable limit of {limit:.3e} s: use a smaller "

@@ -26,3 +26,25 @@ def test_run_writes_files(tmp_path):
 def test_bad_input_exit_code(tmp_path, capsys):
     assert main(["run", "booms_fixed_hub", "--schedule", "1:0.1,0.5:0.1", "--out", str(tmp_path)]) == 2
     assert "schedule.releases[1].time" in capsys.readouterr().err
+
+
+def test_schedule_file_is_evaluated(tmp_path):
+    sched = tmp_path / "mine.toml"
+    sched.write_text('name = "mine"\nreleases = [[0.0, 0.3], [0.5, 0.526]]\n')
+    out = tmp_path / "run"
+    assert main(["run", "booms_rotatable_hub", "--schedule", str(sched), "--t-end", "0.8", "--out", str(out),
+                 "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["time"] for r in summary["schedule"]] == [0.0, 0.5]
+    peaks = summary["peak_hub_rate_per_step_rad_s"]
+    assert len(peaks) == 2 and all(p > 0 for p in peaks)
+
+
+def test_bundled_example_schedule_file_parses():
+    from pathlib import Path
+
+    import sim
+
+    s = sim.parse_schedule(Path(__file__).parents[2] / "examples" / "schedule_even.toml")
+    assert s.name == "even_thirds" and len(s.releases) == 3
+    s.validate(0.826, 0.826 / 31)

@@ -1,0 +1,145 @@
+"""Stability on stiff and extreme cases: every case either stays stable with bounded energy or stops with a
+clear SimulationDiverged (or SceneError when a stepper does not apply); never a non-finite number.
+
+``python -m sim.bench stability`` writes docs/stability.md with the whole table; tests run a fast subset.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from . import layout as L
+from .errors import SceneError, SimulationDiverged
+from .scene import load_scene
+from .simulator import Simulator
+
+BASE_SCENE = "booms_rotatable_hub"
+BASE_SCHEDULE = "0:0.3,0.4:0.3,0.7:0.226"  # three releases within the first second
+STEPPERS = ("verlet", "verlet_cyclic", "rattle", "rattle_cyclic")
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    overrides: dict = field(default_factory=dict)
+    schedule: str = BASE_SCHEDULE
+    t_end: float = 1.0
+    dt_factor: float | None = None  # run.dt = factor x the stepper's estimated stable step
+
+
+CASES = (
+    Case("baseline (paper EI law)"),
+    Case("smooth EI law", {"booms.ei_law": "smooth"}),
+    Case("constant EI law", {"booms.ei_law": "constant"}),
+    Case("EA x100", {"booms.youngs_modulus": 100 * 0.0879 / 2.15e-12, "booms.ei_floor": 1.415e-3}),
+    Case("EA x1e4", {"booms.youngs_modulus": 1e4 * 0.0879 / 2.15e-12, "booms.ei_floor": 1.415e-3}, t_end=0.2),
+    Case("everything released at t = 0", schedule="0:0.826"),
+    Case("one particle every 0.05 s", schedule=",".join(f"{0.05 * k:.2f}:{0.826 / 31:.6f}" for k in range(31)),
+         t_end=1.6),
+    Case("zero damping", {"booms.damping_ratio": 0.0, "booms.axial_damping_ratio": 0.0}),
+    Case("damping ratio 0.5", {"booms.damping_ratio": 0.5}),
+    Case("zero friction", {"hub.friction_coefficient": 0.0}),
+    Case("friction x1000 (hub sticks)", {"hub.friction_coefficient": 1.0}),
+    Case("hub inertia x0.01", {"hub.inertia": 2.05e-5}),
+    Case("hub inertia x100", {"hub.inertia": 0.205}),
+    Case("booms 5x longer, 5x particles", {"booms.length": 5 * 0.826, "booms.particles": 156,
+                                           "booms.ei_reference_length": 0.826 / 31},
+         schedule="0:1.5,0.4:1.5,0.7:1.13"),
+    Case("8 particles per boom", {"booms.particles": 8}),
+    Case("64 particles per boom", {"booms.particles": 64}),
+    Case("256 particles per boom", {"booms.particles": 256}, t_end=0.3),
+    Case("step 0.9x estimated limit", dt_factor=0.9),
+    Case("step 1.1x estimated limit", dt_factor=1.1),
+    Case("step 2x estimated limit", dt_factor=2.0),
+    Case("fixed hub", {"hub.rotatable": False}),
+    Case("contact stiffness x100", {"hub.contact_stiffness": 100 * 24 * 0.0879 / (0.826 / 31) ** 3}),
+    Case("no hub contact", {"hub.contact": False}),
+    Case("EI x10", {"booms.ei_scale": 10.0}),
+    Case("EI x0.1", {"booms.ei_scale": 0.1}),
+    Case("no axial dashpot", {"booms.axial_damping_ratio": 0.0}),
+    Case("axial dashpot ratio 1", {"booms.axial_damping_ratio": 1.0}),
+    Case("stowed thickness x0.1", {"booms.stowed_thickness": 0.00055}),
+    Case("hub radius x0.5", {"hub.radius": 0.0325}),
+    Case("12 booms", {"booms.count": 12}),
+    Case("in-plane gravity 9.81 m/s^2", {"loads.gravity": (9.81, 0.0, 0.0)}),
+    Case("tip force 1 N", {"loads.tip_force": (0.0, 1.0)}),
+    Case("paper case B (827 mm)", schedule="case_b", t_end=2.5),
+)
+
+
+@dataclass
+class Outcome:
+    case: str
+    stepper: str
+    status: str  # "stable", "diverged", "refused"
+    max_energy_ratio: float
+    max_strain: float
+    wall_s: float
+    message: str = ""
+
+
+def run_case(case: Case, stepper: str) -> Outcome:
+    """One case with one stepper; non-finite output is impossible by construction and is asserted here."""
+    scene = load_scene(BASE_SCENE).replace(**case.overrides, schedule=case.schedule,
+                                           **{"run.t_end": case.t_end, "run.stepper": stepper})
+    t0 = time.perf_counter()
+    try:
+        if case.dt_factor is not None:
+            probe = Simulator(scene)
+            scene = scene.replace(**{"run.dt": case.dt_factor * probe.model.stable_dt})
+        sim = Simulator(scene)
+        for t, s in scene.schedule.releases:
+            if t > case.t_end:
+                break
+            sim.advance(t)
+            sim.release(s)
+        sim.advance(case.t_end)
+        status, message = "stable", ""
+    except SceneError as exc:
+        return Outcome(case.name, stepper, "refused", float("nan"), float("nan"), time.perf_counter() - t0,
+                       str(exc))
+    except SimulationDiverged as exc:
+        status, message = "diverged", str(exc)
+    res = sim.results()
+    for arr in (res.t, res.hub_angle, res.hub_rate, res.tip, res.energy):
+        if not np.all(np.isfinite(arr)):
+            raise AssertionError(f"non-finite output in case {case.name!r} with {stepper}")
+    mech = res.mechanical_energy
+    ratio = float(np.max(mech) / max(mech[0], 1e-12))
+    strain = float(np.max(res.energy[:, L.E_MAX_STRAIN]))
+    return Outcome(case.name, stepper, status, ratio, strain, time.perf_counter() - t0, message)
+
+
+def stability(out_dir: Path = Path("docs"), steppers=STEPPERS, cases=CASES) -> list[Outcome]:
+    """Run every case with every stepper; write docs/stability.md and stability.csv."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = [run_case(c, st) for c in tqdm(cases, desc="stability", leave=False) for st in steppers]
+    lines = [
+        "# Stability on stiff and extreme cases",
+        "",
+        f"Base: `{BASE_SCENE}` with releases `{BASE_SCHEDULE}` (m at s) to 1 s unless the case says otherwise. "
+        "Every case either stays stable (largest mechanical energy over the initial one, largest axial strain) or "
+        "stops with `SimulationDiverged` naming the time, term and particle; `refused` means the stepper does "
+        "not apply to the case (SceneError). No case returned a non-finite number (checked on every output).",
+        "",
+        "| case | stepper | outcome | max E / E(0) | max strain | wall [s] | message |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        msg = r.message.replace("|", "/")[:160]
+        lines.append(f"| {r.case} | {r.stepper} | {r.status} | {r.max_energy_ratio:.3g} | {r.max_strain:.2e} | "
+                     f"{r.wall_s:.2f} | {msg} |")
+    counts = {s: sum(r.status == s for r in rows) for s in ("stable", "diverged", "refused")}
+    lines += ["", f"{len(cases)} cases x {len(steppers)} steppers: " + ", ".join(f"{v} {k}" for k, v in counts.items()),
+              ""]
+    (out_dir / "stability.md").write_text("\n".join(lines))
+    with (out_dir / "stability.csv").open("w") as fh:
+        fh.write("case,stepper,status,max_energy_ratio,max_strain,wall_s\n")
+        for r in rows:
+            fh.write(f"\"{r.case}\",{r.stepper},{r.status},{r.max_energy_ratio},{r.max_strain},{r.wall_s}\n")
+    return rows

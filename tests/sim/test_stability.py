@@ -1,0 +1,48 @@
+"""Fast subset of the stability suite: stable with bounded energy, or a clear error; never non-finite."""
+
+import dataclasses
+
+import pytest
+
+from sim.stability import CASES, run_case
+
+FAST = {
+    "everything released at t = 0": 0.3,
+    "EA x1e4": 0.02,
+    "zero damping": 0.3,
+    "friction x1000 (hub sticks)": 0.3,
+    "hub inertia x0.01": 0.3,
+    "8 particles per boom": 0.5,
+    "step 0.9x estimated limit": 0.2,
+    "step 2x estimated limit": 0.2,
+    "in-plane gravity 9.81 m/s^2": 0.2,
+    "contact stiffness x100": 0.2,
+}
+BY_NAME = {c.name: c for c in CASES}
+
+
+def test_suite_has_at_least_30_cases():
+    assert len(CASES) >= 30
+    assert set(FAST) <= set(BY_NAME)
+
+
+@pytest.mark.parametrize("name", sorted(FAST))
+@pytest.mark.parametrize("stepper", ["verlet_cyclic", "rattle_cyclic"])
+def test_case_is_stable_or_fails_clearly(name, stepper):
+    case = dataclasses.replace(BY_NAME[name], t_end=FAST[name])
+    out = run_case(case, stepper)  # asserts finiteness of every output
+    if out.status == "stable":
+        # bounded: within the guard's budget (1.5 x: releases add at most ~25 % through the clamp
+        # discretization; anything beyond is numerical and stops the run)
+        assert out.max_energy_ratio < 1.5
+    elif out.status == "diverged":
+        assert "diverged at t =" in out.message and "stable limit" in out.message
+    else:
+        assert out.status == "refused" and "breaks the symmetry" in out.message, out.message
+
+
+def test_twice_the_limit_diverges_and_below_it_does_not():
+    assert run_case(dataclasses.replace(BY_NAME["step 2x estimated limit"], t_end=0.2),
+                    "verlet_cyclic").status == "diverged"
+    assert run_case(dataclasses.replace(BY_NAME["step 0.9x estimated limit"], t_end=0.2),
+                    "verlet_cyclic").status == "stable"
