@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m sim demo --out out
+	$(PY) -m agents demo --out out
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -10,7 +10,8 @@ from .env import StepwiseDeploymentEnv
 from .spaces import OBS_NAMES, Decision, action_for, map_action
 
 ENV_ID = "StepwiseDeployment-v0"
+MAKE_ID = f"deploy_env:{ENV_ID}"  # the module prefix makes gymnasium import (and register) it in any process
 if ENV_ID not in registry:
     register(id=ENV_ID, entry_point="deploy_env.env:StepwiseDeploymentEnv")
 
-__all__ = ["ENV_ID", "OBS_NAMES", "Decision", "StepwiseDeploymentEnv", "action_for", "map_action"]
+__all__ = ["ENV_ID", "MAKE_ID", "OBS_NAMES", "Decision", "StepwiseDeploymentEnv", "action_for", "map_action"]

@@ -1,0 +1,67 @@
+"""The agent interface: ``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, state)``,
+as stable-baselines3's policies answer, so one evaluation loop serves every agent."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from deploy_env.spaces import OBS_NAMES, action_for
+
+I_RELEASED = OBS_NAMES.index("released_fraction")
+I_TIME = OBS_NAMES.index("time_used")
+I_LEFT = OBS_NAMES.index("releases_left")
+I_RATE = OBS_NAMES.index("hub_rate")
+
+
+@dataclass(frozen=True)
+class EnvFacts:
+    """What an agent needs to turn physical decisions into actions (from the environment's arguments)."""
+
+    delay_min: float
+    delay_max: float
+    time_budget: float
+    max_releases: int
+    boom_length: float
+    releasable: int  # particles per boom that can be released
+
+    @classmethod
+    def of(cls, env) -> EnvFacts:
+        e = env.unwrapped
+        if e.sim is None:
+            e.reset()
+        return cls(e.delay_min, e.delay_max, e.time_budget, e.max_releases, e.scene.booms.length,
+                   e.sim.model.n_particles - 1)
+
+
+class Agent:
+    """Base class: subclasses implement ``decide(obs) -> (fraction of remaining, delay s)``."""
+
+    name = "agent"
+
+    def __init__(self, facts: EnvFacts):
+        self.facts = facts
+
+    def decide(self, obs: np.ndarray) -> tuple[float, float]:
+        raise NotImplementedError
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(obs, dtype=np.float64)
+        if obs.ndim == 2:  # vectorized call
+            acts = np.stack([self.predict(o, state, episode_start, deterministic)[0] for o in obs])
+            return acts, state
+        fraction, delay = self.decide(obs)
+        f = self.facts
+        delay = min(max(delay, f.delay_min), f.delay_max)
+        return action_for(min(max(fraction, 0.0), 1.0), delay, f.delay_min, f.delay_max), state
+
+    # helpers on the observation
+    def sim_time(self, obs) -> float:
+        return float(obs[I_TIME]) * self.facts.time_budget
+
+    def decision_index(self, obs) -> int:
+        return int(round(self.facts.max_releases * (1.0 - float(obs[I_LEFT]))))
+
+    def remaining_length(self, obs) -> float:
+        return (1.0 - float(obs[I_RELEASED])) * self.facts.boom_length

@@ -1,0 +1,73 @@
+"""``python -m agents {evaluate,optimize,train,demo}``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .config import env_kwargs
+from .evaluate import DEFAULT_AGENTS, evaluate
+
+
+def _print_table(out: Path) -> None:
+    print((out / "report.md").read_text().split("![")[0].rstrip())
+    print(f"\nwrote {out / 'report.md'}, {out / 'report.csv'}, {out / 'hub_rate.png'}, {out / 'tip_radius.png'}, "
+          f"{out / 'schedules.png'}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m agents", description="Schedules, optimizers and PPO agents for "
+                                "stepwise deployment, and their evaluation.")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    e = sub.add_parser("evaluate", help="evaluate agents on one environment; writes report.md/csv and figures")
+    e.add_argument("--scene", default="booms_rotatable_hub")
+    e.add_argument("--agents", default=DEFAULT_AGENTS, help=f"comma-separated (default {DEFAULT_AGENTS}); also "
+                   "one_shot, random, ppo:DIR, file:SCHEDULE.toml")
+    e.add_argument("--episodes", type=int, default=1, help="episodes per agent (default 1)")
+    e.add_argument("--randomize", action="store_true", help="+-20 %% damping, friction, EI and hub inertia")
+    e.add_argument("--cmaes-budget", type=int, default=40, help="evaluations if cmaes must optimize first")
+    e.add_argument("--out", type=Path, default=Path("out/eval"))
+    o = sub.add_parser("optimize", help="CMA-ES over open-loop schedules; writes the best as a schedule file")
+    o.add_argument("--scene", default="booms_rotatable_hub")
+    o.add_argument("--budget", type=int, default=200, help="episode evaluations (default 200)")
+    o.add_argument("--seed", type=int, default=0)
+    o.add_argument("--randomize", type=int, default=0, metavar="N", help="average over N randomized draws")
+    o.add_argument("--out", type=Path, default=Path("out/cmaes_schedule.toml"))
+    t = sub.add_parser("train", help="train a PPO schedule policy (stable-baselines3)")
+    t.add_argument("--scene", default="booms_rotatable_hub")
+    t.add_argument("--timesteps", type=int, default=12000, help="decisions to train on (default 12000)")
+    t.add_argument("--out", type=Path, default=Path("runs/ppo"))
+    t.add_argument("--resume", action="store_true", help="continue from the last checkpoint in --out")
+    t.add_argument("--hyperparams", type=Path, help="YAML (default agents/ppo.yaml)")
+    t.add_argument("--randomize", action="store_true", help="train under +-20 %% parameter randomization")
+    t.add_argument("--seed", type=int, default=0)
+    d = sub.add_parser("demo", help="the main job: heuristics, a short CMA-ES run and the shipped PPO policy")
+    d.add_argument("--out", type=Path, default=Path("out"))
+    args = p.parse_args(argv)
+    if args.cmd == "evaluate":
+        kw = env_kwargs(args.scene, args.randomize)
+        evaluate(kw, [a.strip() for a in args.agents.split(",") if a.strip()], args.episodes, args.out,
+                 cmaes_budget=args.cmaes_budget)
+        _print_table(args.out)
+    elif args.cmd == "optimize":
+        from .optimize import optimize
+
+        kw = env_kwargs(args.scene, bool(args.randomize))
+        sched, ret = optimize(kw, args.budget, args.seed, max(1, args.randomize), out=args.out)
+        print(f"best return {ret:.4f}: releases {sched.releases}\nwrote {args.out}")
+    elif args.cmd == "train":
+        from .ppo import load_hyperparams, train
+
+        out = train(env_kwargs(args.scene, args.randomize), args.timesteps, args.out,
+                    load_hyperparams(args.hyperparams), resume=args.resume, seed=args.seed)
+        print(f"wrote {out / 'policy.npz'} (weights and normalization; evaluate with --agents ppo:{out})")
+    elif args.cmd == "demo":
+        out = args.out / "demo"
+        evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), 1, out, cmaes_budget=40)
+        _print_table(out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,169 @@
+"""One evaluation loop for every agent: episode metrics, a report (markdown + CSV) and figures."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from deploy_env import StepwiseDeploymentEnv
+from sim.results import Results
+
+from . import heuristics, schedules
+from .base import Agent, EnvFacts
+from .optimize import cmaes_agent, optimize
+from .ppo import PolicyAgent, shipped_policy
+
+DEFAULT_AGENTS = "paper,case_a,case_b,case_c,equal,front_loaded,settle_then_release,zv_shaper,cmaes,ppo"
+
+
+@dataclass
+class Episode:
+    ret: float
+    step_peaks: list[float]
+    rms: float
+    deploy_time: float
+    final_angle: float
+    results: Results | None = None
+
+    @property
+    def peak(self) -> float:
+        return max(self.step_peaks) if self.step_peaks else 0.0
+
+
+@dataclass
+class AgentReport:
+    name: str
+    episodes: list[Episode] = field(default_factory=list)
+
+    def stat(self, attr: str, how: str) -> float:
+        vals = [getattr(e, attr) for e in self.episodes]
+        return float({"mean": np.mean, "max": np.max, "min": np.min}[how](vals))
+
+
+def make_agent(spec: str, env, facts: EnvFacts, work_dir: Path, seed: int = 0, cmaes_budget: int = 40) -> Agent:
+    """An agent from its name: a named or hand-made schedule, a heuristic, ``cmaes`` (the schedule saved in
+    work_dir, optimized there first if missing), ``ppo`` (the shipped policy), ``ppo:DIR`` or ``file:PATH``."""
+    scene = env.unwrapped.scene
+    if spec in ("paper", "case_a", "case_b", "case_c"):
+        return schedules.named(facts, spec)
+    simple = {"equal": schedules.equal, "one_shot": schedules.one_shot, "front_loaded": schedules.front_loaded,
+              "random": lambda f: schedules.random_schedule(f, seed),
+              "settle_then_release": heuristics.SettleThenRelease,
+              "zv_shaper": lambda f: heuristics.ZeroVibrationShaper(f, scene)}
+    if spec in simple:
+        return simple[spec](facts)
+    if spec == "cmaes":
+        path = work_dir / "cmaes_schedule.toml"
+        if not path.exists():
+            optimize(env.unwrapped.spec_kwargs, budget=cmaes_budget, seed=seed, out=path)
+        return cmaes_agent(facts, schedules.load_schedule_file(path))
+    if spec == "ppo" or spec.startswith("ppo:"):
+        path = Path(spec[4:]) if spec.startswith("ppo:") else shipped_policy(scene.name)
+        return PolicyAgent(facts, path)
+    if spec.startswith("file:"):
+        return schedules.from_file(facts, spec[5:])
+    raise ValueError(f"unknown agent {spec!r}; names: {DEFAULT_AGENTS}, one_shot, random, ppo:DIR, file:PATH")
+
+
+def run_episode(env, agent: Agent, seed: int) -> Episode:
+    obs, _ = env.reset(seed=seed)
+    total, done = 0.0, False
+    while not done:
+        action, _ = agent.predict(obs, deterministic=True)
+        obs, r, term, trunc, info = env.step(action)
+        total += r
+        done = term or trunc
+    sim = env.unwrapped.sim
+    res = sim.results()
+    return Episode(total, res.step_peaks().tolist(), float(np.sqrt(np.mean(res.hub_rate**2))),
+                   float(sim.releases[-1].time) if sim.releases else 0.0, float(res.hub_angle[-1]), res)
+
+
+def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: Path = Path("out/eval"),
+             seed: int = 0, progress: bool = True, cmaes_budget: int = 40) -> list[AgentReport]:
+    """Every agent on the same episodes (seeds seed..seed+episodes-1); writes report.md, report.csv, figures."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    env = StepwiseDeploymentEnv(**env_kwargs)
+    env.spec_kwargs = env_kwargs  # what cmaes optimizes on
+    facts = EnvFacts.of(env)
+    reports = []
+    for spec in tqdm(agent_specs, desc="agents", disable=not progress, leave=False):
+        agent = make_agent(spec, env, facts, out, seed, cmaes_budget)
+        rep = AgentReport(spec if spec.startswith("file:") else spec.split(":")[0])
+        for k in range(episodes):
+            rep.episodes.append(run_episode(env, agent, seed + k))
+        reports.append(rep)
+    write_report(reports, env_kwargs, episodes, out)
+    plot_report(reports, out)
+    return reports
+
+
+COLUMNS = ("agent", "episodes", "return_mean", "return_worst", "peak_mean", "peak_worst", "peak_step_1",
+           "peak_step_2", "peak_step_3", "rms_hub_rate", "deployment_time_s", "final_hub_angle_rad")
+
+
+def _row(rep: AgentReport) -> dict:
+    steps = [[e.step_peaks[i] if i < len(e.step_peaks) else 0.0 for e in rep.episodes] for i in range(3)]
+    return {"agent": rep.name, "episodes": len(rep.episodes), "return_mean": rep.stat("ret", "mean"),
+            "return_worst": rep.stat("ret", "min"), "peak_mean": rep.stat("peak", "mean"),
+            "peak_worst": rep.stat("peak", "max"), "peak_step_1": float(np.mean(steps[0])),
+            "peak_step_2": float(np.mean(steps[1])), "peak_step_3": float(np.mean(steps[2])),
+            "rms_hub_rate": rep.stat("rms", "mean"), "deployment_time_s": rep.stat("deploy_time", "mean"),
+            "final_hub_angle_rad": rep.stat("final_angle", "mean")}
+
+
+def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, out: Path) -> None:
+    rows = [_row(r) for r in reports]
+    with (out / "report.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    lines = [f"# Evaluation on `{env_kwargs['scene']}`", "",
+             f"Environment: {', '.join(f'{k}={v}' for k, v in env_kwargs.items() if k != 'scene')}; "
+             f"{episodes} episode(s) per agent" + (" with parameter randomization" if "randomize" in env_kwargs
+                                                   else "") + ". Peaks are |hub rate| in rad/s.", "",
+             "| agent | return (mean) | return (worst) | peak (mean) | peak (worst) | step 1 | step 2 | step 3 | "
+             "rms rate | deploy time [s] | final angle [rad] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['agent']} | {r['return_mean']:.3f} | {r['return_worst']:.3f} | {r['peak_mean']:.2f} | "
+                     f"{r['peak_worst']:.2f} | {r['peak_step_1']:.2f} | {r['peak_step_2']:.2f} | "
+                     f"{r['peak_step_3']:.2f} | {r['rms_hub_rate']:.2f} | {r['deployment_time_s']:.2f} | "
+                     f"{r['final_hub_angle_rad']:.2f} |")
+    lines += ["", "![hub rate](hub_rate.png)", "", "![tip radius](tip_radius.png)", "", "![schedules](schedules.png)",
+              ""]
+    (out / "report.md").write_text("\n".join(lines))
+
+
+def plot_report(reports: list[AgentReport], out: Path) -> None:
+    """Hub rate of every agent on one plot (like Fig. 21), mean tip radius, and the schedules themselves."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def figure(name: str, ylabel: str, title: str, draw) -> None:
+        fig, ax = plt.subplots(figsize=(8, 4))
+        for r in reports:
+            draw(ax, r.episodes[0].results, r.name)
+        ax.set(xlabel="time [s]", ylabel=ylabel, title=title)
+        ax.legend(fontsize=7, ncol=2)
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=120)
+        plt.close(fig)
+
+    def schedule(ax, res, label):
+        t = [0.0] + [rep.time for rep in res.releases] + [float(res.t[-1])]
+        cum = np.concatenate([[0.0], np.cumsum([rep.applied_length for rep in res.releases])])
+        ax.step(t, np.append(cum, cum[-1]), where="post", lw=1.0, label=label)
+
+    figure("hub_rate.png", "hub angular velocity [rad/s]", "hub rate by agent (cf. Fig. 21)",
+           lambda ax, res, label: ax.plot(res.t, res.hub_rate, lw=0.7, label=label))
+    figure("tip_radius.png", "mean tip radius [m]", "tip radius by agent",
+           lambda ax, res, label: ax.plot(res.t, res.tip_radius.mean(axis=1), lw=0.8, label=label))
+    figure("schedules.png", "released length per boom [m]", "schedules", schedule)

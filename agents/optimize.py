@@ -1,0 +1,74 @@
+"""Black-box optimization of open-loop schedules with CMA-ES (the ``cma`` package).
+
+The search space is the action sequence itself: max_releases x (length, delay) actions in [-1, 1], played
+open loop, so every point is a valid schedule. Objective: minus the mean episode return over ``episodes``
+draws (one without randomization: the environment is deterministic). The best schedule is saved as a
+schedule file in physical units (times and lengths as the simulator applied them).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cma
+import numpy as np
+from tqdm import tqdm
+
+from deploy_env import StepwiseDeploymentEnv
+from sim.schedule import Schedule
+
+from .base import EnvFacts
+from .schedules import ScheduleAgent, write_schedule_file
+
+
+def play_actions(env, actions: np.ndarray, seed: int) -> tuple[float, Schedule]:
+    """Play an open-loop action sequence; return the episode return and the schedule as applied."""
+    env.reset(seed=seed)
+    total, done, k = 0.0, False, 0
+    while not done:
+        _, r, term, trunc, _ = env.step(actions[min(k, len(actions) - 1)].astype(np.float32))
+        total += r
+        done = term or trunc
+        k += 1
+    sim = env.unwrapped.sim
+    cum = 0.0
+    rel = []
+    for rep in sim.releases:
+        cum += rep.applied_length
+        rel.append((round(rep.time, 9), rep.applied_length))
+    return total, Schedule(tuple(rel), "cmaes")
+
+
+def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 1, sigma0: float = 0.5,
+             out: Path | None = None, progress: bool = True) -> tuple[Schedule, float]:
+    """CMA-ES over action sequences; returns (best schedule as applied, its mean return)."""
+    env = StepwiseDeploymentEnv(**env_kwargs)
+    n = env.max_releases
+    x0 = np.zeros(2 * n)
+    es = cma.CMAEvolutionStrategy(x0, sigma0, {"seed": seed + 1, "bounds": [-1.0, 1.0], "maxfevals": budget,
+                                               "verbose": -9, "popsize": max(6, 4 + int(3 * np.log(2 * n)))})
+    best = (-np.inf, None)
+    with tqdm(total=budget, desc="cma-es", disable=not progress, leave=False) as bar:
+        while not es.stop() and es.countevals < budget:
+            xs = es.ask()
+            losses = []
+            for x in xs:
+                acts = np.asarray(x).reshape(n, 2)
+                rets = [play_actions(env, acts, seed + e)[0] for e in range(episodes)]
+                ret = float(np.mean(rets))
+                losses.append(-ret)
+                if ret > best[0]:
+                    best = (ret, acts.copy())
+                bar.update()
+                bar.set_postfix(best=f"{best[0]:.3f}")
+            es.tell(xs, losses)
+    ret, sched = play_actions(env, best[1], seed)
+    if out is not None:
+        write_schedule_file(Path(out), sched, f"CMA-ES best of {es.countevals} evaluations (seed {seed}); "
+                            f"episode return {best[0]:.4f}")
+    return sched, best[0]
+
+
+def cmaes_agent(facts: EnvFacts, schedule: Schedule) -> ScheduleAgent:
+    """The optimized schedule as an agent."""
+    return ScheduleAgent(facts, schedule, "cmaes")

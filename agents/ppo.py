@@ -1,0 +1,233 @@
+"""PPO schedule policies with stable-baselines3: training (SubprocVecEnv, VecNormalize, evaluation and
+checkpoint callbacks, resume), export to plain weights, and a pickle-free policy agent.
+
+A policy shared with users is ``policy.npz`` (weights and normalization statistics as arrays, loaded with
+allow_pickle=False) plus ``policy.json`` (architecture and environment arguments). Checkpoints (zip/pkl) are
+only for resuming; they are loaded only when manifest.json, written by this module, lists their sha256.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from deploy_env import MAKE_ID
+
+from .base import Agent, EnvFacts
+
+HYPERPARAMS = Path(__file__).with_name("ppo.yaml")
+SHIPPED = Path(__file__).parent / "policies"
+
+
+def load_hyperparams(path: Path | None = None) -> dict:
+    with Path(path or HYPERPARAMS).open() as fh:
+        return yaml.safe_load(fh)
+
+
+def one_thread_per_worker() -> None:
+    """One BLAS/OpenMP/numba/torch thread per process (set before workers start, inherited)."""
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def warm_kernels(env_kwargs: dict) -> None:
+    """Compile (or load from the cache) every kernel in the parent, so workers start without compiling."""
+    from deploy_env import StepwiseDeploymentEnv
+
+    env = StepwiseDeploymentEnv(**env_kwargs)
+    env.reset(seed=0)
+    env.step(np.zeros(2, np.float32))
+
+
+# ----- provenance of the files this module writes
+def _sha(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _manifest(out: Path) -> dict:
+    p = out / "manifest.json"
+    return json.loads(p.read_text()) if p.exists() else {"files": {}}
+
+
+def _record(out: Path, *paths: Path) -> None:
+    m = _manifest(out)
+    for p in paths:
+        if Path(p).exists():
+            m["files"][str(Path(p).relative_to(out))] = _sha(p)
+    (out / "manifest.json").write_text(json.dumps(m, indent=1))
+
+
+def _trusted(out: Path, path: Path) -> bool:
+    rel = str(Path(path).relative_to(out))
+    return _manifest(out)["files"].get(rel) == _sha(path)
+
+
+def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
+    """(model zip, vecnormalize pkl) of the newest checkpoint in out/checkpoints, if any."""
+    best, steps = None, -1
+    for z in (out / "checkpoints").glob("rl_model_*_steps.zip"):
+        n = int(re.findall(r"_(\d+)_steps", z.name)[0])
+        pkl = z.with_name(f"rl_model_vecnormalize_{n}_steps.pkl")
+        if n > steps and pkl.exists():
+            best, steps = (z, pkl), n
+    return best
+
+
+def load_sb3(out: Path, zip_path: Path, pkl_path: Path, venv, trust_foreign: bool = False):
+    """Load a PPO zip and VecNormalize pkl for resuming; refused unless this module wrote them."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    for p in (zip_path, pkl_path):
+        if not trust_foreign and not _trusted(out, p):
+            raise PermissionError(f"{p} is not listed with its sha256 in {out / 'manifest.json'}: refusing to "
+                                  "unpickle a file this project did not write (pass trust_foreign=True to override)")
+    venv = VecNormalize.load(str(pkl_path), venv)
+    return PPO.load(str(zip_path), env=venv), venv
+
+
+def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None, resume: bool = False,
+          seed: int = 0, progress: bool = True) -> Path:
+    """Train (or resume) a PPO policy; writes checkpoints, best/, final/, policy.npz; returns out."""
+    one_thread_per_worker()
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+    hp = dict(load_hyperparams() if hyper is None else hyper)
+    out = Path(out)
+    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+    warm_kernels(env_kwargs)
+    n_envs = int(hp.pop("n_envs"))
+    eval_freq = int(hp.pop("eval_freq"))
+    eval_episodes = int(hp.pop("eval_episodes"))
+    ckpt_freq = int(hp.pop("checkpoint_freq"))
+    net_arch = hp.pop("net_arch")
+    log_std_init = float(hp.pop("log_std_init"))
+    policy = hp.pop("policy")
+    venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
+                        vec_env_cls=SubprocVecEnv if n_envs > 1 else DummyVecEnv)
+    eval_env = VecNormalize(make_vec_env(MAKE_ID, n_envs=1, seed=seed + 1000, env_kwargs=env_kwargs),
+                            training=False, norm_reward=False, gamma=hp["gamma"])
+    ckpt = latest_checkpoint(out) if resume else None
+    if resume and ckpt is None:
+        raise FileNotFoundError(f"--resume: no checkpoint in {out / 'checkpoints'}")
+    try:
+        import tensorboard  # noqa: F401
+
+        tb = str(out / "tb")
+    except ImportError:
+        tb = None
+    if ckpt is not None:
+        model, venv = load_sb3(out, *ckpt, venv)
+        done = model.num_timesteps
+    else:
+        venv = VecNormalize(venv, gamma=hp["gamma"], norm_obs=True, norm_reward=True)
+        model = PPO(policy, venv, seed=seed, verbose=0, tensorboard_log=tb,
+                    policy_kwargs={"net_arch": net_arch, "log_std_init": log_std_init}, **hp)
+        done = 0
+
+    class SaveNormalization(BaseCallback):
+        def _on_step(self) -> bool:
+            path = out / "best" / "vecnormalize.pkl"
+            self.model.get_vec_normalize_env().save(str(path))
+            _record(out, path, out / "best" / "best_model.zip")
+            return True
+
+    class RecordCheckpoints(BaseCallback):
+        def _on_step(self) -> bool:
+            _record(out, *(out / "checkpoints").glob("*"))
+            return True
+
+    callbacks = [
+        CheckpointCallback(max(1, ckpt_freq // n_envs), str(out / "checkpoints"), name_prefix="rl_model",
+                           save_vecnormalize=True),
+        RecordCheckpoints(),
+        EvalCallback(eval_env, best_model_save_path=str(out / "best"), log_path=str(out / "eval"),
+                     eval_freq=max(1, eval_freq // n_envs), n_eval_episodes=eval_episodes, deterministic=True,
+                     callback_on_new_best=SaveNormalization(), verbose=0),
+    ]
+    try:
+        model.learn(total_timesteps=max(0, timesteps - done), callback=callbacks, progress_bar=progress,
+                    reset_num_timesteps=ckpt is None)
+        model.save(str(out / "final" / "model"))
+        venv.save(str(out / "final" / "vecnormalize.pkl"))
+        _record(out, out / "final" / "model.zip", out / "final" / "vecnormalize.pkl",
+                *(out / "checkpoints").glob("*"))
+        best_zip = out / "best" / "best_model.zip"
+        if best_zip.exists() and (out / "best" / "vecnormalize.pkl").exists():
+            best_model, best_norm = load_sb3(out, best_zip, out / "best" / "vecnormalize.pkl", venv)
+            export_policy(best_model, best_norm, out / "policy.npz", env_kwargs)
+        else:
+            export_policy(model, venv, out / "policy.npz", env_kwargs)
+    finally:
+        venv.close()
+        eval_env.close()
+    return out
+
+
+def export_policy(model, vecnorm, path: Path, env_kwargs: dict) -> Path:
+    """Plain weights of the deterministic actor and the observation normalization."""
+    sd = {k: v.detach().cpu().numpy() for k, v in model.policy.state_dict().items()}
+    layers = sorted({int(k.split(".")[2]) for k in sd if k.startswith("mlp_extractor.policy_net.")})
+    arrays = {}
+    for i, idx in enumerate(layers):
+        arrays[f"w{i}"] = sd[f"mlp_extractor.policy_net.{idx}.weight"]
+        arrays[f"b{i}"] = sd[f"mlp_extractor.policy_net.{idx}.bias"]
+    arrays["w_out"] = sd["action_net.weight"]
+    arrays["b_out"] = sd["action_net.bias"]
+    arrays["obs_mean"] = vecnorm.obs_rms.mean.astype(np.float64)
+    arrays["obs_var"] = vecnorm.obs_rms.var.astype(np.float64)
+    arrays["clip_obs"] = np.array(vecnorm.clip_obs, dtype=np.float64)
+    arrays["epsilon"] = np.array(vecnorm.epsilon, dtype=np.float64)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, **arrays)
+    meta = {"format": "stepwise-deploy policy v1", "hidden_layers": len(layers), "activation": "tanh",
+            "env_kwargs": env_kwargs, "num_timesteps": int(model.num_timesteps)}
+    path.with_suffix(".json").write_text(json.dumps(meta, indent=1))
+    return path
+
+
+class PolicyAgent(Agent):
+    """A trained policy from policy.npz: normalized observation -> tanh MLP -> mean action, clipped."""
+
+    name = "ppo"
+
+    def __init__(self, facts: EnvFacts, path: Path):
+        super().__init__(facts)
+        path = Path(path)
+        if path.is_dir():
+            path = path / "policy.npz"
+        with np.load(path, allow_pickle=False) as z:
+            self.arrays = {k: z[k] for k in z.files}
+        self.meta = json.loads(path.with_suffix(".json").read_text())
+        self.n_hidden = int(self.meta["hidden_layers"])
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        a = self.arrays
+        x = np.clip((obs - a["obs_mean"]) / np.sqrt(a["obs_var"] + a["epsilon"]), -a["clip_obs"], a["clip_obs"])
+        for i in range(self.n_hidden):
+            x = np.tanh(a[f"w{i}"] @ x + a[f"b{i}"])
+        return np.clip(a["w_out"] @ x + a["b_out"], -1.0, 1.0)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(obs, dtype=np.float64)
+        if obs.ndim == 2:
+            return np.stack([self.act(o) for o in obs]).astype(np.float32), state
+        return self.act(obs).astype(np.float32), state
+
+
+def shipped_policy(scene: str) -> Path:
+    """The policy shipped in the repository for a scene."""
+    return SHIPPED / scene / "policy.npz"

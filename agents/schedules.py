@@ -1,0 +1,80 @@
+"""Open-loop schedules as agents: the paper's (Tables 2 and 4), hand-made families, random, and any schedule
+file. A schedule is (time s, length m) pairs; the agent turns the next pair into (fraction of what remains,
+delay from now)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from sim.schedule import NAMED, Schedule, load_schedule_file
+
+from .base import Agent, EnvFacts
+
+
+class ScheduleAgent(Agent):
+    """Plays a Schedule; the last decision releases the rest whatever the schedule says (the env does)."""
+
+    def __init__(self, facts: EnvFacts, schedule: Schedule, name: str | None = None):
+        super().__init__(facts)
+        if len(schedule.releases) > facts.max_releases:
+            raise ValueError(f"schedule {schedule.name!r} has {len(schedule.releases)} releases; the environment "
+                             f"allows {facts.max_releases}")
+        self.schedule = schedule
+        self.name = name or schedule.name
+
+    def decide(self, obs):
+        k = min(self.decision_index(obs), len(self.schedule.releases) - 1)
+        t, length = self.schedule.releases[k]
+        remaining = max(self.remaining_length(obs), 1e-12)
+        return length / remaining, t - self.sim_time(obs)
+
+
+def equal(facts: EnvFacts, n: int | None = None, delay: float = 1.0) -> ScheduleAgent:
+    """n equal lengths, one every ``delay`` s from t = 0."""
+    n = n or facts.max_releases
+    s = facts.boom_length / n
+    return ScheduleAgent(facts, Schedule(tuple((k * delay, s) for k in range(n)), "equal"))
+
+
+def one_shot(facts: EnvFacts) -> ScheduleAgent:
+    """Everything at t = 0."""
+    return ScheduleAgent(facts, Schedule(((0.0, facts.boom_length),), "one_shot"))
+
+
+def front_loaded(facts: EnvFacts, ratio: float = 0.5, delay: float = 1.0) -> ScheduleAgent:
+    """Lengths in a geometric series (1, ratio, ratio^2, ...), longest first."""
+    n = facts.max_releases
+    w = ratio ** np.arange(n)
+    lengths = facts.boom_length * w / w.sum()
+    return ScheduleAgent(facts, Schedule(tuple((k * delay, float(s)) for k, s in enumerate(lengths)),
+                                         "front_loaded"))
+
+
+def random_schedule(facts: EnvFacts, seed: int = 0) -> ScheduleAgent:
+    """Random lengths (Dirichlet) and delays (uniform in the env's range), seeded."""
+    rng = np.random.default_rng(seed)
+    n = facts.max_releases
+    lengths = facts.boom_length * rng.dirichlet(np.ones(n))
+    times = rng.uniform(facts.delay_min, facts.delay_max, n).cumsum()
+    return ScheduleAgent(facts, Schedule(tuple(zip(times.tolist(), lengths.tolist(), strict=True)), "random"))
+
+
+def named(facts: EnvFacts, name: str) -> ScheduleAgent:
+    """The paper's schedules: paper (Table 2), case_a, case_b, case_c (Table 4)."""
+    return ScheduleAgent(facts, Schedule(NAMED[name], name))
+
+
+def from_file(facts: EnvFacts, path: str | Path) -> ScheduleAgent:
+    """A schedule TOML file (``releases = [[time_s, length_m], ...]``)."""
+    return ScheduleAgent(facts, load_schedule_file(path))
+
+
+def write_schedule_file(path: Path, schedule: Schedule, comment: str = "") -> Path:
+    """Write a schedule as TOML that from_file and ``python -m sim run --schedule`` read."""
+    lines = [f"# {line}" for line in comment.splitlines()] + [f'name = "{schedule.name}"', "releases = ["]
+    lines += [f"  [{t:.6f}, {s:.6f}]," for t, s in schedule.releases] + ["]", ""]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines))
+    return path

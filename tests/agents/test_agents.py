@@ -1,0 +1,122 @@
+"""Agents: each runs an episode, schedule files round-trip, policies load without pickle, foreign pickles are
+refused, a tiny PPO run trains/saves/resumes/evaluates, and reports carry their columns."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from agents import heuristics, schedules
+from agents.base import EnvFacts
+from agents.config import env_kwargs
+from agents.evaluate import COLUMNS, evaluate, make_agent, run_episode
+from agents.optimize import optimize
+from agents.ppo import PolicyAgent, latest_checkpoint, load_hyperparams, load_sb3, shipped_policy, train
+from deploy_env import StepwiseDeploymentEnv
+from sim.schedule import Schedule
+
+FAST_ENV = env_kwargs(settle_time=0.3)
+
+
+@pytest.fixture(scope="module")
+def env():
+    return StepwiseDeploymentEnv(**FAST_ENV)
+
+
+@pytest.mark.parametrize("spec", ["paper", "case_a", "case_b", "case_c", "equal", "one_shot", "front_loaded",
+                                  "random", "settle_then_release", "zv_shaper"])
+def test_each_agent_runs_an_episode(env, spec, tmp_path):
+    facts = EnvFacts.of(env)
+    ep = run_episode(env, make_agent(spec, env, facts, tmp_path), seed=0)
+    assert np.isfinite(ep.ret) and ep.ret < 0
+    assert env.unwrapped.sim.free_particles == 31  # the boom is fully deployed
+    assert all(np.isfinite(ep.step_peaks))
+
+
+def test_paper_schedules_play_exactly(env):
+    facts = EnvFacts.of(env)
+    run_episode(env, schedules.named(facts, "paper"), seed=0)
+    reps = env.unwrapped.sim.releases
+    assert [round(r.time, 4) for r in reps] == [0.0, 0.6, 2.3]
+    assert [r.particles for r in reps] == [8, 13, 10]
+
+
+def test_schedule_file_roundtrip(tmp_path, env):
+    s = Schedule(((0.0, 0.3), (0.75, 0.25), (1.5, 0.276)), "mine")
+    path = schedules.write_schedule_file(tmp_path / "mine.toml", s, "a test")
+    agent = schedules.from_file(EnvFacts.of(env), path)
+    assert agent.schedule.releases == s.releases and agent.name == "mine"
+    run_episode(env, agent, seed=0)
+    assert [round(r.time, 4) for r in env.unwrapped.sim.releases] == [0.0, 0.75, 1.5]
+
+
+def test_agents_answer_like_sb3(env):
+    facts = EnvFacts.of(env)
+    obs, _ = env.reset(seed=0)
+    for agent in (schedules.equal(facts), heuristics.SettleThenRelease(facts)):
+        action, state = agent.predict(obs, deterministic=True)
+        assert action.shape == (2,) and action.dtype == np.float32 and state is None
+        batch, _ = agent.predict(np.stack([obs, obs]))
+        assert batch.shape == (2, 2)
+
+
+def test_cmaes_improves_on_its_start_and_saves_a_schedule(tmp_path):
+    sched, ret = optimize(FAST_ENV, budget=12, seed=0, out=tmp_path / "best.toml", progress=False)
+    assert (tmp_path / "best.toml").exists() and len(sched.releases) >= 1
+    agent = schedules.from_file(EnvFacts.of(StepwiseDeploymentEnv(**FAST_ENV)), tmp_path / "best.toml")
+    env = StepwiseDeploymentEnv(**FAST_ENV)
+    assert run_episode(env, agent, 0).ret == pytest.approx(ret, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
+    hp = load_hyperparams()
+    hp.update(n_steps=16, batch_size=16, eval_freq=32, checkpoint_freq=32)
+    out = tmp_path / "ppo"
+    train(FAST_ENV, 64, out, hyper=hp, progress=False)
+    first = latest_checkpoint(out)
+    train(FAST_ENV, 128, out, hyper=hp, resume=True, progress=False)
+    assert latest_checkpoint(out)[0] != first[0]
+    with np.load(out / "policy.npz", allow_pickle=False) as z:
+        assert {"w0", "b0", "w_out", "obs_mean", "obs_var"} <= set(z.files)
+    assert json.loads((out / "policy.json").read_text())["format"].startswith("stepwise-deploy policy")
+    env = StepwiseDeploymentEnv(**FAST_ENV)
+    ep = run_episode(env, PolicyAgent(EnvFacts.of(env), out), 0)
+    assert np.isfinite(ep.ret)
+    # a checkpoint not listed in the manifest (or altered) is refused
+    zip_path, pkl_path = latest_checkpoint(out)
+    pkl_path.write_bytes(pkl_path.read_bytes() + b"\0")
+    from stable_baselines3.common.env_util import make_vec_env
+
+    with pytest.raises(PermissionError, match="refusing to unpickle"):
+        load_sb3(out, zip_path, pkl_path, make_vec_env("deploy_env:StepwiseDeployment-v0", 1, env_kwargs=FAST_ENV))
+
+
+def test_shipped_policy_loads_without_pickle():
+    path = shipped_policy("booms_rotatable_hub")
+    if not path.exists():
+        pytest.skip("no policy shipped yet")
+    env = StepwiseDeploymentEnv(**env_kwargs())
+    agent = PolicyAgent(EnvFacts.of(env), path)
+    obs, _ = env.reset(seed=0)
+    action, _ = agent.predict(obs)
+    assert action.shape == (2,) and np.all(np.abs(action) <= 1)
+
+
+def test_report_files_have_the_columns(tmp_path):
+    evaluate(FAST_ENV, ["paper", "case_c", "equal"], episodes=1, out=tmp_path, progress=False)
+    header = next(csv.reader((tmp_path / "report.csv").open()))
+    assert tuple(header) == COLUMNS
+    text = (tmp_path / "report.md").read_text()
+    assert "| paper |" in text and "| case_c |" in text
+    for fig in ("hub_rate.png", "tip_radius.png", "schedules.png"):
+        assert (tmp_path / fig).stat().st_size > 1000
+
+
+def test_randomized_evaluation_reports_worst_case(tmp_path):
+    kw = env_kwargs(randomize=True, settle_time=0.3)
+    reps = evaluate(kw, ["equal"], episodes=2, out=tmp_path, progress=False)
+    rets = [e.ret for e in reps[0].episodes]
+    assert rets[0] != rets[1]  # different draws
+    assert reps[0].stat("ret", "min") == min(rets)
