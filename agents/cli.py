@@ -22,6 +22,8 @@ def main(argv: list[str] | None = None) -> int:
     sub = p.add_subparsers(dest="cmd", required=True)
     e = sub.add_parser("evaluate", help="evaluate agents on one environment; writes report.md/csv and figures")
     e.add_argument("--scene", default="booms_rotatable_hub")
+    e.add_argument("--max-releases", type=int, default=3, help="decisions per episode (default 3)")
+    e.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
     e.add_argument("--agents", default=DEFAULT_AGENTS, help=f"comma-separated (default {DEFAULT_AGENTS}); also "
                    "one_shot, random, ppo:DIR, file:SCHEDULE.toml")
     e.add_argument("--episodes", type=int, default=1, help="episodes per agent (default 1)")
@@ -30,12 +32,18 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument("--out", type=Path, default=Path("out/eval"))
     o = sub.add_parser("optimize", help="CMA-ES over open-loop schedules; writes the best as a schedule file")
     o.add_argument("--scene", default="booms_rotatable_hub")
+    o.add_argument("--max-releases", type=int, default=3, help="decisions per episode (default 3)")
+    o.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
     o.add_argument("--budget", type=int, default=200, help="episode evaluations (default 200)")
     o.add_argument("--seed", type=int, default=0)
     o.add_argument("--randomize", type=int, default=0, metavar="N", help="average over N randomized draws")
     o.add_argument("--out", type=Path, default=Path("out/cmaes_schedule.toml"))
+    o.add_argument("--start", type=Path, help="schedule file to start the search from (warm start)")
+    o.add_argument("--sigma", type=float, default=0.5, help="initial step size in action units (default 0.5)")
     t = sub.add_parser("train", help="train a PPO schedule policy (stable-baselines3)")
     t.add_argument("--scene", default="booms_rotatable_hub")
+    t.add_argument("--max-releases", type=int, default=3, help="decisions per episode (default 3)")
+    t.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
     t.add_argument("--timesteps", type=int, default=12000, help="decisions to train on (default 12000)")
     t.add_argument("--out", type=Path, default=Path("runs/ppo"))
     t.add_argument("--resume", action="store_true", help="continue from the last checkpoint in --out")
@@ -46,20 +54,24 @@ def main(argv: list[str] | None = None) -> int:
     d.add_argument("--out", type=Path, default=Path("out"))
     args = p.parse_args(argv)
     if args.cmd == "evaluate":
-        kw = env_kwargs(args.scene, args.randomize)
+        kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
         evaluate(kw, [a.strip() for a in args.agents.split(",") if a.strip()], args.episodes, args.out,
                  cmaes_budget=args.cmaes_budget)
         _print_table(args.out)
     elif args.cmd == "optimize":
         from .optimize import optimize
 
-        kw = env_kwargs(args.scene, bool(args.randomize))
-        sched, ret = optimize(kw, args.budget, args.seed, max(1, args.randomize), out=args.out)
+        kw = env_kwargs(args.scene, bool(args.randomize), max_releases=args.max_releases, delay_max=args.delay_max)
+        from sim.schedule import load_schedule_file
+
+        start = load_schedule_file(args.start) if args.start else None
+        sched, ret = optimize(kw, args.budget, args.seed, max(1, args.randomize), args.sigma, args.out, start=start)
         print(f"best return {ret:.4f}: releases {sched.releases}\nwrote {args.out}")
     elif args.cmd == "train":
         from .ppo import load_hyperparams, train
 
-        out = train(env_kwargs(args.scene, args.randomize), args.timesteps, args.out,
+        kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
+        out = train(kw, args.timesteps, args.out,
                     load_hyperparams(args.hyperparams), resume=args.resume, seed=args.seed)
         print(f"wrote {out / 'policy.npz'} (weights and normalization; evaluate with --agents ppo:{out})")
     elif args.cmd == "demo":

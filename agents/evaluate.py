@@ -44,7 +44,8 @@ class AgentReport:
         return float({"mean": np.mean, "max": np.max, "min": np.min}[how](vals))
 
 
-def make_agent(spec: str, env, facts: EnvFacts, work_dir: Path, seed: int = 0, cmaes_budget: int = 40) -> Agent:
+def make_agent(spec: str, env, facts: EnvFacts, work_dir: Path, seed: int = 0, cmaes_budget: int = 40,
+               env_kwargs: dict | None = None) -> Agent:
     """An agent from its name: a named or hand-made schedule, a heuristic, ``cmaes`` (the schedule saved in
     work_dir, optimized there first if missing), ``ppo`` (the shipped policy), ``ppo:DIR`` or ``file:PATH``."""
     scene = env.unwrapped.scene
@@ -59,7 +60,9 @@ def make_agent(spec: str, env, facts: EnvFacts, work_dir: Path, seed: int = 0, c
     if spec == "cmaes":
         path = work_dir / "cmaes_schedule.toml"
         if not path.exists():
-            optimize(env.unwrapped.spec_kwargs, budget=cmaes_budget, seed=seed, out=path)
+            if env_kwargs is None:
+                raise ValueError("cmaes needs the environment's arguments to optimize on")
+            optimize(env_kwargs, budget=cmaes_budget, seed=seed, out=path)
         return cmaes_agent(facts, schedules.load_schedule_file(path))
     if spec == "ppo" or spec.startswith("ppo:"):
         path = Path(spec[4:]) if spec.startswith("ppo:") else shipped_policy(scene.name)
@@ -89,11 +92,10 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = StepwiseDeploymentEnv(**env_kwargs)
-    env.spec_kwargs = env_kwargs  # what cmaes optimizes on
     facts = EnvFacts.of(env)
     reports = []
     for spec in tqdm(agent_specs, desc="agents", disable=not progress, leave=False):
-        agent = make_agent(spec, env, facts, out, seed, cmaes_budget)
+        agent = make_agent(spec, env, facts, out, seed, cmaes_budget, env_kwargs)
         rep = AgentReport(spec if spec.startswith("file:") else spec.split(":")[0])
         for k in range(episodes):
             rep.episodes.append(run_episode(env, agent, seed + k))

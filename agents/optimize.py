@@ -14,7 +14,7 @@ import cma
 import numpy as np
 from tqdm import tqdm
 
-from deploy_env import StepwiseDeploymentEnv
+from deploy_env import StepwiseDeploymentEnv, action_for
 from sim.schedule import Schedule
 
 from .base import EnvFacts
@@ -39,12 +39,24 @@ def play_actions(env, actions: np.ndarray, seed: int) -> tuple[float, Schedule]:
     return total, Schedule(tuple(rel), "cmaes")
 
 
+def schedule_actions(schedule: Schedule, env) -> np.ndarray:
+    """The action sequence that plays a schedule (fraction of what remains, delay since the last release)."""
+    n, L = env.max_releases, env.scene.booms.length
+    acts = np.zeros((n, 2))
+    t_prev, released = 0.0, 0.0
+    for k, (t, s) in enumerate(schedule.releases[:n]):
+        acts[k] = action_for(min(1.0, s / max(L - released, 1e-12)), t - t_prev, env.delay_min, env.delay_max)
+        t_prev, released = t, released + s
+    return np.clip(acts, -1.0, 1.0)
+
+
 def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 1, sigma0: float = 0.5,
-             out: Path | None = None, progress: bool = True) -> tuple[Schedule, float]:
-    """CMA-ES over action sequences; returns (best schedule as applied, its mean return)."""
+             out: Path | None = None, progress: bool = True, start: Schedule | None = None) -> tuple[Schedule, float]:
+    """CMA-ES over action sequences (from zero, or from the actions of ``start``); returns (best schedule as
+    applied, its mean return)."""
     env = StepwiseDeploymentEnv(**env_kwargs)
     n = env.max_releases
-    x0 = np.zeros(2 * n)
+    x0 = np.zeros(2 * n) if start is None else schedule_actions(start, env).ravel()
     es = cma.CMAEvolutionStrategy(x0, sigma0, {"seed": seed + 1, "bounds": [-1.0, 1.0], "maxfevals": budget,
                                                "verbose": -9, "popsize": max(6, 4 + int(3 * np.log(2 * n)))})
     best = (-np.inf, None)

@@ -143,11 +143,11 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
             for p in pts:
                 w.writerow([kind, *[getattr(p, f) for f in fields]])
     laws = sorted({p.law for p in points})
-    fig, axes = plt.subplots(1, 2 * len(laws), figsize=(5 * 2 * len(laws), 4), squeeze=False)
+    fig, axes = plt.subplots(2, len(laws), figsize=(4.5 * len(laws), 7.5), squeeze=False)
     for k, law in enumerate(laws):
         for j, (attr, label) in enumerate((("err_short", f"trajectory, 0-{SHORT:g} s"),
                                            ("err_peaks", "peak |hub rate| per step"))):
-            ax = axes[0, 2 * k + j]
+            ax = axes[j, k]
             for st in SWEEP:
                 pts = [p for p in points if p.law == law and p.stepper == st and p.status == "ok"]
                 if pts:
