@@ -135,6 +135,8 @@ def work_precision(scene: str = "booms_rotatable_hub", laws=("constant", "paper"
 
 
 def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -> None:
+    from matplotlib.ticker import NullFormatter
+
     fields = list(Point.__dataclass_fields__)
     with (out_dir / "work_precision.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -156,6 +158,8 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
             ax.axhline(0.01, color="0.7", lw=0.8, ls="--")
             ax.axvline(0.2, color="0.7", lw=0.8, ls=":")
             ax.set(xlabel="wall time for 4 s [s]", ylabel="relative error", title=f"{law} EI: {label}")
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.yaxis.set_minor_formatter(NullFormatter())
             ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out_dir / "work_precision.png", dpi=110)
@@ -170,6 +174,8 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
                 ax.annotate(str(p.particles), (p.wall_s, p.err_short), fontsize=7)
         ax.set(xlabel="wall time for 4 s [s]", ylabel=f"relative error vs {particles_ref} particles",
                title=f"{law} EI: over particles per boom (0-{SHORT:g} s)")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out_dir / "work_precision_particles.png", dpi=110)
