@@ -137,6 +137,9 @@ class RunParams:
     # guard: mechanical energy may not exceed this multiple of its budget (initial energy, plus external
     # work); releases add at most ~25 % through the clamp discretization, more is numerical
     energy_limit: float = _num(1.5, 1.0, 1e6, lo_open=True)
+    # guard: |E + W_dissipated - W_external - release jumps - E(0)| may not exceed this fraction of the energy
+    # budget (explicit Verlet stays within 1 % damped, 8-12 % undamped with the discontinuous paper law)
+    balance_limit: float = _num(0.25, 0.0, 1e6, lo_open=True)
 
     def __post_init__(self):
         _validate(self, "run")

@@ -71,7 +71,9 @@ class Simulator:
         self._snap_pending = sorted(scene.run.snapshot_times)
         self._chunks: list[tuple] = []
         self._e_ref = 1e-12
+        self._jump_total = 0.0
         self._record_sample()
+        self._balance0 = self._mech(self.energies())
         self._take_snapshots()
 
     # ----- state
@@ -177,6 +179,8 @@ class Simulator:
             self.vel[:] = vel
         self._fresh = True
         self._record_sample()
+        e = self.energies()  # the energy ledger starts again from the new state
+        self._balance0 = self._mech(e) + e[L.E_DISSIPATED] - e[L.E_EXTERNAL] - self._jump_total
 
     # ----- events
     def release(self, length: float) -> ReleaseReport:
@@ -197,6 +201,7 @@ class Simulator:
             self.free_start[:] = m.n_particles - target
             self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
         jump = self._mech(self.energies()) - e0
+        self._jump_total += jump
         applied = (target - before) * m.element_length
         rep = ReleaseReport(self.t, length, applied, target - before, target)
         self.releases.append(rep)
@@ -249,10 +254,33 @@ class Simulator:
         self._fresh = False
         t_fail = (self.steps + done) * self.dt
         self.steps += done
+        k = self._check_balance(out_t, out_e, k)
         self._chunks.append((out_t[:k], out_hub[:k], out_tip[:k], out_e[:k]))
+        if self.diverged is not None:
+            raise self.diverged
         if status != L.OK:
             self.diverged = self._divergence(status, t_fail, self.dt)
             raise self.diverged
+
+    def _check_balance(self, out_t: np.ndarray, out_e: np.ndarray, k: int) -> int:
+        """Samples kept (all, or those before the energy balance broke, which marks the run diverged)."""
+        e = out_e[:k]
+        if not k:
+            return 0
+        mech = e[:, L.E_KINETIC] + e[:, L.E_AXIAL] + e[:, L.E_BENDING] + e[:, L.E_CONTACT]
+        balance = mech + e[:, L.E_DISSIPATED] - e[:, L.E_EXTERNAL] - self._jump_total - self._balance0
+        budget = max(self._e_ref + max(float(e[-1, L.E_EXTERNAL]), 0.0), 1e-12)
+        bad = np.nonzero(np.abs(balance) > self.scene.run.balance_limit * budget)[0]
+        if len(bad):
+            i = int(bad[0])
+            self.diverged = SimulationDiverged(
+                float(out_t[i]), "energy_balance", (0, 0),
+                f"energy balance off by {abs(balance[i]) / budget:.0%} of the stored energy (limit "
+                f"{self.scene.run.balance_limit:.0%}): the stepper is inaccurate here",
+                f"The step was {self.dt:.3e} s against an estimated stable limit of {self.model.stable_dt:.3e} s: "
+                "use a smaller run.dt (or run.cfl), or the explicit stepper `verlet`.")
+            return i
+        return k
 
     def _divergence(self, status: int, t_fail: float, dt: float) -> SimulationDiverged:
         b, i = int(self._diag[4]), int(self._diag[5])
