@@ -125,7 +125,10 @@ def stability(out_dir: Path = Path("docs"), steppers=STEPPERS, cases=CASES) -> l
         f"Base: `{BASE_SCENE}` with releases `{BASE_SCHEDULE}` (m at s) to 1 s unless the case says otherwise. "
         "Every case either stays stable (largest mechanical energy over the initial one, largest axial strain) or "
         "stops with `SimulationDiverged` naming the time, term and particle; `refused` means the stepper does "
-        "not apply to the case (SceneError). No case returned a non-finite number (checked on every output).",
+        "not apply to the case (SceneError). No case returned a non-finite number (checked on every output). "
+        "RATTLE with the discontinuous `paper` law gains energy at its default step and is stopped by the guards; "
+        "at 256 particles per boom the paper law's softening localizes at the grid scale and the explicit "
+        "steppers' energy balance drifts beyond 25 % within milliseconds, which the balance guard stops.",
         "",
         "| case | stepper | outcome | max E / E(0) | max strain | wall [s] | message |",
         "|---|---|---|---|---|---|---|",
