@@ -30,13 +30,8 @@ def play_actions(env, actions: np.ndarray, seed: int) -> tuple[float, Schedule]:
         total += r
         done = term or trunc
         k += 1
-    sim = env.unwrapped.sim
-    cum = 0.0
-    rel = []
-    for rep in sim.releases:
-        cum += rep.applied_length
-        rel.append((round(rep.time, 9), rep.applied_length))
-    return total, Schedule(tuple(rel), "cmaes")
+    rel = tuple((round(rep.time, 9), rep.applied_length) for rep in env.unwrapped.sim.releases)
+    return total, Schedule(rel, "cmaes")
 
 
 def schedule_actions(schedule: Schedule, env) -> np.ndarray:

@@ -34,6 +34,7 @@ class Results:
     wall_time: float = 0.0
     active_terms: tuple[str, ...] = ()
     conserves_angular_momentum: bool = False
+    hub_inertia: float = 0.0  # bare hub, kg m^2 (the scale of the angular-momentum error)
 
     @property
     def tip_radius(self) -> np.ndarray:
@@ -55,11 +56,11 @@ class Results:
         return float(np.max(np.abs(balance - balance[0])) / scale)
 
     def angular_momentum_error(self) -> float:
-        """Largest |J - J(0)| relative to the largest |J| of the hub part (meaningful without friction)."""
+        """Largest |J - J(0)| relative to the largest |I_hub w| (meaningful without friction or loads;
+        total J starts at zero, so it cannot scale itself)."""
         j = self.energy[:, L.E_ANGULAR_MOMENTUM]
-        scale = max(float(np.max(np.abs(j - j[0]), initial=0.0)), 1e-300)
-        ref = max(float(np.max(np.abs(self.energy[:, L.E_ANGULAR_MOMENTUM]))), scale)
-        return float(np.max(np.abs(j - j[0])) / ref) if ref > 0 else 0.0
+        scale = max(self.hub_inertia * float(np.max(np.abs(self.hub_rate))), float(np.max(np.abs(j))), 1e-300)
+        return float(np.max(np.abs(j - j[0])) / scale)
 
     def step_peaks(self) -> np.ndarray:
         """Peak |hub rate| (rad/s) within each release step: from a release to the next one or the end."""

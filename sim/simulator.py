@@ -336,7 +336,8 @@ class Simulator:
         jumps = [j * m.copies for j in self.release_energy_jumps]
         return Results(self.scene.name, t, hub[:, 0], hub[:, 1], hub[:, 2], tip, e, list(self.releases),
                        jumps, list(self.snapshots), self.stepper,
-                       self.dt, self.steps, self.wall_time, m.active_terms, bool(conserves))
+                       self.dt, self.steps, self.wall_time, m.active_terms, bool(conserves),
+                       self.scene.hub.inertia)
 
 
 def simulate(scene: Scene | str, schedule: Schedule | str | None = None, t_end: float | None = None,

@@ -134,9 +134,16 @@ def work_precision(scene: str = "booms_rotatable_hub", laws=("constant", "paper"
     return points + space
 
 
-def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -> None:
+def _style(ax, ylabel: str, title: str) -> None:
     from matplotlib.ticker import NullFormatter
 
+    ax.set(xlabel="wall time for 4 s [s]", ylabel=ylabel, title=title)
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.legend(fontsize=7)
+
+
+def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -> None:
     fields = list(Point.__dataclass_fields__)
     with (out_dir / "work_precision.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -157,10 +164,7 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
                               label=st)
             ax.axhline(0.01, color="0.7", lw=0.8, ls="--")
             ax.axvline(0.2, color="0.7", lw=0.8, ls=":")
-            ax.set(xlabel="wall time for 4 s [s]", ylabel="relative error", title=f"{law} EI: {label}")
-            ax.xaxis.set_minor_formatter(NullFormatter())
-            ax.yaxis.set_minor_formatter(NullFormatter())
-            ax.legend(fontsize=7)
+            _style(ax, "relative error", f"{law} EI: {label}")
     fig.tight_layout()
     fig.savefig(out_dir / "work_precision.png", dpi=110)
     plt.close(fig)
@@ -172,11 +176,7 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
             ax.loglog([p.wall_s for p in pts], [p.err_short for p in pts], "o-", label=st)
             for p in pts:
                 ax.annotate(str(p.particles), (p.wall_s, p.err_short), fontsize=7)
-        ax.set(xlabel="wall time for 4 s [s]", ylabel=f"relative error vs {particles_ref} particles",
-               title=f"{law} EI: over particles per boom (0-{SHORT:g} s)")
-        ax.xaxis.set_minor_formatter(NullFormatter())
-        ax.yaxis.set_minor_formatter(NullFormatter())
-        ax.legend(fontsize=7)
+        _style(ax, f"relative error vs {particles_ref} particles", f"{law} EI: over particles per boom (0-{SHORT:g} s)")
     fig.tight_layout()
     fig.savefig(out_dir / "work_precision_particles.png", dpi=110)
     plt.close(fig)

@@ -22,12 +22,11 @@ def test_active_terms_of_conservative_scene(conservative_run):
 
 def test_angular_momentum_conserved_through_releases(conservative_run):
     r = conservative_run
-    j = r.energy[:, L.E_ANGULAR_MOMENTUM]
-    hub_inertia = r.energy[:, L.E_ANGULAR_MOMENTUM]  # total J starts at 0; scale by the hub's |I w|
+    j = r.energy[:, L.E_ANGULAR_MOMENTUM]  # total J starts at 0; scale by the hub's largest |I w|
     i_w = np.max(np.abs(2.05e-3 * r.hub_rate))
     assert len(r.releases) == 3
     assert np.max(np.abs(j - j[0])) <= 1e-9 * i_w
-    assert hub_inertia.shape == r.t.shape
+    assert r.angular_momentum_error() <= 1e-9
 
 
 def test_energy_bounded(conservative_run):

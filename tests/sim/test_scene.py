@@ -37,7 +37,6 @@ def test_zero_friction_and_orbit_drop_friction():
 def test_friction_torque_from_weight():
     m = sim.build_model(sim.load_scene("booms_rotatable_hub"))
     weight = 9.81 * (1.2 + 6 * 3178 * 7.52e-6 * 0.826)
-    assert m.params[sim.layout.P_TAU_FRICTION] if hasattr(sim, "layout") else True
     from sim import layout as L
     assert m.params[L.P_TAU_FRICTION] == pytest.approx(0.001 * weight * 0.01)
 
