@@ -106,7 +106,7 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
 
 
 COLUMNS = ("agent", "episodes", "return_mean", "return_worst", "peak_mean", "peak_worst", "peak_step_1",
-           "peak_step_2", "peak_step_3", "rms_hub_rate", "deployment_time_s", "final_hub_angle_rad")
+           "peak_step_2", "peak_step_3", "peak_per_step", "rms_hub_rate", "deployment_time_s", "final_hub_angle_rad")
 
 
 def _row(rep: AgentReport) -> dict:
@@ -115,6 +115,7 @@ def _row(rep: AgentReport) -> dict:
             "return_worst": rep.stat("ret", "min"), "peak_mean": rep.stat("peak", "mean"),
             "peak_worst": rep.stat("peak", "max"), "peak_step_1": float(np.mean(steps[0])),
             "peak_step_2": float(np.mean(steps[1])), "peak_step_3": float(np.mean(steps[2])),
+            "peak_per_step": " ".join(f"{p:.2f}" for p in rep.episodes[0].step_peaks),  # every step, episode 1
             "rms_hub_rate": rep.stat("rms", "mean"), "deployment_time_s": rep.stat("deploy_time", "mean"),
             "final_hub_angle_rad": rep.stat("final_angle", "mean")}
 
@@ -137,6 +138,9 @@ def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, ou
                      f"{r['peak_worst']:.2f} | {r['peak_step_1']:.2f} | {r['peak_step_2']:.2f} | "
                      f"{r['peak_step_3']:.2f} | {r['rms_hub_rate']:.2f} | {r['deployment_time_s']:.2f} | "
                      f"{r['final_hub_angle_rad']:.2f} |")
+    if any(len(r["peak_per_step"].split()) > 3 for r in rows):
+        lines += ["", "Peak of every release step (first episode):", ""]
+        lines += [f"- {r['agent']}: {r['peak_per_step']}" for r in rows]
     lines += ["", "![hub rate](hub_rate.png)", "", "![tip radius](tip_radius.png)", "", "![schedules](schedules.png)",
               ""]
     (out / "report.md").write_text("\n".join(lines))

@@ -210,6 +210,7 @@ class Simulator:
 
     def release_particles(self, count: int) -> ReleaseReport:
         """Free ``count`` more particles per boom (exact, no rounding)."""
+        # the length that brings the cumulative released length to exactly free + count whole particles
         return self.release(count * self.model.element_length + (self.free_particles * self.model.element_length
                                                                   - self._cum_length))
 
