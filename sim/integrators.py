@@ -43,8 +43,6 @@ from .layout import (
     P_TAU_FRICTION,
 )
 
-STEPPERS = ("auto", "verlet", "verlet_cyclic", "rattle", "rattle_cyclic")
-
 
 @kernel
 def hub_kick(omega, tau, h, inertia, tau_friction, friction):

@@ -42,6 +42,21 @@ E_ANGULAR_MOMENTUM = 6  # total angular momentum about the hub axis, kg m^2/s
 E_MAX_STRAIN = 7  # largest |axial strain| over the free part
 N_ENERGY = 8
 
+STEPPERS = ("auto", "verlet", "verlet_cyclic", "rattle", "rattle_cyclic")
+
+MECHANICAL = (E_KINETIC, E_AXIAL, E_BENDING, E_CONTACT)
+
+
+def mechanical(e):
+    """Kinetic + stored energy of diagnostics rows e (..., N_ENERGY), J."""
+    return e[..., E_KINETIC] + e[..., E_AXIAL] + e[..., E_BENDING] + e[..., E_CONTACT]
+
+
+def balance(e, jumps=0.0):
+    """Energy ledger E + W_dissipated - W_external - release jumps (constant for an exact integration), J."""
+    return mechanical(e) + e[..., E_DISSIPATED] - e[..., E_EXTERNAL] - jumps
+
+
 # guard status codes
 OK = 0
 DIVERGED_STRAIN = 1

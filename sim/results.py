@@ -43,15 +43,14 @@ class Results:
 
     @property
     def mechanical_energy(self) -> np.ndarray:
-        e = self.energy
-        return e[:, L.E_KINETIC] + e[:, L.E_AXIAL] + e[:, L.E_BENDING] + e[:, L.E_CONTACT]
+        return L.mechanical(self.energy)
 
     def energy_error(self) -> float:
         """Largest |E + W_dissipated - W_external - release jumps - E(0)| relative to the largest E."""
         jumps = np.zeros_like(self.t)
         for rep, dj in zip(self.releases, self.release_energy_jumps, strict=True):
             jumps[self.t > rep.time + 1e-12] += dj  # the sample at the release instant is pre-release
-        balance = self.mechanical_energy + self.energy[:, L.E_DISSIPATED] - self.energy[:, L.E_EXTERNAL] - jumps
+        balance = L.balance(self.energy, jumps)
         scale = max(float(np.max(np.abs(self.mechanical_energy))), 1e-300)
         return float(np.max(np.abs(balance - balance[0])) / scale)
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import SceneError
+from .layout import STEPPERS
 from .schedule import Schedule, parse_schedule
 
 SCENE_DIR = Path(__file__).parent / "scenes"
@@ -128,7 +129,7 @@ class RunParams:
     """Integration settings. Times s; dt None = derived from the stiffest active term."""
 
     t_end: float = _num(4.0, 0.0, 1e6, lo_open=True)
-    stepper: str = _choice("auto", ("auto", "verlet", "verlet_cyclic", "rattle", "rattle_cyclic"))
+    stepper: str = _choice("auto", STEPPERS)
     dt: float | None = _num(None, 0.0, 1.0, lo_open=True)
     cfl: float = _num(0.9, 0.0, 4.0, lo_open=True)
     sample_dt: float = _num(1e-3, 0.0, 10.0, lo_open=True)

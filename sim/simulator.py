@@ -11,7 +11,7 @@ from . import layout as L
 from .constraints import N_W
 from .errors import SceneError, SimulationDiverged
 from .forces import boom_energy
-from .integrators import STEPPERS, place_fixed, verlet_run
+from .integrators import place_fixed, verlet_run
 from .model import Model, build_model, cyclic_obstacle
 from .results import Results
 from .scene import Scene, load_scene
@@ -36,8 +36,6 @@ class Simulator:
         scene = load_scene(scene)
         if overrides:
             scene = scene.replace(**overrides)
-        if scene.run.stepper not in STEPPERS:
-            raise SceneError("run.stepper", scene.run.stepper, f"one of {STEPPERS}")
         self.stepper = resolve_stepper(scene)
         self.scene = scene
         self.model: Model = build_model(scene, cyclic=self.stepper.endswith("_cyclic"),
@@ -73,14 +71,15 @@ class Simulator:
         self._e_ref = 1e-12
         self._jump_total = 0.0
         self._record_sample()
-        self._balance0 = self._mech(self.energies())
         self._take_snapshots()
 
     # ----- state
     def _record_sample(self) -> None:
-        """Append the current state as a sample (replacing a sample already taken at this time)."""
+        """Append the current state as a sample (replacing a sample already taken at this time) and start the
+        energy ledger from it: called at construction and when the state is set from outside."""
         e = self.energies()
-        self._e_ref = max(self._e_ref, self._mech(e))
+        self._e_ref = max(self._e_ref, float(L.mechanical(e)))
+        self._balance0 = float(L.balance(e, self._jump_total))
         sample = (np.array([self.t]), np.array([[self.hub[0], self.hub[1], self.hub[5]]]),
                   self.pos[:, -1][None].copy(), e[None].copy())
         if self._chunks and len(self._chunks[-1][0]) and self._chunks[-1][0][-1] == self.t:
@@ -99,10 +98,6 @@ class Simulator:
         r2 = np.sum(self.pos**2, axis=2)
         idx = np.arange(self.model.n_particles)[None, :] < self.free_start[:, None]
         return float(np.sum(r2 * idx * self.model.mass[None, :]))
-
-    @staticmethod
-    def _mech(e: np.ndarray) -> float:
-        return float(e[L.E_KINETIC] + e[L.E_AXIAL] + e[L.E_BENDING] + e[L.E_CONTACT])
 
     def energies(self) -> np.ndarray:
         """Current diagnostics (layout.E_* columns): energies J, angular momentum kg m^2/s, max strain."""
@@ -179,8 +174,6 @@ class Simulator:
             self.vel[:] = vel
         self._fresh = True
         self._record_sample()
-        e = self.energies()  # the energy ledger starts again from the new state
-        self._balance0 = self._mech(e) + e[L.E_DISSIPATED] - e[L.E_EXTERNAL] - self._jump_total
 
     # ----- events
     def release(self, length: float) -> ReleaseReport:
@@ -195,12 +188,12 @@ class Simulator:
         before = self.free_particles
         self._cum_length += length
         target = particles_to_free(self._cum_length, m.element_length, n_max)
-        e0 = self._mech(self.energies())
+        e0 = float(L.mechanical(self.energies()))
         if target > before:
             self._fresh = True
             self.free_start[:] = m.n_particles - target
             self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
-        jump = self._mech(self.energies()) - e0
+        jump = float(L.mechanical(self.energies())) - e0
         self._jump_total += jump
         applied = (target - before) * m.element_length
         rep = ReleaseReport(self.t, length, applied, target - before, target)
@@ -243,7 +236,7 @@ class Simulator:
         out_e = np.zeros((n_out, L.N_ENERGY))
         if self._fresh:
             # the guard's budget: largest mechanical energy at any fresh start (initial state, releases)
-            self._e_ref = max(self._e_ref, self._mech(self.energies()))
+            self._e_ref = max(self._e_ref, float(L.mechanical(self.energies())))
         else:
             self.energies()
         t0 = time.perf_counter()
@@ -268,8 +261,7 @@ class Simulator:
         e = out_e[:k]
         if not k:
             return 0
-        mech = e[:, L.E_KINETIC] + e[:, L.E_AXIAL] + e[:, L.E_BENDING] + e[:, L.E_CONTACT]
-        balance = mech + e[:, L.E_DISSIPATED] - e[:, L.E_EXTERNAL] - self._jump_total - self._balance0
+        balance = L.balance(e, self._jump_total) - self._balance0
         budget = max(self._e_ref + max(float(e[-1, L.E_EXTERNAL]), 0.0), 1e-12)
         bad = np.nonzero(np.abs(balance) > self.scene.run.balance_limit * budget)[0]
         if len(bad):

@@ -20,7 +20,7 @@ from .simulator import Simulator
 
 BASE_SCENE = "booms_rotatable_hub"
 BASE_SCHEDULE = "0:0.3,0.4:0.3,0.7:0.226"  # three releases within the first second
-STEPPERS = ("verlet", "verlet_cyclic", "rattle", "rattle_cyclic")
+STEPPERS = tuple(s for s in L.STEPPERS if s != "auto")
 
 
 @dataclass(frozen=True)
