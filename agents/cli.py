@@ -1,4 +1,4 @@
-"""``python -m agents {evaluate,optimize,train,demo}``."""
+"""``python -m agents {evaluate,optimize,train,sweep,tune,demo}``."""
 
 from __future__ import annotations
 
@@ -50,6 +50,26 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--hyperparams", type=Path, help="YAML (default agents/ppo.yaml)")
     t.add_argument("--randomize", action="store_true", help="train under +-20 %% parameter randomization")
     t.add_argument("--seed", type=int, default=0)
+    sw = sub.add_parser("sweep", help="every schedule under N parameter draws as Ray tasks; resumable table")
+    sw.add_argument("--scene", default="booms_rotatable_hub")
+    sw.add_argument("--schedules", required=True, metavar="FILE_OR_GRID",
+                    help="a schedule TOML (one, or many as [[schedules]]), a folder of them, names 'paper,case_c', "
+                    "'t:len,...;t:len,...', or a grid 'grid:l1=0.1:0.4:4,l2=0.1:0.4:4,gap=0.4:1.6:4' (m, s)")
+    sw.add_argument("--randomize", type=int, default=0, metavar="N",
+                    help="parameter draws per schedule (+-20 %% damping, friction, EI, hub inertia); 0: nominal")
+    sw.add_argument("--address", help="join this Ray cluster (default: start a local instance)")
+    sw.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
+    sw.add_argument("--chunk", type=int, default=1, help="evaluations per Ray task (default 1)")
+    sw.add_argument("--out", type=Path, default=Path("out/sweep"), help="results.csv, summary.md/csv here")
+    tu = sub.add_parser("tune", help="PPO hyperparameter search with Ray Tune; writes the best as YAML")
+    tu.add_argument("--scene", default="booms_rotatable_hub")
+    tu.add_argument("--max-releases", type=int, default=3, help="decisions per episode (default 3)")
+    tu.add_argument("--trials", type=int, default=16, help="sampled configurations (default 16)")
+    tu.add_argument("--timesteps", type=int, default=3000, help="decisions per trial (default 3000)")
+    tu.add_argument("--address", help="join this Ray cluster (default: start a local instance)")
+    tu.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
+    tu.add_argument("--seed", type=int, default=0)
+    tu.add_argument("--out", type=Path, default=Path("runs/tune"), help="best_ppo.yaml, trials.csv here")
     d = sub.add_parser("demo", help="the main job: heuristics, a short CMA-ES run and the shipped PPO policy")
     d.add_argument("--out", type=Path, default=Path("out"))
     args = p.parse_args(argv)
@@ -74,6 +94,19 @@ def main(argv: list[str] | None = None) -> int:
         out = train(kw, args.timesteps, args.out,
                     load_hyperparams(args.hyperparams), resume=args.resume, seed=args.seed)
         print(f"wrote {out / 'policy.npz'} (weights and normalization; evaluate with --agents ppo:{out})")
+    elif args.cmd == "sweep":
+        from .sweep import sweep
+
+        r = sweep(args.scene, args.schedules, args.randomize, args.out, args.address, args.num_cpus, args.chunk)
+        print((args.out / "summary.md").read_text().rstrip())
+        print(f"{r.evaluated} evaluated now, {r.items - r.evaluated} already in {args.out / 'results.csv'}; "
+              f"{r.wall_s:.1f} s; wrote {args.out / 'summary.md'}, summary.csv")
+    elif args.cmd == "tune":
+        from .tune import tune_ppo
+
+        kw = env_kwargs(args.scene, max_releases=args.max_releases)
+        path = tune_ppo(kw, args.trials, args.timesteps, args.out, args.address, args.num_cpus, seed=args.seed)
+        print(f"wrote {path} and {args.out / 'trials.csv'}; train with: python -m agents train --hyperparams {path}")
     elif args.cmd == "demo":
         out = args.out / "demo"
         evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), 1, out, cmaes_budget=40)

@@ -21,8 +21,11 @@ SPEED_CASES = (  # (scene, stepper, schedule, simulated seconds)
     ("booms_fixed_hub", "verlet_cyclic", "paper", 4.0),
     ("booms_rotatable_hub", "verlet_cyclic", "paper", 4.0),
     ("cantilever", "verlet", None, 2.0),
+    ("membrane_fixed_hub", "verlet", "paper", 4.0),
+    ("membrane_rotatable_hub", "verlet", "paper", 4.0),
 )
 PROTOTYPE_US_PER_STEP = 3.8  # throwaway explicit prototype of the six-boom scene on this machine (issue 2)
+PROTOTYPE_MEMBRANE_US_PER_STEP = 56.0  # the same prototype with the Table 3 membrane (issue 3)
 
 
 def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float, repeats: int = 3,
@@ -30,6 +33,8 @@ def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float,
     """Best of ``repeats`` runs (kernels compiled or loaded from the cache beforehand)."""
     name = scene_name.split(" ")[0]
     Simulator(name, stepper=stepper, **overrides).advance(1e-4)
+    if name.startswith("membrane"):
+        repeats = 1  # 30 s each
     best = None
     for _ in range(repeats):
         sim = Simulator(name, stepper=stepper, **overrides)
@@ -46,7 +51,17 @@ def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float,
     return {"case": scene_name, "stepper": stepper, "sim_s": t_end, "steps": sim.steps, "dt": sim.dt,
             "wall_s": wall,
             "wall_per_sim_s": wall / t_end, "us_per_step": 1e6 * sim.wall_time / sim.steps,
-            "particles": sim.model.n_booms * sim.model.n_particles * sim.model.copies}
+            "particles": sim.model.n_booms * sim.model.n_particles * sim.model.copies
+            + (0 if sim.model.membrane is None else len(sim.model.membrane.mass))}
+
+
+SPEED_NOTE = """\
+Best of three runs (one for the membrane scenes), kernels compiled beforehand; wall time of the stepping
+kernel only. "vs prototype" divides by the throwaway explicit prototype measured on this machine before the
+simulator was written: 3.8 us per step for the six-boom scene, 56 us per step with the Table 3 membrane
+(1386 particles). The membrane scenes skip springs whose two ends still ride on the hub, so a step costs less
+early in the deployment than at the end.
+"""
 
 
 def speed(out: Path | None = None) -> list[dict]:
@@ -55,14 +70,15 @@ def speed(out: Path | None = None) -> list[dict]:
     lines = ["| case | stepper | particles | dt [s] | steps | wall [s] | wall s / sim s | us / step | vs prototype |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        ratio = r["us_per_step"] / PROTOTYPE_US_PER_STEP
+        proto = PROTOTYPE_MEMBRANE_US_PER_STEP if r["case"].startswith("membrane") else PROTOTYPE_US_PER_STEP
+        ratio = r["us_per_step"] / proto
         lines.append(f"| {r['case']} | {r['stepper']} | {r['particles']} | {r['dt']:.3e} | {r['steps']} | "
                      f"{r['wall_s']:.2f} | {r['wall_per_sim_s']:.3f} | {r['us_per_step']:.2f} | {ratio:.2f}x |")
     text = "\n".join(lines)
     print(text)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text("# Speed (explicit Verlet)\n\n" + text + "\n")
+        out.write_text("# Speed (explicit Verlet)\n\n" + text + "\n\n" + SPEED_NOTE)
     return rows
 
 
@@ -75,6 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     wp.add_argument("--scene", default="booms_rotatable_hub", help="boom scene (default booms_rotatable_hub)")
     wp.add_argument("--laws", default="constant,paper,smooth", help="EI laws, comma-separated")
     wp.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
+    mb = sub.add_parser("membrane", help="membrane scene, patch test, error vs run time (docs/membrane.md)")
+    mb.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
+    mb.add_argument("--no-gif", action="store_true", help="skip the animation")
     stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
     stb.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     args = p.parse_args(argv)
@@ -83,6 +102,11 @@ def main(argv: list[str] | None = None) -> int:
 
         rows = stability(args.out)
         print(f"wrote {args.out / 'stability.md'} ({len(rows)} runs)")
+    if args.cmd == "membrane":
+        from .membrane_report import membrane_report
+
+        membrane_report(args.out, gif=not args.no_gif)
+        print(f"wrote {args.out / 'membrane.md'}, membrane.csv and {args.out / 'membrane'}/")
     if args.cmd == "speed":
         speed(args.out)
     elif args.cmd == "work-precision":

@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from .errors import SceneError, SimulationDiverged
@@ -15,17 +16,28 @@ from .schedule import NAMED, parse_schedule
 from .simulator import Simulator
 
 
-def run_with_progress(scene, schedule, t_end: float, progress: bool = True):
-    """Run a schedule with a progress bar over simulated time; returns (Simulator, Results)."""
+def run_with_progress(scene, schedule, t_end: float, progress: bool = True, frame_dt: float | None = None):
+    """Run a schedule with a progress bar over simulated time; returns (Simulator, Results). With frame_dt (s)
+    the top-view state is also kept every frame_dt in ``sim.frames`` (for animations)."""
     sim = Simulator(scene)
+    sim.frames = []
     sched = parse_schedule(schedule, sim.scene.schedule)
     sched.validate(sim.scene.booms.length, sim.model.element_length)
     events = [(t, s) for t, s in sched.releases if t <= t_end]
-    chunk = max(t_end / 100.0, 1e-3)
+    chunk = frame_dt or max(t_end / 100.0, 1e-3)
+
+    def keep_frame():
+        if frame_dt:
+            nodes = sim.membrane_pos.copy() if sim.model.membrane is not None else None
+            sim.frames.append((sim.t, sim.hub_angle, sim.positions(), nodes))
+
+    keep_frame()
     with tqdm(total=round(t_end, 6), unit="sim s", disable=not progress, leave=False) as bar:
         def go(target):
             while sim.t < target - 0.5 * sim.dt:
                 sim.advance(min(target, sim.t + chunk))
+                if sim.t >= len(sim.frames) * (frame_dt or np.inf) - 0.5 * sim.dt:
+                    keep_frame()
                 bar.n = round(sim.t, 6)
                 bar.refresh()
         for t, s in events:
@@ -54,17 +66,28 @@ def _cmd_run(args) -> int:
     if args.t_end is not None:
         scene = scene.replace(**{"run.t_end": args.t_end})
     out = Path(args.out)
+    frame_dt = args.speed / args.fps if args.animate else None
     try:
-        sim, res = run_with_progress(scene, args.schedule, scene.run.t_end, not args.quiet)
+        sim, res = run_with_progress(scene, args.schedule, scene.run.t_end, not args.quiet, frame_dt)
     except SimulationDiverged as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 3
     res.save(out)
     figs = plot_all(res, scene.hub.radius, out)
+    if args.animate:
+        from .plots import animate
+
+        tris = None if sim.model.membrane is None else sim.model.membrane.mesh.triangles
+        figs.append(animate(sim.frames, tris, scene.hub.radius, out / "deployment.gif", scene.name, args.fps))
     s = res.summary()
     radius = sum(s["final_tip_radius_m"]) / len(s["final_tip_radius_m"])
     print(f"{scene.name}: {s['steps']} steps of {s['dt']:.3e} s in {s['wall_time_s']:.2f} s wall; "
           f"energy error {s['energy_error']:.2e}; final tip radius {radius:.4f} m")
+    if "membrane" in s:
+        mi = s["membrane"]
+        print(f"  membrane: {mi['particles']} particles, {mi['springs']} springs, {mi['triangles']} triangles, "
+              f"{mi['mass_kg'] * 1e3:.1f} g; corners at {mi['corner_radius_mean_m']:.4f} m "
+              f"({mi['corner_radius_mean_m'] / mi['outer_radius_m']:.1%} of the outer radius)")
     for rep in s["schedule"]:
         print(f"  release at {rep['time']:.3f} s: {rep['requested_length'] * 1e3:.1f} mm requested, "
               f"{rep['applied_length'] * 1e3:.1f} mm applied ({rep['particles']} particles)")
@@ -73,8 +96,9 @@ def _cmd_run(args) -> int:
 
 
 def demo(out: Path) -> int:
-    """The paper's two boom experiments (Tables 1-2): fixed and rotatable hub, figures into out/."""
-    for name in ("booms_fixed_hub", "booms_rotatable_hub"):
+    """The paper's two boom experiments (Tables 1-2, fixed and rotatable hub) and its membrane deployment
+    (Sec. 5.2, fixed hub), figures into out/."""
+    for name in ("booms_fixed_hub", "booms_rotatable_hub", "membrane_fixed_hub"):
         rc = main(["run", name, "--out", str(out / name)])
         if rc:
             return rc
@@ -95,8 +119,12 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--set", action="append", metavar="SECTION.FIELD=VALUE", help="override any scene field")
     r.add_argument("--out", default="out/run", help="output folder (default out/run)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--animate", action="store_true", help="also write deployment.gif (top view)")
+    r.add_argument("--fps", type=int, default=20, help="frames per second of the GIF (default 20)")
+    r.add_argument("--speed", type=float, default=0.5,
+                   help="simulated seconds per GIF second (default 0.5: half speed)")
     sub.add_parser("scenes", help="list the bundled scenes")
-    d = sub.add_parser("demo", help="run both paper boom scenes with the paper schedule into a folder")
+    d = sub.add_parser("demo", help="run the paper's boom and membrane scenes with its schedule into a folder")
     d.add_argument("--out", default="out", help="output folder (default out)")
     args = p.parse_args(argv)
     try:

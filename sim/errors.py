@@ -15,12 +15,11 @@ class SimulationDiverged(RuntimeError):
     """The integration became unstable; raised before any non-finite value is returned.
 
     Attributes name the simulated time (s), the term that tripped the guard, the particle (boom, index) and
-    what to change.
+    what to change; boom -1 means the membrane (node or spring index).
     """
 
     def __init__(self, time: float, term: str, particle: tuple[int, int], detail: str, advice: str):
         self.time, self.term, self.particle, self.detail, self.advice = time, term, particle, detail, advice
-        super().__init__(
-            f"simulation diverged at t = {time:.6g} s in term '{term}' at boom {particle[0]}, "
-            f"particle {particle[1]}: {detail}. {advice}"
-        )
+        where = (f"membrane item {particle[1]}" if particle[0] < 0
+                 else f"boom {particle[0]}, particle {particle[1]}")
+        super().__init__(f"simulation diverged at t = {time:.6g} s in term '{term}' at {where}: {detail}. {advice}")

@@ -21,18 +21,22 @@ from .layout import (
     CONSTRAINT_TOL,
     DIVERGED_CONSTRAINT,
     DIVERGED_ENERGY,
+    DIVERGED_MEMBRANE,
     DIVERGED_NONFINITE,
     DIVERGED_STRAIN,
+    E_ANGULAR_MOMENTUM,
     E_AXIAL,
     E_BENDING,
     E_CONTACT,
     E_DISSIPATED,
     E_EXTERNAL,
     E_KINETIC,
+    E_MEMBRANE,
     F_CONSTRAINED,
     F_FRICTION,
     F_GRAVITY,
     F_HUB_FREE,
+    F_MEMBRANE,
     F_TIP_FORCE,
     N_ENERGY,
     OK,
@@ -42,6 +46,7 @@ from .layout import (
     P_L0,
     P_TAU_FRICTION,
 )
+from .membrane_forces import first_nonfinite_node, membrane_energy, membrane_forces, membrane_kick, place_membrane
 
 
 @kernel
@@ -99,7 +104,7 @@ def _first_nonfinite(pos, vel, free_start):
 
 @kernel
 def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table,
-               tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag, W, bvec,
+               tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag, W, bvec, mem, mdiag,
                out_t, out_hub, out_tip, out_e):
     """Advance n_steps of size dt (s) from global step k0, sampling when the global step is a multiple of
     ``stride`` (so samples do not depend on how a run is split into calls).
@@ -109,12 +114,16 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     dampers saw the half-step velocity), so a run split into calls is bit-identical to one call; ``fresh``
     recomputes them (first call, after a release). With the constrained flag the drift is followed by the
     SHAKE projection and the second kick by the RATTLE velocity projection (W, bvec: scratch).
+    With the membrane flag the membrane nodes in ``mem`` (membrane_forces) are kicked and drifted with the
+    booms and their forces join the step (mdiag: scratch of 4).
     Returns (status, steps done, samples written); on a non-OK status the state is the failing one and
-    diag[4:6] name the boom and particle. Samples are written only when finite.
+    diag[4:6] name the boom and particle (boom -1: membrane node or spring). Samples are written only when finite.
     """
     n = pos.shape[1]
     hub_free = flags[F_HUB_FREE] != 0
     constrained = flags[F_CONSTRAINED] != 0
+    membrane = flags[F_MEMBRANE] != 0
+    m_energy = np.zeros(4)
     l0 = params[P_L0]
     friction = flags[F_FRICTION] != 0
     tau_f = params[P_TAU_FRICTION]
@@ -132,6 +141,8 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     if fresh:
         tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, tip_force,
                           ct, st, omega, F, u, ln, diag)
+        if membrane:
+            tau += membrane_forces(mem, pos, vel, free_start, F, params, mdiag)
     else:
         tau = hub[6]
     n_samples = 0
@@ -149,6 +160,8 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                 vel[b, i, 1] += h * F[b, i, 1] * inv_m[i]
                 pos[b, i, 0] += dt * vel[b, i, 0]
                 pos[b, i, 1] += dt * vel[b, i, 1]
+        if membrane:
+            membrane_kick(mem, h, dt)
         if hub_free:
             omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
             theta += dt * omega
@@ -171,10 +184,17 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                 st = math.sin(theta)
         if hub_free:
             place_fixed(pos, vel, stow, free_start, ct, st, omega, True)
+            if membrane:
+                place_membrane(mem, ct, st, omega)
         tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table,
                           tip_force, ct, st, omega, F, u, ln, diag)
         w_diss += dt * diag[3]
         w_ext += dt * _external_power(vel, free_start, mass, params, flags, tip_force)
+        if membrane:
+            tau += membrane_forces(mem, pos, vel, free_start, F, params, mdiag)
+            w_diss += dt * mdiag[2]
+            w_ext += dt * mdiag[3]
+            membrane_kick(mem, h, 0.0)
         for b in range(nb):
             for i in range(free_start[b], n):
                 vel[b, i, 0] += h * F[b, i, 0] * inv_m[i]
@@ -191,19 +211,32 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             diag[4] = diag[1]
             diag[5] = diag[2]
             break
+        if membrane and mdiag[1] >= 0:
+            status = DIVERGED_MEMBRANE
+            diag[4] = -1
+            diag[5] = mdiag[1]
+            break
         if (k0 + done) % stride == 0:
             bb, ii = _first_nonfinite(pos, vel, free_start)
-            if bb >= 0 or not np.isfinite(omega):
+            node = first_nonfinite_node(mem) if membrane else -1
+            if bb >= 0 or node >= 0 or not np.isfinite(omega):
                 status = DIVERGED_NONFINITE
-                diag[4] = max(bb, 0)
-                diag[5] = max(ii, 0)
+                diag[4] = max(bb, 0) if node < 0 else -1
+                diag[5] = max(ii, 0) if node < 0 else node
                 break
             place_fixed(pos, vel, stow, free_start, ct, st, omega, False)
             boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table,
                         ct, st, omega, inertia, energies)
+            if membrane:
+                place_membrane(mem, ct, st, omega)
+                membrane_energy(mem, pos, m_energy)
+                energies[E_KINETIC] += m_energy[0]
+                energies[E_MEMBRANE] = m_energy[1]
+                energies[E_ANGULAR_MOMENTUM] += m_energy[2]
             energies[E_DISSIPATED] = w_diss
             energies[E_EXTERNAL] = w_ext
-            mech = energies[E_KINETIC] + energies[E_AXIAL] + energies[E_BENDING] + energies[E_CONTACT]
+            mech = (energies[E_KINETIC] + energies[E_AXIAL] + energies[E_BENDING] + energies[E_CONTACT]
+                    + energies[E_MEMBRANE])
             if mech > params[P_ENERGY_LIMIT] * (e_ref + max(w_ext, 0.0)) + 1e-12:
                 status = DIVERGED_ENERGY
                 vmax = -1.0

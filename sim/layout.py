@@ -18,7 +18,8 @@ P_GY = 9
 P_STRAIN_LIMIT = 10  # guard: largest |axial strain| before the run is declared diverged
 P_ENERGY_LIMIT = 11  # guard: largest ratio of mechanical energy to its budget
 P_CONTACT_DELTA = 12  # penetration over which the contact force ramps up quadratically, m
-N_PARAMS = 13
+P_GZ = 13  # gravity along the hub axis, m/s^2 (acts on membrane particles; booms stay in their plane)
+N_PARAMS = 14
 
 # integer flags (0/1): a term whose flag is 0 is never evaluated
 F_HUB_FREE = 0
@@ -29,7 +30,8 @@ F_LATERAL_DAMPING = 4
 F_GRAVITY = 5
 F_TIP_FORCE = 6
 F_CONSTRAINED = 7  # inextensible chords (RATTLE)
-N_FLAGS = 8
+F_MEMBRANE = 8  # membrane springs, dampers and ties
+N_FLAGS = 9
 
 # energy/diagnostic columns recorded at every sample
 E_KINETIC = 0  # kinetic energy of free particles and of the hub with its riding particles, J
@@ -40,16 +42,17 @@ E_DISSIPATED = 4  # cumulative work of dampers and friction, J
 E_EXTERNAL = 5  # cumulative work of gravity and tip forces, J
 E_ANGULAR_MOMENTUM = 6  # total angular momentum about the hub axis, kg m^2/s
 E_MAX_STRAIN = 7  # largest |axial strain| over the free part
-N_ENERGY = 8
+E_MEMBRANE = 8  # strain energy of membrane springs and ties, J
+N_ENERGY = 9
 
 STEPPERS = ("auto", "verlet", "verlet_cyclic", "rattle", "rattle_cyclic")
 
-MECHANICAL = (E_KINETIC, E_AXIAL, E_BENDING, E_CONTACT)
+MECHANICAL = (E_KINETIC, E_AXIAL, E_BENDING, E_CONTACT, E_MEMBRANE)
 
 
 def mechanical(e):
     """Kinetic + stored energy of diagnostics rows e (..., N_ENERGY), J."""
-    return e[..., E_KINETIC] + e[..., E_AXIAL] + e[..., E_BENDING] + e[..., E_CONTACT]
+    return e[..., E_KINETIC] + e[..., E_AXIAL] + e[..., E_BENDING] + e[..., E_CONTACT] + e[..., E_MEMBRANE]
 
 
 def balance(e, jumps=0.0):
@@ -63,8 +66,9 @@ DIVERGED_STRAIN = 1
 DIVERGED_NONFINITE = 2
 DIVERGED_ENERGY = 3
 DIVERGED_CONSTRAINT = 4
+DIVERGED_MEMBRANE = 5
 
 TERM_NAMES = {DIVERGED_STRAIN: "boom_axial", DIVERGED_NONFINITE: "state", DIVERGED_ENERGY: "energy",
-              DIVERGED_CONSTRAINT: "boom_axial_constraint"}
+              DIVERGED_CONSTRAINT: "boom_axial_constraint", DIVERGED_MEMBRANE: "membrane_springs"}
 CONSTRAINT_TOL = 1e-9  # |chord^2 - l0^2| / l0^2 after projection: length error < 1e-9 l0
 CONSTRAINT_MAX_ITER = 30

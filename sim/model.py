@@ -15,6 +15,7 @@ from . import layout as L
 from .bending import ei_max, ei_value, law_table
 from .errors import SceneError
 from .geometry import clamp_directions, root_geometry, stowed_spiral, straight_booms
+from .membrane_model import MembraneModel, build_membrane
 from .scene import Scene
 
 BETA1 = 1.8751040687119611  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
@@ -45,6 +46,7 @@ class Model:
     omega_max: float  # upper bound of the highest natural frequency, rad/s
     damping_rate_max: float  # upper bound of the damping rate of any mode, 1/s
     first_mode: float  # analytic first bending frequency of the deployed cantilever, rad/s
+    membrane: MembraneModel | None = None  # None: no membrane arrays, terms or kernel work
 
     @property
     def stable_dt(self) -> float:
@@ -67,6 +69,8 @@ def cyclic_obstacle(scene: Scene) -> str | None:
     of boom 0 under the same loads and releases."""
     if scene.booms.count < 2:
         return "booms.count = 1 has no symmetry to use"
+    if scene.membrane is not None:
+        return "the membrane couples neighbouring booms (the reduction simulates one bare boom)"
     g = scene.loads.gravity
     if g[0] != 0.0 or g[1] != 0.0:
         return f"in-plane gravity loads.gravity = {g} breaks the symmetry"
@@ -82,6 +86,9 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     hub, bm, loads = scene.hub, scene.booms, scene.loads
     if cyclic and (why := cyclic_obstacle(scene)):
         raise SceneError("run.stepper", scene.run.stepper, f"a stepper without cyclic reduction: {why}")
+    if inextensible and scene.membrane is not None:
+        raise SceneError("run.stepper", scene.run.stepper,
+                         "'verlet' or 'auto' for a scene with a membrane (the constrained steppers carry booms only)")
     copies = bm.count if cyclic else 1
     nb, n = bm.count // copies, bm.particles
     l0 = bm.element_length
@@ -114,11 +121,13 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     alpha = 2.0 * bm.damping_ratio * omega1  # mass-proportional: zeta_1 = alpha / (2 omega_1)
     k_c = (hub.contact_stiffness or CONTACT_BENDING_FACTOR * ei_max(table) / l0**3) if hub.contact else 0.0
 
+    membrane = (build_membrane(scene, stowed, l0, m_e, t_stow) if scene.membrane is not None else None)
     g = loads.gravity
     if hub.normal_load is not None:
         w = hub.normal_load
     else:
-        w = abs(g[2]) * (hub.mass + bm.count * float(mass.sum()))
+        m_membrane = float(membrane.mass.sum()) if membrane is not None else 0.0
+        w = abs(g[2]) * (hub.mass + bm.count * float(mass.sum()) + m_membrane)
     tau_f = hub.friction_coefficient * w * hub.friction_radius / copies if hub.rotatable else 0.0
 
     _, tangents = root_geometry(bm.count, hub.radius)
@@ -139,6 +148,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     params[L.P_STRAIN_LIMIT] = scene.run.strain_limit
     params[L.P_ENERGY_LIMIT] = scene.run.energy_limit
     params[L.P_CONTACT_DELTA] = CONTACT_RAMP * t_stow
+    params[L.P_GZ] = g[2] if membrane is not None else 0.0
 
     flags = np.zeros(L.N_FLAGS, dtype=np.int64)
     flags[L.F_HUB_FREE] = hub.rotatable
@@ -149,6 +159,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     flags[L.F_GRAVITY] = g[0] != 0.0 or g[1] != 0.0
     flags[L.F_TIP_FORCE] = bool(np.any(tip != 0.0))
     flags[L.F_CONSTRAINED] = inextensible
+    flags[L.F_MEMBRANE] = membrane is not None
 
     names = [
         ("boom_axial_constraint" if inextensible else "boom_axial", True),
@@ -161,6 +172,10 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
         ("bearing_friction", flags[L.F_FRICTION]),
         ("gravity", flags[L.F_GRAVITY]),
         ("tip_force", flags[L.F_TIP_FORCE]),
+        ("membrane_springs", membrane is not None),
+        ("membrane_buckling", membrane is not None),
+        ("membrane_damping", membrane is not None and scene.membrane.damping_ratio > 0.0),
+        ("membrane_ties", membrane is not None),
     ]
     active = tuple(name for name, on in names if on)
 
@@ -173,5 +188,8 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     tip_row = (4.0 * k_axial + 8.0 * k_b + 2.0 * k_c) / m_e
     omega_max = math.sqrt(max(interior, tip_row))
     damping_rate = (0.0 if inextensible else 4.0 * c_ax / m_e) + alpha
+    if membrane is not None:  # the ties add to the rows of the tied boom particles (the tip has half mass)
+        omega_max = max(omega_max, membrane.omega_max, math.sqrt(max(interior, tip_row) + 2.0 * membrane.tie_row))
+        damping_rate = max(damping_rate, membrane.damping_rate_max)
     return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, tip, free0, active,
-                 copies, omega_max, damping_rate, omega1)
+                 copies, omega_max, damping_rate, omega1, membrane)

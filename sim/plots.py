@@ -1,5 +1,6 @@
-"""Figures in the paper's style: tip radius (Figs. 13, 15, 20), hub angle and rate (Figs. 16, 17) and top-view
-snapshots (Figs. 12, 14). Uses matplotlib's Agg backend so it works without a display."""
+"""Figures in the paper's style: tip radius (Figs. 13, 15, 20), hub angle and rate (Figs. 16, 17), top-view
+snapshots (Figs. 12, 14, 19, with the membrane) and a GIF of the deployment. Uses matplotlib's Agg backend so
+it works without a display."""
 
 from __future__ import annotations
 
@@ -64,8 +65,31 @@ def draw_top_view(ax, pos: np.ndarray, hub_radius: float, hub_angle: float = 0.0
     ax.set_yticks([])
 
 
+def membrane_layer(nodes: np.ndarray, triangles: np.ndarray):
+    """A draw_top_view membrane callback: the film's triangles seen from above (shade = height z)."""
+    from matplotlib.collections import PolyCollection
+
+    def draw(ax):
+        z = nodes[triangles, 2].mean(axis=1)
+        span = max(float(np.abs(z).max()), 1e-6)
+        shade = 0.5 + 0.35 * z / span
+        polys = PolyCollection(nodes[triangles, :2], facecolors=plt.cm.Blues(shade), edgecolors="0.35",
+                               linewidths=0.1, alpha=0.55, zorder=2)
+        ax.add_collection(polys)
+
+    return draw
+
+
+def _membrane_at(res: Results, t: float):
+    for tm, nodes in res.membrane_snapshots:
+        if abs(tm - t) < 1e-9 and res.membrane_triangles is not None:
+            return membrane_layer(nodes, res.membrane_triangles)
+    return None
+
+
 def plot_snapshots(res: Results, hub_radius: float, path: Path, extent: float | None = None) -> Path | None:
-    """Top views at the snapshot times on a grid of panels; None when there are no snapshots."""
+    """Top views at the snapshot times on a grid of panels (with the membrane when the scene has one);
+    None when there are no snapshots."""
     if not res.snapshots:
         return None
     k = len(res.snapshots)
@@ -74,9 +98,11 @@ def plot_snapshots(res: Results, hub_radius: float, path: Path, extent: float | 
     fig, axes = plt.subplots(rows, cols, figsize=(2.4 * cols, 2.4 * rows), squeeze=False)
     if extent is None:
         extent = 1.05 * max(float(np.abs(p).max()) for _, p in res.snapshots)
+        if res.membrane_snapshots:
+            extent = max(extent, 1.05 * max(float(np.abs(x[:, :2]).max()) for _, x in res.membrane_snapshots))
     for ax, (t, pos) in zip(axes.flat, res.snapshots, strict=False):
         angle = float(np.interp(t, res.t, res.hub_angle))
-        draw_top_view(ax, pos, hub_radius, angle)
+        draw_top_view(ax, pos, hub_radius, angle, _membrane_at(res, t))
         ax.set_xlim(-extent, extent)
         ax.set_ylim(-extent, extent)
         ax.set_title(f"{t:.2f} s", fontsize=8)
@@ -85,6 +111,30 @@ def plot_snapshots(res: Results, hub_radius: float, path: Path, extent: float | 
     fig.suptitle(f"{res.scene_name}: top view", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def animate(frames: list[tuple[float, float, np.ndarray, np.ndarray | None]], triangles: np.ndarray | None,
+            hub_radius: float, path: Path, title: str = "", fps: int = 25) -> Path:
+    """GIF of top views. frames: (t s, hub angle rad, boom positions (n_booms, n, 2), membrane nodes or None)."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    extent = 1.05 * max(max(float(np.abs(p).max()), 0.0 if x is None else float(np.abs(x[:, :2]).max()))
+                        for _, _, p, x in frames)
+    fig, ax = plt.subplots(figsize=(4, 4))
+
+    def draw(k):
+        ax.clear()
+        t, angle, pos, nodes = frames[k]
+        layer = membrane_layer(nodes, triangles) if nodes is not None and triangles is not None else None
+        draw_top_view(ax, pos, hub_radius, angle, layer)
+        ax.set_xlim(-extent, extent)
+        ax.set_ylim(-extent, extent)
+        ax.set_title(f"{title}  t = {t:.2f} s", fontsize=9)
+
+    anim = FuncAnimation(fig, draw, frames=len(frames))
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=80)
     plt.close(fig)
     return Path(path)
 

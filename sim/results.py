@@ -35,6 +35,9 @@ class Results:
     active_terms: tuple[str, ...] = ()
     conserves_angular_momentum: bool = False
     hub_inertia: float = 0.0  # bare hub, kg m^2 (the scale of the angular-momentum error)
+    membrane_snapshots: list[tuple[float, np.ndarray]] = field(default_factory=list)  # (t, nodes (n, 3) m)
+    membrane_triangles: np.ndarray | None = None  # (nt, 3) node indices; None without a membrane
+    membrane_info: dict | None = None  # counts, mass and final radii of the membrane
 
     @property
     def tip_radius(self) -> np.ndarray:
@@ -91,6 +94,7 @@ class Results:
             "rms_hub_rate_rad_s": float(np.sqrt(np.mean(self.hub_rate**2))),
             "final_hub_angle_rad": float(self.hub_angle[-1]),
             "max_abs_hub_rate_rad_s": float(np.max(np.abs(self.hub_rate))),
+            **({"membrane": self.membrane_info} if self.membrane_info is not None else {}),
         }
 
     def write_csv(self, path: Path) -> None:

@@ -111,6 +111,27 @@ class BoomParams:
 
 
 @dataclass(frozen=True)
+class MembraneParams:
+    """Membrane (Table 3, Sec. 3.2, 5.2). SI units. An annular hexagon (one sector per boom) tied to the booms."""
+
+    outer_radius: float = _num(0.844, 0.0, 1000.0, lo_open=True)
+    thickness: float = _num(25e-6, 0.0, 0.01, lo_open=True)
+    youngs_modulus: float = _num(3.1e9, 0.0, 1e13, lo_open=True)
+    poisson_ratio: float = _num(0.34, 0.0, 0.5, hi_open=True)
+    density: float = _num(1420.0, 0.0, 1e5, lo_open=True)
+    rings: int = _num(20, 2, 400, integer=True)  # 20: 1386 particles, 4020 springs, 2634 triangles (Table 3)
+    inner_segments: int = _num(2, 1, 100, integer=True)  # segments of each hub side
+    buckling_alpha: float = _num(1.0, 0.0, 1e6)  # eq. 6; 1 = Euler buckling of a pinned strip
+    damping_ratio: float = _num(0.1, 0.0, 10.0)  # of each spring with its two masses (numerical, unspecified)
+    ties: int = _num(5, 1, 4096, integer=True)  # tie points per boom, evenly along it, the last at the tip
+    tie_stiffness: float | None = _num(None, 0.0, 1e12, lo_open=True)  # N/m; None: E h
+    stowed_height: float = _num(0.016, 0.0, 10.0, lo_open=True)  # m, height of the stowed roll (boom width)
+
+    def __post_init__(self):
+        _validate(self, "membrane")
+
+
+@dataclass(frozen=True)
 class LoadParams:
     """External loads: gravity (m/s^2, hub axis = z) and a force at every boom tip (N, in the boom's root
     frame: x along the deployed boom, y 90 degrees counter-clockwise), fixed in inertial space."""
@@ -160,8 +181,11 @@ class Scene:
     loads: LoadParams = field(default_factory=LoadParams)
     run: RunParams = field(default_factory=RunParams)
     schedule: Schedule = field(default_factory=Schedule)
+    membrane: MembraneParams | None = None  # None: booms only, no membrane arrays or terms
 
     def __post_init__(self):
+        if self.membrane is not None and self.booms.layout != "spiral":
+            raise SceneError("booms.layout", self.booms.layout, "'spiral' for a scene with a membrane")
         if self.booms.layout == "spiral":
             self.schedule.validate(self.booms.length, self.booms.element_length)
         elif self.schedule.releases:
@@ -182,11 +206,14 @@ class Scene:
             if sec not in SECTIONS or name not in {f.name for f in dataclasses.fields(SECTIONS[sec])}:
                 raise SceneError(key, value, "a known 'section.field' of the scene")
             sections.setdefault(sec, {})[name] = value
-        kwargs = {sec: dataclasses.replace(getattr(self, sec), **vals) for sec, vals in sections.items()}
+        kwargs = {sec: dataclasses.replace(getattr(self, sec) or SECTIONS[sec](), **vals)
+                  for sec, vals in sections.items()}
         return dataclasses.replace(self, **kwargs, **top)
 
 
-SECTIONS = {"hub": HubParams, "booms": BoomParams, "loads": LoadParams, "run": RunParams}
+SECTIONS = {"hub": HubParams, "booms": BoomParams, "loads": LoadParams, "run": RunParams,
+            "membrane": MembraneParams}
+OPTIONAL_SECTIONS = ("membrane",)
 ALIASES = {
     "particles": "booms.particles",
     "stepper": "run.stepper",
@@ -213,7 +240,8 @@ def scene_from_dict(data: dict, default_name: str = "custom") -> Scene:
     for key in data:
         if key not in allowed:
             raise SceneError(key, data[key], f"a known top-level key: {sorted(allowed)}")
-    kwargs: dict[str, Any] = {s: _section(cls, data.get(s, {}), s) for s, cls in SECTIONS.items()}
+    kwargs: dict[str, Any] = {s: _section(cls, data.get(s, {}), s) for s, cls in SECTIONS.items()
+                              if s not in OPTIONAL_SECTIONS or s in data}
     sched = data.get("schedule", {})
     for key in sched:
         if key not in ("name", "releases"):

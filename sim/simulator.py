@@ -12,6 +12,8 @@ from .constraints import N_W
 from .errors import SceneError, SimulationDiverged
 from .forces import boom_energy
 from .integrators import place_fixed, verlet_run
+from .membrane_forces import membrane_energy, place_membrane
+from .membrane_model import empty_tuple
 from .model import Model, build_model, cyclic_obstacle
 from .results import Results
 from .scene import Scene, load_scene
@@ -50,6 +52,16 @@ class Simulator:
         self.pos = m.stowed.copy()
         self.vel = np.zeros_like(self.pos)
         self.free_start = m.initial_free_start.copy()
+        mm = m.membrane
+        if mm is not None:
+            self.membrane_pos = mm.stowed.copy()
+            self._mfree = mm.free_mask(self.free_start, m.element_length)
+            self._mem = mm.kernel_tuple(self.membrane_pos, np.zeros_like(mm.stowed), np.zeros_like(mm.stowed),
+                                        self._mfree)
+        else:
+            self._mem = empty_tuple(m.n_booms)
+        self._mdiag = np.zeros(4)
+        self.membrane_snapshots: list[tuple[float, np.ndarray]] = []
         self.hub = np.zeros(7)
         self._fresh = True
         self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
@@ -97,7 +109,12 @@ class Simulator:
     def _riding_inertia(self) -> float:
         r2 = np.sum(self.pos**2, axis=2)
         idx = np.arange(self.model.n_particles)[None, :] < self.free_start[:, None]
-        return float(np.sum(r2 * idx * self.model.mass[None, :]))
+        inertia = float(np.sum(r2 * idx * self.model.mass[None, :]))
+        mm = self.model.membrane
+        if mm is not None:  # riding nodes sit at R(theta) stowed: their radius is the stowed one
+            riding = self._mfree == 0
+            inertia += float(np.sum(mm.mass[riding] * np.sum(mm.stowed[riding, :2] ** 2, axis=1)))
+        return inertia
 
     def energies(self) -> np.ndarray:
         """Current diagnostics (layout.E_* columns): energies J, angular momentum kg m^2/s, max strain."""
@@ -107,6 +124,12 @@ class Simulator:
         place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[1], False)
         boom_energy(self.pos, self.vel, self.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
                     m.ei_table, ct, st, self.hub[1], self.hub[2], out)
+        if m.membrane is not None:
+            place_membrane(self._mem, ct, st, self.hub[1])
+            me = membrane_energy(self._mem, self.pos, np.zeros(4))
+            out[L.E_KINETIC] += me[0]
+            out[L.E_MEMBRANE] = me[1]
+            out[L.E_ANGULAR_MOMENTUM] += me[2]
         out[L.E_DISSIPATED] = self.hub[3]
         out[L.E_EXTERNAL] = self.hub[4]
         return out
@@ -192,6 +215,8 @@ class Simulator:
         if target > before:
             self._fresh = True
             self.free_start[:] = m.n_particles - target
+            if m.membrane is not None:
+                self._mfree[:] = m.membrane.free_mask(self.free_start, m.element_length)
             self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
         jump = float(L.mechanical(self.energies())) - e0
         self._jump_total += jump
@@ -223,6 +248,8 @@ class Simulator:
         while self._snap_pending and self._snap_pending[0] <= self.t + 0.5 * self.dt:
             self._snap_pending.pop(0)
             self.snapshots.append((self.t, self.positions()))
+            if self.model.membrane is not None:
+                self.membrane_snapshots.append((self.t, self.membrane_pos.copy()))
 
     def _advance_to(self, t_target: float) -> None:
         n_steps = round((t_target - self.t) / self.dt)
@@ -243,7 +270,8 @@ class Simulator:
         status, done, k = verlet_run(
             self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
             m.flags, m.ei_table, m.tip_force, self.dt, n_steps, self.stride, self.steps, self._e_ref, self._fresh,
-            self._F, self._u, self._ln, self._diag, self._W, self._bvec, out_t, out_hub, out_tip, out_e)
+            self._F, self._u, self._ln, self._diag, self._W, self._bvec, self._mem, self._mdiag,
+            out_t, out_hub, out_tip, out_e)
         self.wall_time += time.perf_counter() - t0
         self._fresh = False
         t_fail = (self.steps + done) * self.dt
@@ -281,9 +309,11 @@ class Simulator:
         if status == L.DIVERGED_STRAIN:
             detail = f"axial strain beyond the limit {self.scene.run.strain_limit:g}"
         elif status == L.DIVERGED_NONFINITE:
-            detail = "position or velocity is not finite"
+            detail = "position or velocity is not finite" + (f" (membrane node {i})" if b < 0 else "")
         elif status == L.DIVERGED_CONSTRAINT:
             detail = f"the chord-length projection did not converge in {L.CONSTRAINT_MAX_ITER} iterations"
+        elif status == L.DIVERGED_MEMBRANE:
+            detail = f"membrane spring {i} stretched beyond the strain limit {self.scene.run.strain_limit:g}"
         else:
             detail = f"mechanical energy exceeded {self.scene.run.energy_limit:g} x its budget"
         advice = (f"The step was {dt:.3e} s against an estimated stable limit of {limit:.3e} s: use a smaller "
@@ -327,10 +357,26 @@ class Simulator:
         m = self.model
         conserves = not (m.flags[L.F_FRICTION] or m.flags[L.F_GRAVITY] or m.flags[L.F_TIP_FORCE])
         jumps = [j * m.copies for j in self.release_energy_jumps]
+        mm = m.membrane
         return Results(self.scene.name, t, hub[:, 0], hub[:, 1], hub[:, 2], tip, e, list(self.releases),
                        jumps, list(self.snapshots), self.stepper,
                        self.dt, self.steps, self.wall_time, m.active_terms, bool(conserves),
-                       self.scene.hub.inertia)
+                       self.scene.hub.inertia, list(self.membrane_snapshots),
+                       None if mm is None else mm.mesh.triangles, self.membrane_info())
+
+    def membrane_info(self) -> dict | None:
+        """Counts, mass (kg) and the current radii (m) of the membrane: corners (mean, min) and the farthest node."""
+        mm = self.model.membrane
+        if mm is None:
+            return None
+        self.energies()
+        r = np.hypot(self.membrane_pos[:, 0], self.membrane_pos[:, 1])
+        corners = mm.corners
+        particles, springs, triangles = mm.mesh.counts
+        return {"particles": particles, "springs": springs, "triangles": triangles, "ties": len(mm.ties),
+                "mass_kg": float(mm.mass.sum()), "outer_radius_m": self.scene.membrane.outer_radius,
+                "corner_radius_mean_m": float(r[corners].mean()), "corner_radius_min_m": float(r[corners].min()),
+                "max_radius_m": float(r.max()), "free_nodes": int(self._mfree.sum())}
 
 
 def simulate(scene: Scene | str, schedule: Schedule | str | None = None, t_end: float | None = None,

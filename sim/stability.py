@@ -19,6 +19,7 @@ from .scene import load_scene
 from .simulator import Simulator
 
 BASE_SCENE = "booms_rotatable_hub"
+MEMBRANE_SCENE = "membrane_rotatable_hub"
 BASE_SCHEDULE = "0:0.3,0.4:0.3,0.7:0.226"  # three releases within the first second
 STEPPERS = tuple(s for s in L.STEPPERS if s != "auto")
 
@@ -30,6 +31,7 @@ class Case:
     schedule: str = BASE_SCHEDULE
     t_end: float = 1.0
     dt_factor: float | None = None  # run.dt = factor x the stepper's estimated stable step
+    scene: str = BASE_SCENE
 
 
 CASES = (
@@ -69,6 +71,12 @@ CASES = (
     Case("in-plane gravity 9.81 m/s^2", {"loads.gravity": (9.81, 0.0, 0.0)}),
     Case("tip force 1 N", {"loads.tip_force": (0.0, 1.0)}),
     Case("paper case B (827 mm)", schedule="case_b", t_end=2.5),
+    Case("membrane (Table 3)", scene=MEMBRANE_SCENE),
+    Case("membrane E x10", {"membrane.youngs_modulus": 3.1e10}, scene=MEMBRANE_SCENE),
+    Case("membrane thickness x0.1", {"membrane.thickness": 2.5e-6}, scene=MEMBRANE_SCENE),
+    Case("membrane without dampers", {"membrane.damping_ratio": 0.0}, scene=MEMBRANE_SCENE),
+    Case("membrane everything released at t = 0", schedule="0:0.826", scene=MEMBRANE_SCENE, t_end=0.5),
+    Case("membrane step 1.1x estimated limit", dt_factor=1.1, scene=MEMBRANE_SCENE, t_end=0.3),
 )
 
 
@@ -85,7 +93,7 @@ class Outcome:
 
 def run_case(case: Case, stepper: str) -> Outcome:
     """One case with one stepper; non-finite output is impossible by construction and is asserted here."""
-    scene = load_scene(BASE_SCENE).replace(**case.overrides, schedule=case.schedule,
+    scene = load_scene(case.scene).replace(**case.overrides, schedule=case.schedule,
                                            **{"run.t_end": case.t_end, "run.stepper": stepper})
     t0 = time.perf_counter()
     try:
@@ -122,7 +130,8 @@ def stability(out_dir: Path = Path("docs"), steppers=STEPPERS, cases=CASES) -> l
     lines = [
         "# Stability on stiff and extreme cases",
         "",
-        f"Base: `{BASE_SCENE}` with releases `{BASE_SCHEDULE}` (m at s) to 1 s unless the case says otherwise. "
+        f"Base: `{BASE_SCENE}` (`{MEMBRANE_SCENE}` for the membrane cases) with releases `{BASE_SCHEDULE}` "
+        "(m at s) to 1 s unless the case says otherwise. "
         "Every case either stays stable (largest mechanical energy over the initial one, largest axial strain) or "
         "stops with `SimulationDiverged` naming the time, term and particle; `refused` means the stepper does "
         "not apply to the case (SceneError). No case returned a non-finite number (checked on every output). "

@@ -48,3 +48,18 @@ def test_bundled_example_schedule_file_parses():
     s = sim.parse_schedule(Path(__file__).parents[2] / "examples" / "schedule_even.toml")
     assert s.name == "even_thirds" and len(s.releases) == 3
     s.validate(0.826, 0.826 / 31)
+
+
+def test_membrane_run_with_animation(tmp_path):
+    """The membrane scene through the CLI: summary with the membrane's numbers, snapshots, and a GIF."""
+    from PIL import Image
+
+    out = tmp_path / "mem"
+    assert main(["run", "membrane_fixed_hub", "--t-end", "0.06", "--animate", "--speed", "0.1", "--out", str(out),
+                 "--quiet", "--set", "run.snapshot_times=[0.0, 0.05]"]) == 0
+    info = json.loads((out / "summary.json").read_text())["membrane"]
+    assert (info["particles"], info["springs"], info["triangles"]) == (1386, 4020, 2634)
+    assert info["free_nodes"] > 0  # the first release freed the outer wraps
+    with Image.open(out / "deployment.gif") as gif:
+        assert gif.n_frames >= 10  # 0.06 s at 0.1 simulated s per GIF second, 20 frames/s
+    assert (out / "snapshots.png").stat().st_size > 1000

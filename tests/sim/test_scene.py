@@ -7,6 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import sim
+from sim import layout as L
 from sim.scene import SCENE_DIR, scene_from_dict
 
 ACTIVE = {
@@ -15,6 +16,12 @@ ACTIVE = {
     "booms_rotatable_hub": ("boom_axial", "boom_bending", "boom_root_clamp", "boom_axial_damping",
                             "boom_lateral_damping", "hub_contact", "hub_rotation", "bearing_friction"),
     "cantilever": ("boom_axial", "boom_bending", "boom_root_clamp", "tip_force"),
+    "membrane_fixed_hub": ("boom_axial", "boom_bending", "boom_root_clamp", "boom_axial_damping",
+                           "boom_lateral_damping", "hub_contact", "membrane_springs", "membrane_buckling",
+                           "membrane_damping", "membrane_ties"),
+    "membrane_rotatable_hub": ("boom_axial", "boom_bending", "boom_root_clamp", "boom_axial_damping",
+                               "boom_lateral_damping", "hub_contact", "hub_rotation", "membrane_springs",
+                               "membrane_buckling", "membrane_damping", "membrane_ties"),
 }
 
 
@@ -24,7 +31,14 @@ def test_active_terms_of_bundled_scenes(name):
 
 
 def test_every_bundled_scene_is_listed_here():
-    assert set(sim.bundled_scenes()) <= set(ACTIVE) | {"membrane_fixed_hub", "membrane_rotatable_hub"}
+    assert set(sim.bundled_scenes()) == set(ACTIVE)
+
+
+@pytest.mark.parametrize("name", ["booms_fixed_hub", "booms_rotatable_hub", "cantilever"])
+def test_boom_scenes_build_no_membrane(name):
+    m = sim.build_model(sim.load_scene(name))
+    assert m.membrane is None and not m.flags[L.F_MEMBRANE]
+    assert not any(t.startswith("membrane") for t in m.active_terms)
 
 
 def test_zero_friction_and_orbit_drop_friction():

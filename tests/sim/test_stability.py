@@ -46,3 +46,12 @@ def test_twice_the_limit_diverges_and_below_it_does_not():
                     "verlet_cyclic").status == "diverged"
     assert run_case(dataclasses.replace(BY_NAME["step 0.9x estimated limit"], t_end=0.2),
                     "verlet_cyclic").status == "stable"
+
+
+@pytest.mark.parametrize("name", ["membrane thickness x0.1", "membrane E x10", "membrane step 1.1x estimated limit"])
+def test_membrane_case_is_stable_or_fails_clearly(name):
+    out = run_case(dataclasses.replace(BY_NAME[name], t_end=0.1), "verlet")
+    if out.status == "stable":
+        assert out.max_energy_ratio < 1.5
+    else:
+        assert out.status == "diverged" and "diverged at t =" in out.message, out.message

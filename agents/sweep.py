@@ -1,0 +1,325 @@
+"""Sweeps: every schedule under N parameter draws, evaluated as Ray tasks, streamed into a results table.
+
+Without an address a local Ray instance sized to the machine is started (the embedded default); with one, the
+sweep joins that cluster (the package must be installed on its nodes). Each finished task's rows are appended
+to ``results.csv`` at once (flushed and synced), keyed by ``schedule#draw``; a rerun into the same folder skips
+every key already there, so an interrupted sweep resumes with nothing lost or counted twice. Ray retries a task
+whose worker died; the driver writes a key only once. At the end ``summary.csv``/``summary.md`` rank the
+schedules by their worst peak over the draws, and ``results.parquet`` is written when pyarrow is present.
+
+Draw d of a schedule is the environment reset with seed d under +-20 % randomization of damping, friction, EI
+and hub inertia (agents.config.RANDOMIZE_20); N = 0 evaluates the nominal scene once.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sim.errors import SceneError
+from sim.schedule import Schedule, load_schedule_file, parse_schedule
+
+from .config import EVAL_ENV, RANDOMIZE_20
+
+ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")}
+COLUMNS = ("key", "schedule", "draw", "status", "return", "peak", "step_peaks", "rms_hub_rate",
+           "deployment_time_s", "final_hub_angle_rad", "releases", "worker_pid", "wall_s")
+STATUSES = ("ok", "diverged")
+MIN_LAST_LENGTH = 0.01  # m: a grid point whose remainder is shorter is not a schedule of that many releases
+
+
+# ----- what to evaluate
+def grid_schedules(spec: str, boom_length: float) -> list[Schedule]:
+    """``l1=lo:hi:n,l2=...,gap=lo:hi:n``: releases of l1, l2, ... m every ``gap`` s from t = 0, the last one
+    releasing the remainder; every combination whose remainder is at least MIN_LAST_LENGTH."""
+    axes: dict[str, np.ndarray] = {}
+    for part in spec.split(","):
+        name, _, rng = part.partition("=")
+        try:
+            lo, hi, n = rng.split(":")
+            axes[name.strip()] = np.linspace(float(lo), float(hi), int(n))
+        except ValueError as exc:
+            raise SceneError("schedules", part, "grid entries 'name=lo:hi:n' (l1, l2, ..., gap)") from exc
+    lengths = sorted((k for k in axes if k.startswith("l")), key=lambda k: int(k[1:]))
+    if "gap" not in axes or not lengths or set(axes) != {*lengths, "gap"}:
+        raise SceneError("schedules", spec, "a grid over l1, l2, ... (m) and gap (s)")
+    out = []
+    for combo in itertools.product(*(axes[k] for k in lengths), axes["gap"]):
+        *ls, gap = combo
+        last = boom_length - sum(ls)
+        if last < MIN_LAST_LENGTH or min(ls) <= 0.0:
+            continue
+        name = ",".join(f"{k}={v:.3f}" for k, v in zip(lengths, ls, strict=True)) + f",gap={gap:.2f}"
+        out.append(Schedule(tuple((k * gap, s) for k, s in enumerate([*ls, last])), name))
+    return out
+
+
+def schedule_set(spec: str, boom_length: float, element_length: float) -> list[Schedule]:
+    """Schedules from ``grid:...``, a folder of schedule files, a TOML file (one schedule, or many as
+    ``[[schedules]]`` tables with name and releases), or comma-separated names / 't:len' strings."""
+    import tomllib
+
+    if spec.startswith("grid:"):
+        found = grid_schedules(spec[5:], boom_length)
+    elif Path(spec).is_dir():
+        found = [load_schedule_file(p) for p in sorted(Path(spec).glob("*.toml"))]
+    elif spec.endswith(".toml"):
+        with Path(spec).open("rb") as fh:
+            data = tomllib.load(fh)
+        if "schedules" in data:
+            found = [Schedule(tuple((float(t), float(s)) for t, s in d["releases"]), str(d.get("name", f"s{i}")))
+                     for i, d in enumerate(data["schedules"])]
+        else:
+            found = [load_schedule_file(spec)]
+    else:
+        found = [parse_schedule(part.strip()) for part in spec.split(";" if ":" in spec else ",") if part.strip()]
+    if not found:
+        raise SceneError("schedules", spec, "at least one schedule")
+    names: dict[str, int] = {}
+    unique = []
+    for s in found:  # keys must be unique: a repeated name gets a suffix
+        k = names.get(s.name, 0)
+        names[s.name] = k + 1
+        unique.append(s if k == 0 else Schedule(s.releases, f"{s.name}~{k}"))
+    for s in unique:
+        s.validate(boom_length, element_length)
+    return unique
+
+
+@dataclass(frozen=True)
+class Item:
+    key: str
+    schedule: Schedule
+    draw: int
+    randomized: bool
+
+
+def work_items(schedules: list[Schedule], draws: int) -> list[Item]:
+    """Every schedule x draw (draws = 0: the nominal scene once)."""
+    ds = range(draws) if draws > 0 else range(1)
+    return [Item(f"{s.name}#{d}", s, d, draws > 0) for s in schedules for d in ds]
+
+
+def env_for(scene, schedule: Schedule, randomized: bool) -> dict:
+    """Environment arguments that let a schedule play exactly: as many decisions as releases, delays up to its
+    longest gap, the evaluation environment otherwise."""
+    gaps = np.diff([0.0, *[t for t, _ in schedule.releases]])
+    kw = dict(EVAL_ENV, scene=scene, max_releases=max(1, len(schedule.releases)),
+              delay_max=max(EVAL_ENV["delay_max"], float(gaps.max(initial=0.0)) * 1.001))
+    if randomized:
+        kw["randomize"] = dict(RANDOMIZE_20)
+    return kw
+
+
+def evaluate_items(scene, items: list[Item]) -> list[dict]:
+    """Rows of COLUMNS for the items (runs in a Ray worker or in-process)."""
+    from deploy_env import StepwiseDeploymentEnv
+    from sim.errors import SimulationDiverged
+
+    from .base import EnvFacts
+    from .evaluate import run_episode
+    from .schedules import ScheduleAgent
+
+    rows, envs = [], {}
+    for it in items:
+        t0 = time.perf_counter()
+        kw = env_for(scene, it.schedule, it.randomized)
+        key = json.dumps({k: v for k, v in kw.items() if k != "scene"}, sort_keys=True, default=str)
+        env = envs.get(key) or envs.setdefault(key, StepwiseDeploymentEnv(**kw))
+        row = {"key": it.key, "schedule": it.schedule.name, "draw": it.draw, "worker_pid": os.getpid()}
+        try:
+            ep = run_episode(env, ScheduleAgent(EnvFacts.of(env), it.schedule), seed=it.draw)
+            applied = [(round(r.time, 6), round(r.applied_length, 6)) for r in env.unwrapped.sim.releases]
+            row |= {"status": "ok", "return": ep.ret, "peak": ep.peak,
+                    "step_peaks": " ".join(f"{p:.4f}" for p in ep.step_peaks), "rms_hub_rate": ep.rms,
+                    "deployment_time_s": ep.deploy_time, "final_hub_angle_rad": ep.final_angle,
+                    "releases": json.dumps(applied)}
+        except SimulationDiverged as exc:
+            row |= {"status": "diverged", "return": math.nan, "peak": math.nan, "step_peaks": "",
+                    "rms_hub_rate": math.nan, "deployment_time_s": math.nan, "final_hub_angle_rad": math.nan,
+                    "releases": json.dumps(str(exc)[:200])}
+        row["wall_s"] = time.perf_counter() - t0
+        rows.append(row)
+    return rows
+
+
+# ----- where results go
+class ResultTable:
+    """An append-only CSV of COLUMNS keyed by ``key``; rows are complete lines, flushed and synced."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.rows: dict[str, dict] = {}
+        if self.path.exists():
+            self._load()
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.path.write_text(",".join(COLUMNS) + "\n")
+
+    def _load(self) -> None:
+        text = self.path.read_text()
+        kept, dirty = [], not text.endswith("\n")
+        for row in csv.DictReader(io.StringIO(text)):
+            ok = (set(COLUMNS) <= set(row) and None not in row.values() and row["key"]
+                  and row["status"] in STATUSES and row["key"] not in self.rows)
+            if ok:
+                self.rows[row["key"]] = row
+                kept.append(row)
+            else:
+                dirty = True  # a line cut by an interruption, or a duplicate: rewrite without it
+        if dirty:
+            self._write_all(kept)
+
+    def _write_all(self, rows: list[dict]) -> None:
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_text(buf.getvalue())
+        tmp.replace(self.path)
+
+    def append(self, rows: list[dict]) -> list[dict]:
+        """Append the rows whose key is new; returns them."""
+        new = [r for r in rows if r["key"] not in self.rows]
+        if not new:
+            return []
+        buf = io.StringIO()
+        csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n").writerows(new)
+        with self.path.open("a") as fh:
+            fh.write(buf.getvalue())
+            fh.flush()
+            os.fsync(fh.fileno())
+        for r in new:
+            self.rows[r["key"]] = {k: str(v) for k, v in r.items()}
+        return new
+
+
+# ----- the sweep
+@dataclass
+class SweepResult:
+    out: Path
+    items: int
+    evaluated: int  # in this call (the rest was already in the table)
+    wall_s: float
+    ray_start_s: float
+
+
+def start_ray(address: str | None, num_cpus: int | None) -> bool:
+    """Join the cluster at address, or start a local instance (loopback only) with num_cpus (default: all
+    cores). Workers run one BLAS/numba/torch thread each. Returns whether this call started Ray."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    common = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False,
+              "runtime_env": {"env_vars": ONE_THREAD}}
+    if address:
+        ray.init(address=address, **common)
+    else:
+        ray.init(num_cpus=num_cpus or os.cpu_count(), _node_ip_address="127.0.0.1", **common)
+    return True
+
+
+def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None = None,
+          num_cpus: int | None = None, chunk: int = 1, progress: bool = True,
+          on_rows: Callable[[list[dict]], None] | None = None) -> SweepResult:
+    """Evaluate every schedule x draw as Ray tasks of ``chunk`` items; resume from out/results.csv."""
+    from tqdm import tqdm
+
+    from sim.scene import load_scene
+
+    from .ppo import warm_kernels
+
+    t_start = time.perf_counter()
+    out = Path(out)
+    booms = load_scene(scene).booms
+    items = work_items(schedule_set(schedules, booms.length, booms.element_length), draws)
+    table = ResultTable(out / "results.csv")
+    todo = [it for it in items if it.key not in table.rows]
+    evaluated, ray_start = 0, 0.0
+    if todo:
+        import ray
+
+        warm_kernels(env_for(scene, todo[0].schedule, todo[0].randomized))  # workers load the numba cache
+        t0 = time.perf_counter()
+        started = start_ray(address, num_cpus)
+        ray_start = time.perf_counter() - t0
+        task = ray.remote(num_cpus=1, max_retries=3)(evaluate_items)
+        chunks = [todo[i:i + chunk] for i in range(0, len(todo), chunk)]
+        pending = {task.remote(scene, c): (c, 0) for c in chunks}
+        try:
+            with tqdm(total=len(items), initial=len(items) - len(todo), desc="sweep", unit="eval",
+                      disable=not progress) as bar:
+                while pending:
+                    done, _ = ray.wait(list(pending), num_returns=1)
+                    ref = done[0]
+                    c, attempt = pending.pop(ref)
+                    try:
+                        rows = ray.get(ref)
+                    except ray.exceptions.RayError:
+                        if attempt >= 2:
+                            raise
+                        pending[task.remote(scene, c)] = (c, attempt + 1)  # beyond Ray's own retries
+                        continue
+                    new = table.append(rows)
+                    evaluated += len(new)
+                    bar.update(len(new))
+                    if on_rows is not None:
+                        on_rows(new)
+        finally:
+            for ref in pending:  # interrupted: stop what is still queued or running
+                ray.cancel(ref, force=True)
+            if started:
+                ray.shutdown()
+    write_summary(table, out)
+    return SweepResult(out, len(items), evaluated, time.perf_counter() - t_start, ray_start)
+
+
+def write_summary(table: ResultTable, out: Path) -> list[dict]:
+    """Per schedule over its draws: worst and mean peak and return; summary.csv, summary.md, results.parquet."""
+    by: dict[str, list[dict]] = {}
+    for r in table.rows.values():
+        by.setdefault(r["schedule"], []).append(r)
+    rows = []
+    for name, rs in by.items():
+        ok = [r for r in rs if r["status"] == "ok"]
+        peaks = [float(r["peak"]) for r in ok]
+        rets = [float(r["return"]) for r in ok]
+        rows.append({"schedule": name, "draws": len(rs), "diverged": len(rs) - len(ok),
+                     "peak_worst": max(peaks, default=math.nan), "peak_mean": float(np.mean(peaks)) if ok else math.nan,
+                     "return_worst": min(rets, default=math.nan),
+                     "return_mean": float(np.mean(rets)) if ok else math.nan})
+    rows.sort(key=lambda r: (r["diverged"] > 0, r["peak_worst"]))
+    with (out / "summary.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["schedule"])
+        w.writeheader()
+        w.writerows(rows)
+    lines = ["# Sweep summary", "", f"{len(table.rows)} evaluations of {len(rows)} schedules, ranked by the worst "
+             "peak |hub rate| (rad/s) over the parameter draws.", "",
+             "| schedule | draws | diverged | peak worst | peak mean | return worst | return mean |",
+             "|---|---|---|---|---|---|---|"]
+    lines += [f"| {r['schedule']} | {r['draws']} | {r['diverged']} | {r['peak_worst']:.3f} | {r['peak_mean']:.3f} | "
+              f"{r['return_worst']:.3f} | {r['return_mean']:.3f} |" for r in rows[:50]]
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    try:
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+        import pyarrow.parquet as pq
+
+        opts = pacsv.ConvertOptions(column_types={c: pa.string() for c in ("key", "schedule", "step_peaks",
+                                                                         "releases", "status")})
+        pq.write_table(pacsv.read_csv(table.path, convert_options=opts), out / "results.parquet")
+    except ImportError:
+        pass
+    return rows

@@ -1,0 +1,133 @@
+"""Sweeps on a real local Ray instance (loopback, 2 CPUs): results complete and not duplicated when a worker
+is killed mid-sweep or the sweep is interrupted and resumed; schedule grids; a tiny Ray Tune run."""
+
+import os
+import signal
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import sim
+from agents.sweep import COLUMNS, ResultTable, grid_schedules, schedule_set, sweep, work_items
+
+ray = pytest.importorskip("ray")
+L_BOOM = 0.826
+SCHEDULES = "paper;0:0.413,1.0:0.413;0:0.3,0.8:0.3,1.6:0.226"
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray.init(num_cpus=2, _node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False,
+             configure_logging=False, runtime_env={"env_vars": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}})
+    yield
+    ray.shutdown()
+
+
+@settings(max_examples=20, deadline=None)
+@given(n1=st.integers(1, 4), n2=st.integers(1, 4), gaps=st.integers(1, 3))
+def test_grid_schedules_release_the_whole_boom(n1, n2, gaps):
+    scheds = grid_schedules(f"l1=0.1:0.4:{n1},l2=0.05:0.35:{n2},gap=0.3:1.2:{gaps}", L_BOOM)
+    assert len({s.name for s in scheds}) == len(scheds)
+    for s in scheds:
+        times = [t for t, _ in s.releases]
+        assert times[0] == 0.0 and np.all(np.diff(times) > 0)
+        assert sum(length for _, length in s.releases) == pytest.approx(L_BOOM, abs=1e-12)
+        assert min(length for _, length in s.releases) >= 0.01
+
+
+def test_schedule_set_forms(tmp_path):
+    (tmp_path / "a.toml").write_text("releases = [[0.0, 0.4], [1.0, 0.426]]\n")
+    many = tmp_path / "many.toml"
+    many.write_text('[[schedules]]\nname = "x"\nreleases = [[0.0, 0.826]]\n[[schedules]]\nname = "x"\n'
+                    "releases = [[0.0, 0.3], [0.5, 0.526]]\n")
+    assert [s.name for s in schedule_set(str(tmp_path / "a.toml"), L_BOOM, L_BOOM / 31)] == ["a"]
+    assert [s.name for s in schedule_set(str(many), L_BOOM, L_BOOM / 31)] == ["x", "x~1"]  # keys stay unique
+    assert len(schedule_set("paper,case_a,case_c", L_BOOM, L_BOOM / 31)) == 3
+    assert len(schedule_set(SCHEDULES, L_BOOM, L_BOOM / 31)) == 3
+    with pytest.raises(sim.SceneError, match="schedules"):
+        schedule_set("grid:l1=0.1:0.2:2", L_BOOM, L_BOOM / 31)
+    with pytest.raises(sim.SceneError):
+        schedule_set("0:0.5,1:0.5", L_BOOM, L_BOOM / 31)  # more than the boom
+
+
+def test_result_table_drops_a_cut_line_and_duplicates(tmp_path):
+    path = tmp_path / "results.csv"
+    t = ResultTable(path)
+    row = {c: "1" for c in COLUMNS} | {"key": "a#0", "status": "ok"}
+    t.append([row, row | {"key": "b#0"}])
+    assert t.append([row]) == []  # already there
+    with path.open("a") as fh:
+        fh.write("c#0,c,0,ok,-1.0")  # an interrupted write
+    again = ResultTable(path)
+    assert set(again.rows) == {"a#0", "b#0"}
+    assert path.read_text().count("\n") == 3
+
+
+def _keys(out):
+    rows = ResultTable(out / "results.csv").rows
+    return rows, [r["key"] for r in rows.values()]
+
+
+def test_sweep_survives_a_killed_worker(local_ray, tmp_path):
+    killed = []
+
+    def kill_first_worker(rows):
+        if not killed and rows:
+            pid = int(rows[0]["worker_pid"])  # that worker now runs the next queued task
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    res = sweep("booms_rotatable_hub", SCHEDULES, 2, tmp_path, progress=False, on_rows=kill_first_worker)
+    rows, keys = _keys(tmp_path)
+    expected = {it.key for it in work_items(schedule_set(SCHEDULES, L_BOOM, L_BOOM / 31), 2)}
+    assert killed and set(keys) == expected and len(keys) == len(expected) == 6
+    assert res.evaluated == 6
+    assert all(r["status"] == "ok" for r in rows.values())
+    assert (tmp_path / "summary.md").exists() and (tmp_path / "results.parquet").exists()
+    lines = (tmp_path / "results.csv").read_text().strip().split("\n")
+    assert len(lines) == 7  # header + one line per evaluation, none twice
+
+
+def test_interrupted_sweep_resumes_without_loss_or_repeats(local_ray, tmp_path):
+    class Stop(Exception):
+        pass
+
+    def interrupt(rows):
+        raise Stop
+
+    with pytest.raises(Stop):
+        sweep("booms_rotatable_hub", SCHEDULES, 2, tmp_path, progress=False, on_rows=interrupt)
+    first, keys = _keys(tmp_path)
+    assert 1 <= len(keys) < 6
+    res = sweep("booms_rotatable_hub", SCHEDULES, 2, tmp_path, progress=False)
+    rows, keys = _keys(tmp_path)
+    assert len(keys) == len(set(keys)) == 6 and res.evaluated == 6 - len(first)
+    for k, r in first.items():  # finished work was kept, not redone
+        assert rows[k] == r
+    ref = {r["key"]: float(r["peak"]) for r in rows.values()}
+    assert ref["paper#0"] != ref["paper#1"]  # the draws differ
+
+
+@pytest.mark.slow
+def test_tiny_tune_run_writes_a_yaml_the_trainer_reads(local_ray, tmp_path):
+    from ray import tune
+
+    from agents.config import env_kwargs
+    from agents.ppo import load_hyperparams
+    from agents.tune import tune_ppo
+
+    scene = tmp_path / "coarse.toml"  # 8 particles per boom: a cheap environment for the test
+    scene.write_text((sim.scene.SCENE_DIR / "booms_rotatable_hub.toml").read_text().replace("particles = 32",
+                                                                                          "particles = 8"))
+    space = {"n_steps": tune.choice([8, 16]), "batch_size": 8, "learning_rate": tune.loguniform(1e-4, 1e-3),
+             "net_arch": "tiny", "n_epochs": 1}
+    path = tune_ppo(env_kwargs(str(scene), max_releases=2), trials=2, timesteps=16, out=tmp_path, space=space)
+    hp = load_hyperparams(path)
+    assert hp["net_arch"] == [64] and hp["batch_size"] == 8 and hp["n_steps"] in (8, 16)
+    assert set(load_hyperparams()) <= set(hp)  # complete: the train command needs nothing else
+    trials = (tmp_path / "trials.csv").read_text().strip().split("\n")
+    assert len(trials) == 3 and "return" in trials[0]
+    assert yaml.safe_load(path.read_text())["n_envs"] == load_hyperparams()["n_envs"]

@@ -1,0 +1,200 @@
+"""Membrane (paper Sec. 3.2, 5.2, Table 3): mesh counts, mass, eq. 5 patch test, eq. 6 buckling, forces as the
+gradient of the energy, the stowed state, and the full scene with the paper schedule."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import sim
+from sim import layout as L
+from sim.membrane_forces import membrane_energy, membrane_forces, spring_energy, spring_force
+from sim.membrane_mesh import annular_polygon, buckling_length, lumped_masses
+from sim.membrane_report import patch_test
+
+E, NU, H, RHO = 3.1e9, 0.34, 25e-6, 1420.0
+TABLE3 = (1386, 4008, 2622)
+
+
+@pytest.fixture(scope="module")
+def fixed_sim():
+    return sim.Simulator("membrane_fixed_hub")
+
+
+def test_default_mesh_is_table3(fixed_sim):
+    """Table 3 lists 1386 particles, 4008 springs and 2622 elements; ours: same particles, +0.3 % / +0.5 %."""
+    particles, springs, triangles = fixed_sim.model.membrane.mesh.counts
+    assert particles == TABLE3[0]
+    assert abs(springs / TABLE3[1] - 1) < 0.01 and abs(triangles / TABLE3[2] - 1) < 0.01
+
+
+@settings(max_examples=15, deadline=None)
+@given(rings=st.integers(6, 40), inner=st.integers(1, 4), sectors=st.integers(3, 8))
+def test_annulus_euler_characteristic_and_orientation(rings, inner, sectors):
+    mesh = annular_polygon(sectors, 0.065, 0.844, rings, (), inner)
+    particles, springs, triangles = mesh.counts
+    assert particles - springs + triangles == 0  # an annulus
+    a = mesh.points[mesh.triangles]
+    area = 0.5 * ((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
+                  - (a[:, 1, 1] - a[:, 0, 1]) * (a[:, 2, 0] - a[:, 0, 0]))
+    assert np.all(area > 0.0)  # no folded or degenerate triangle
+
+
+def test_fold_lines_are_edges(fixed_sim):
+    """The six diagonals (rolled with the booms) and the rings (pleats) are chains of mesh edges."""
+    mesh = fixed_sim.model.membrane.mesh
+    rings = mesh.ring.max()
+    assert np.sum(mesh.fold == 1) == 6 * rings  # one diagonal edge per ring interval per boom
+    per_ring = np.bincount(mesh.ring)
+    ring_edges = np.bincount(mesh.ring[mesh.edges[mesh.fold == 2, 0]], minlength=rings + 1)
+    assert np.array_equal(ring_edges, per_ring)  # each ring is a closed loop: as many edges as nodes
+
+
+def test_mass_is_rho_h_area(fixed_sim):
+    """Area of the annular hexagon: corners at 844 mm minus the hub hexagon of inradius 65 mm."""
+    mm = fixed_sim.model.membrane
+    area = 1.5 * math.sqrt(3.0) * 0.844**2 - 2.0 * math.sqrt(3.0) * 0.065**2
+    assert abs(mm.mass.sum() / (RHO * H * area) - 1.0) < 1e-12
+    assert abs(lumped_masses(mm.mesh, RHO, H).sum() / (RHO * H * mm.mesh.area) - 1.0) < 1e-12
+
+
+def test_patch_test_youngs_modulus_and_poisson_ratio():
+    """Unit square, 20 columns of near-equilateral triangles (the elements the hexagon mesh has). Eq. 5 keeps E
+    (to 0.2 % here); a central-force triangular lattice has nu = 1/3 whatever its springs, 2 % below 0.34, and
+    the half elements at the free edges add about 1 %: hence 5 % on both."""
+    youngs, poisson = patch_test(20)
+    assert abs(youngs / E - 1.0) < 0.05
+    assert abs(poisson / NU - 1.0) < 0.05
+
+
+def test_buckling_cap_eq6():
+    k, rest, alpha = 6.7e4, 0.04, 1.0
+    l_cr = float(buckling_length(np.array([rest]), H, alpha)[0])
+    assert l_cr == pytest.approx(rest - alpha * math.pi**2 * H**2 / (12 * rest), rel=1e-15)
+    cap = k * (l_cr - rest)
+    for l in np.linspace(0.2 * l_cr, l_cr, 7):
+        assert spring_force(k, rest, l_cr, l) == cap  # constant below l_cr: no compressive stiffness
+    assert spring_force(k, rest, l_cr, rest * 1.001) == pytest.approx(k * 0.001 * rest, rel=1e-12)
+    for l in (0.5 * l_cr, l_cr * (1 - 1e-6), rest, 1.01 * rest):  # the force is the energy's derivative
+        h = 1e-10
+        de = (spring_energy(k, rest, l_cr, l + h) - spring_energy(k, rest, l_cr, l - h)) / (2 * h)
+        assert de == pytest.approx(spring_force(k, rest, l_cr, l), rel=1e-5, abs=1e-9)
+
+
+def test_forces_are_minus_energy_gradient(fixed_sim):
+    """Random 3D state of the whole membrane (every node free) tied to perturbed booms: finite differences."""
+    s = sim.Simulator("membrane_fixed_hub", **{"membrane.damping_ratio": 0.0})
+    mm = s.model.membrane
+    rng = np.random.default_rng(3)
+    x = mm.mesh.points @ np.eye(2, 3) + 0.002 * rng.standard_normal((len(mm.mass), 3))
+    pos = s.pos + 0.001 * rng.standard_normal(s.pos.shape)
+    for i, b, p in mm.ties:  # stretch the ties past their slack
+        pos[b, p] = x[i, :2] + 1.5 * mm.tie_rest[0] * np.array([1.0, 0.0])
+    free = np.ones(len(mm.mass), dtype=np.int64)
+    fm = np.zeros_like(x)
+    mem = mm.kernel_tuple(x, np.zeros_like(x), fm, free)
+    F = np.zeros_like(pos)
+    membrane_forces(mem, pos, np.zeros_like(pos), np.zeros(s.model.n_booms, dtype=np.int64), F, s.model.params,
+                    np.zeros(4))
+
+    def energy():
+        return membrane_energy(mem, pos, np.zeros(4))[1]
+
+    h = 1e-7
+    for node in list(rng.choice(len(x), 6, replace=False)) + [int(mm.ties[0, 0])]:
+        for c in range(3):
+            x[node, c] += h
+            ep = energy()
+            x[node, c] -= 2 * h
+            em = energy()
+            x[node, c] += h
+            assert fm[node, c] == pytest.approx(-(ep - em) / (2 * h), rel=1e-4, abs=1e-6)
+    b, p = mm.ties[0, 1], mm.ties[0, 2]
+    for c in range(2):
+        pos[b, p, c] += h
+        ep = energy()
+        pos[b, p, c] -= 2 * h
+        em = energy()
+        pos[b, p, c] += h
+        assert F[b, p, c] == pytest.approx(-(ep - em) / (2 * h), rel=1e-4)
+
+
+def test_stowed_state(fixed_sim):
+    """No spring longer than its natural length (so no tension), every node in the stowed envelope, ties on
+    their boom particles, everything at rest and riding on the hub until released."""
+    s, mm = fixed_sim, fixed_sim.model.membrane
+    x = mm.stowed
+    length = np.linalg.norm(x[mm.edges[:, 0]] - x[mm.edges[:, 1]], axis=1)
+    assert np.max(length / mm.rest) <= 1.0 + 1e-12
+    tension = mm.k * (np.maximum(length, mm.l_cr) - mm.rest)
+    assert np.all(tension <= 0.0)
+    r = np.hypot(x[:, 0], x[:, 1])
+    r_max = np.linalg.norm(s.model.stowed, axis=2).max() + 0.5 * s.scene.booms.thickness
+    assert r.max() <= r_max + 1e-12
+    assert np.all(r[mm.mesh.ring > 0] >= s.scene.hub.radius - 1e-12)
+    assert np.abs(x[:, 2]).max() <= 0.5 * s.scene.membrane.stowed_height + 1e-12
+    for node, b, p in mm.ties:
+        assert np.linalg.norm(x[node, :2] - s.model.stowed[b, p]) < 1e-12 and x[node, 2] == 0.0
+    assert not s._mfree.any() and not np.any(s._mem[1])
+    assert len(mm.ties) == 30  # five per boom, the last at the tip
+    assert set(mm.ties[:, 2]) == {6, 12, 19, 25, 31}
+
+
+def test_release_frees_membrane_with_its_boom():
+    s = sim.Simulator("membrane_fixed_hub")
+    mm = s.model.membrane
+    s.release(0.215)
+    free = s._mfree.astype(bool)
+    l0 = s.model.element_length
+    assert np.all(mm.release_arclength[free] >= s.free_start[0] * l0 - 1e-9)
+    assert np.all(mm.release_arclength[~free] < s.free_start[0] * l0)
+    for node, b, p in mm.ties:  # a tie node goes with its particle
+        assert free[node] == (p >= s.free_start[b])
+    assert not free[mm.mesh.ring == 0].any()  # the hub side stays fastened
+
+
+def test_stepper_choice_with_membrane():
+    assert sim.Simulator("membrane_fixed_hub").stepper == "verlet"
+    for stepper in ("verlet_cyclic", "rattle", "rattle_cyclic"):
+        with pytest.raises(sim.SceneError, match="run.stepper"):
+            sim.Simulator("membrane_fixed_hub", stepper=stepper)
+
+
+def test_outer_radius_must_reach_beyond_the_booms():
+    with pytest.raises(sim.SceneError, match="membrane.outer_radius"):
+        sim.Simulator("membrane_fixed_hub", **{"membrane.outer_radius": 0.8})
+
+
+def test_angular_momentum_conserved_with_membrane():
+    """Frictionless hub in orbit: releases, ties and membrane springs are internal, J stays zero."""
+    res = sim.simulate("membrane_rotatable_hub", t_end=0.7)
+    assert res.angular_momentum_error() < 1e-9
+    assert res.energy_error() < 0.01
+    assert np.max(np.abs(res.hub_rate)) > 1.0  # the hub does turn
+
+
+@pytest.mark.slow
+def test_membrane_scene_deploys_in_4s():
+    """Paper schedule, fixed hub (Figs. 19-20): no divergence, corners beyond 90 % of the outer radius at 4 s,
+    and the start of step 3 shrinks the tip radius (Fig. 19 n), as it does without a membrane. (The paper finds
+    the drop severer with the membrane; here it is 69 mm against 77 mm: reported, not asserted.)"""
+    s = sim.Simulator("membrane_fixed_hub")
+    for t, length in s.scene.schedule.releases:
+        s.advance(t)
+        s.release(length)
+    s.advance(4.0)
+    res = s.results()
+    info = res.summary()["membrane"]
+    assert info["corner_radius_mean_m"] > 0.9 * 0.844
+    assert res.energy_error() < 0.02
+    bare = sim.simulate("booms_fixed_hub")
+
+    def shrink(r):
+        r_mean = r.tip_radius.mean(axis=1)
+        before = r_mean[np.searchsorted(r.t, 2.3)]
+        return before - r_mean[(r.t > 2.3) & (r.t < 2.6)].min()
+
+    assert shrink(res) > 0.03 and shrink(bare) > 0.03
+    assert np.all(res.energy[:, L.E_MEMBRANE] >= 0.0)
