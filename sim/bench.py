@@ -11,6 +11,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from .scene import load_scene
 from .schedule import parse_schedule
 from .simulator import Simulator
 
@@ -88,12 +89,15 @@ def main(argv: list[str] | None = None) -> int:
     sp = sub.add_parser("speed", help="wall seconds per simulated second of the bundled scenes")
     sp.add_argument("--out", type=Path, help="also write the table as markdown here")
     wp = sub.add_parser("work-precision", help="error against run time of every stepper (docs/work_precision.md)")
-    wp.add_argument("--scene", default="booms_rotatable_hub", help="boom scene (default booms_rotatable_hub)")
+    wp.add_argument("--scene", default="booms_rotatable_hub",
+                    help="scene (default booms_rotatable_hub); a membrane scene runs the membrane report's section")
     wp.add_argument("--laws", default="constant,paper,smooth", help="EI laws, comma-separated")
     wp.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     mb = sub.add_parser("membrane", help="membrane scene, patch test, error vs run time (docs/membrane.md)")
     mb.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     mb.add_argument("--no-gif", action="store_true", help="skip the animation")
+    pr = sub.add_parser("peers", help="straight cantilever here, in MuJoCo and in PyElastica (docs/peers.md)")
+    pr.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
     stb.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     args = p.parse_args(argv)
@@ -102,6 +106,10 @@ def main(argv: list[str] | None = None) -> int:
 
         rows = stability(args.out)
         print(f"wrote {args.out / 'stability.md'} ({len(rows)} runs)")
+    if args.cmd == "peers":
+        from .peers import peers
+
+        peers(args.out)
     if args.cmd == "membrane":
         from .membrane_report import membrane_report
 
@@ -109,6 +117,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.out / 'membrane.md'}, membrane.csv and {args.out / 'membrane'}/")
     if args.cmd == "speed":
         speed(args.out)
+    elif args.cmd == "work-precision" and load_scene(args.scene).membrane is not None:
+        from .membrane_report import membrane_report
+
+        membrane_report(args.out, gif=False)  # its error-against-run-time section covers the membrane scene
+        print(f"membrane scene: wrote {args.out / 'membrane.md'} (section 'Error against run time') and membrane.csv")
     elif args.cmd == "work-precision":
         from .workprecision import work_precision
 

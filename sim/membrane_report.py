@@ -79,11 +79,11 @@ def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     fig_dir = out_dir / "membrane"
     fig_dir.mkdir(exist_ok=True)
-    sim, mem = run_with_progress("membrane_fixed_hub", None, 4.0, True, 0.04 if gif else None)
+    sim, mem = run_with_progress("membrane_fixed_hub", None, 4.0, True, 0.1 if gif else None)
     plot_all(mem, sim.scene.hub.radius, fig_dir)
     if gif:
         animate(sim.frames, sim.model.membrane.mesh.triangles, sim.scene.hub.radius, fig_dir / "deployment.gif",
-                "membrane_fixed_hub", fps=12)
+                "membrane_fixed_hub", fps=5, dpi=60)
     (fig_dir / "summary.json").write_text(json.dumps(mem.summary(), indent=2))
     bare = simulate("booms_fixed_hub")
     _compare_figure(mem, bare, fig_dir / "tip_radius_vs_booms.png")
@@ -142,7 +142,8 @@ def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
         "",
         "![tip radius](membrane/tip_radius.png) ![with and without membrane](membrane/tip_radius_vs_booms.png)",
         "",
-        "Animation: `membrane/deployment.gif` (`python -m sim run membrane_fixed_hub --animate`).",
+        "Animation: `membrane/deployment.gif` (one frame every 0.1 s, at 0.5x speed; "
+        "`python -m sim run membrane_fixed_hub --animate` makes one of any run).",
         "",
         f"## Error against run time ({WP_SCENE}, 0-{WP_T_END:g} s, explicit Verlet)",
         f"Reference: the same stepper at a quarter of its stable step (cfl {WP_REF_CFL}). Relative L2 errors of "

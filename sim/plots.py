@@ -116,7 +116,7 @@ def plot_snapshots(res: Results, hub_radius: float, path: Path, extent: float | 
 
 
 def animate(frames: list[tuple[float, float, np.ndarray, np.ndarray | None]], triangles: np.ndarray | None,
-            hub_radius: float, path: Path, title: str = "", fps: int = 25) -> Path:
+            hub_radius: float, path: Path, title: str = "", fps: int = 25, dpi: int = 80) -> Path:
     """GIF of top views. frames: (t s, hub angle rad, boom positions (n_booms, n, 2), membrane nodes or None)."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -134,7 +134,7 @@ def animate(frames: list[tuple[float, float, np.ndarray, np.ndarray | None]], tr
         ax.set_title(f"{title}  t = {t:.2f} s", fontsize=9)
 
     anim = FuncAnimation(fig, draw, frames=len(frames))
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=80)
+    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
     plt.close(fig)
     return Path(path)
 

@@ -5,8 +5,9 @@ import sys
 
 import pytest
 
-COMMANDS = [["sim"], ["sim", "run"], ["sim.bench"], ["sim.bench", "membrane"], ["deploy_env.bench"], ["agents"],
-            ["agents", "sweep"], ["agents", "tune"], ["agents.bench"], ["agents.bench", "sweep"]]
+COMMANDS = [["sim"], ["sim", "run"], ["sim.bench"], ["sim.bench", "membrane"], ["sim.bench", "peers"],
+            ["deploy_env.bench"], ["agents"], ["agents", "sweep"], ["agents", "tune"], ["agents.bench"],
+            ["agents.bench", "sweep"]]
 
 
 @pytest.mark.parametrize("command", COMMANDS, ids=" ".join)
