@@ -153,6 +153,9 @@ class RunParams:
     stepper: str = _choice("auto", STEPPERS)
     dt: float | None = _num(None, 0.0, 1.0, lo_open=True)
     cfl: float = _num(0.9, 0.0, 4.0, lo_open=True)
+    # auto only: accepted relative error of the first release step's peak |hub rate| (sim/autostep.py);
+    # None: the explicit reference stepper
+    tolerance: float | None = _num(None, 0.0, 10.0, lo_open=True)
     sample_dt: float = _num(1e-3, 0.0, 10.0, lo_open=True)
     snapshot_times: tuple[float, ...] = ()
     strain_limit: float = _num(0.2, 0.0, 10.0, lo_open=True)

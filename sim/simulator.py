@@ -8,26 +8,17 @@ import time
 import numpy as np
 
 from . import layout as L
+from .autostep import resolve_stepper
 from .constraints import N_W
 from .errors import SceneError, SimulationDiverged
 from .forces import boom_energy
 from .integrators import place_fixed, verlet_run
 from .membrane_forces import membrane_energy, place_membrane
 from .membrane_model import empty_tuple
-from .model import Model, build_model, cyclic_obstacle
+from .model import Model, build_model
 from .results import Results
 from .scene import Scene, load_scene
 from .schedule import ReleaseReport, Schedule, parse_schedule, particles_to_free
-
-
-def resolve_stepper(scene: Scene) -> str:
-    """The stepper a scene runs with. ``auto``: ``verlet_cyclic`` (one boom for all, exact) when the scene is
-    cyclically symmetric, else ``verlet``. Both are the explicit velocity Verlet reference; the cyclic one
-    does 1/n of the work and keeps the exact symmetric solution, where the full one lets round-off grow
-    into asymmetry (the bending law makes deployment sensitive, see the work-precision report)."""
-    if scene.run.stepper == "auto":
-        return "verlet_cyclic" if cyclic_obstacle(scene) is None else "verlet"
-    return scene.run.stepper
 
 
 class Simulator:

@@ -65,6 +65,10 @@ def _on(ref: Results, res: Results) -> np.ndarray:
 
 
 SHORT = 0.1  # s: the short horizon
+MEMBRANE_LINE = ("The membrane scene has its error against run time in `docs/membrane.md` (`python -m sim.bench "
+                 "work-precision --scene membrane_rotatable_hub`); `stepper = \"auto\"` with `run.tolerance` uses "
+                 "the error of the first release step's peak (the `peaks` measure on one step) to choose a "
+                 "stepper (`sim/autostep.py`).")
 
 
 def compare(ref: Results, res: Results, first_end: float) -> tuple[float, ...]:
@@ -198,6 +202,8 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
         "every stepper, the reference's own half step included. The `constant` law is well posed and "
         "shows the integrators' convergence. The discontinuous `paper` law also adds O(dt) force jumps at "
         "pi/30 and pi/9.",
+        "",
+        MEMBRANE_LINE,
         "",
         f"| law | stepper | cfl | dt [s] | wall [s] | 0-{SHORT:g} s | first step | all | peaks | final angle | "
         "final radius | status |",

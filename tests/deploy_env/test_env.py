@@ -181,3 +181,20 @@ def test_bad_kwargs():
         StepwiseDeploymentEnv(randomize={"colour": (1, 2)})
     with pytest.raises(ValueError, match="delay"):
         StepwiseDeploymentEnv(delay_min=2.0, delay_max=1.0)
+
+
+def test_membrane_scene_episode():
+    """The environment drives a membrane scene too (explicit Verlet, the membrane's nodes ride and release with
+    the booms); a short episode gives finite observations and a negative return."""
+    env = StepwiseDeploymentEnv(scene="membrane_rotatable_hub", max_releases=3, delay_min=0.0, delay_max=0.2,
+                                settle_time=0.1)
+    obs, _ = env.reset(seed=0)
+    assert env.unwrapped.sim.stepper == "verlet" and env.unwrapped.sim.model.membrane is not None
+    total, done = 0.0, False
+    while not done:
+        obs, r, term, trunc, info = env.step(np.array([-0.3, -1.0], np.float32))
+        assert np.all(np.isfinite(obs)) and np.isfinite(r)
+        total += r
+        done = term or trunc
+    assert term and not trunc and total < 0.0
+    assert env.unwrapped.sim.free_particles == env.unwrapped.sim.model.n_particles - 1

@@ -1,0 +1,97 @@
+"""What ``stepper = "auto"`` runs.
+
+Without ``run.tolerance``: the explicit velocity Verlet reference, on one boom for all (``verlet_cyclic``) when
+the scene is cyclically symmetric, else ``verlet``. It is exact, stable with every term and 6x cheaper by
+symmetry.
+
+With ``run.tolerance`` (accepted relative error of the peak |hub rate| of the first release step, the measure
+the environment's reward uses; with a fixed hub, of the peak tip radius): the fastest applicable stepper whose
+error on this scene meets it. The error of each candidate is measured, not assumed: the scene is run to the
+second release (at most 1 s) with the candidate and with the reference at a quarter of its step, and the first
+step's peaks are compared. Candidates from the fastest: RATTLE (inextensible booms, ~14x longer steps; not with
+a membrane), then explicit Verlet. Runs that trip a guard do not qualify. When none meets the tolerance, a
+SceneError names the smallest error measured: with the measured bending laws (eq. 7) the trajectories are
+ill-conditioned and the errors of all steppers have a floor of a few per cent (docs/work_precision.md).
+Results are cached per scene.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import lru_cache
+
+from .errors import SceneError, SimulationDiverged
+from .model import cyclic_obstacle
+from .scene import Scene
+
+QUARTER = 0.25  # the reference runs at a quarter of the candidate's cfl
+HORIZON = 1.0  # s: calibration ends at the second release or here
+
+
+def reference_stepper(scene: Scene) -> str:
+    return "verlet_cyclic" if cyclic_obstacle(scene) is None else "verlet"
+
+
+def candidates(scene: Scene) -> list[str]:
+    """Applicable steppers, fastest first."""
+    cyclic = cyclic_obstacle(scene) is None
+    out = ["rattle_cyclic", "verlet_cyclic"] if cyclic else ["rattle", "verlet"]
+    if scene.membrane is not None:
+        out = [s for s in out if not s.startswith("rattle")]
+    return out
+
+
+def _calibration_scene(scene: Scene) -> tuple[Scene, float]:
+    rel = scene.schedule.releases
+    t_end = min(HORIZON, rel[1][0] if len(rel) > 1 else HORIZON, scene.run.t_end)
+    return scene.replace(**{"run.t_end": t_end, "run.tolerance": None, "run.snapshot_times": ()}), t_end
+
+
+def _first_peak(scene: Scene, stepper: str, cfl: float) -> float | None:
+    """Peak |hub rate| (rad/s) of the first release step, or with a fixed hub the peak mean tip radius (m)."""
+    from .simulator import simulate
+
+    try:
+        res = simulate(scene.replace(**{"run.stepper": stepper, "run.cfl": cfl}))
+    except (SimulationDiverged, SceneError):
+        return None
+    if not scene.hub.rotatable:
+        return float(res.tip_radius.mean(axis=1).max())
+    peaks = res.step_peaks()
+    return float(peaks[0]) if len(peaks) else float(abs(res.hub_rate).max())
+
+
+@lru_cache(maxsize=32)
+def _measured_errors(scene_key: str, scene: Scene) -> tuple[tuple[str, float], ...]:
+    base, _ = _calibration_scene(scene)
+    ref = _first_peak(base, reference_stepper(scene), QUARTER * scene.run.cfl)
+    if ref is None or ref <= 0.0:
+        raise SceneError("run.tolerance", scene.run.tolerance,
+                         "None for this scene: its reference run has no peak to compare (nothing moves)")
+    out = []
+    for stepper in candidates(scene):
+        peak = _first_peak(base, stepper, scene.run.cfl)
+        out.append((stepper, float("inf") if peak is None else abs(peak - ref) / ref))
+    return tuple(out)
+
+
+def measured_errors(scene: Scene) -> list[tuple[str, float]]:
+    """(stepper, relative error of the first release step's peak |hub rate|) for every candidate, fastest first
+    (inf: the candidate tripped a guard)."""
+    return list(_measured_errors(repr(dataclasses.replace(scene, name="", description="")), scene))
+
+
+def resolve_stepper(scene: Scene) -> str:
+    """The stepper a scene runs with (module docstring)."""
+    if scene.run.stepper != "auto":
+        return scene.run.stepper
+    if scene.run.tolerance is None:
+        return reference_stepper(scene)
+    errors = measured_errors(scene)
+    for stepper, err in errors:
+        if err <= scene.run.tolerance:
+            return stepper
+    best = min(err for _, err in errors)
+    raise SceneError("run.tolerance", scene.run.tolerance,
+                     f">= {best:.3g}, the smallest error of any stepper on this scene's first release step "
+                     f"({', '.join(f'{s} {e:.3g}' for s, e in errors)}; docs/work_precision.md explains the floor)")
