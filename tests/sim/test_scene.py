@@ -137,3 +137,21 @@ def test_overrides_and_bad_override():
 def test_unknown_scene_name():
     with pytest.raises(sim.SceneError, match="bundled name"):
         sim.load_scene("no_such_scene")
+
+
+@given(field=st.sampled_from(["outer_radius", "thickness", "youngs_modulus", "density"]),
+       value=st.floats(-1e3, 0.0))
+def test_membrane_non_positive_sizes_rejected(field, value):
+    """A [membrane] section is validated like the others: the error names membrane.<field>, value and range."""
+    with (SCENE_DIR / "membrane_fixed_hub.toml").open("rb") as fh:
+        d = tomllib.load(fh)
+    d["membrane"][field] = value
+    with pytest.raises(sim.SceneError, match=f"membrane.{field}") as exc:
+        scene_from_dict(d)
+    assert "(0" in exc.value.allowed
+
+
+@given(nu=st.one_of(st.floats(0.5, 10.0), st.floats(-10.0, -1e-9)))
+def test_membrane_poisson_ratio_range(nu):
+    with pytest.raises(sim.SceneError, match="membrane.poisson_ratio"):
+        sim.load_scene("membrane_fixed_hub").replace(**{"membrane.poisson_ratio": nu})
