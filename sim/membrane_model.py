@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -18,7 +19,7 @@ from .membrane_mesh import (
     sector_frame,
     spring_constants,
 )
-from .scene import Scene
+from .scene import MembraneParams, Scene
 
 
 @dataclass(frozen=True)
@@ -75,14 +76,22 @@ def tie_particles(n_particles: int, ties: int) -> np.ndarray:
 
 def build_membrane(scene: Scene, booms: np.ndarray, element_length: float, boom_particle_mass: float,
                    boom_stowed_thickness: float) -> MembraneModel:
-    """The membrane of ``scene`` tied to booms stowed at ``booms`` (n_booms, n_particles, 2), m."""
-    mp, hub, bm = scene.membrane, scene.hub, scene.booms
+    """The membrane of ``scene`` tied to booms stowed at ``booms`` (n_booms, n_particles, 2), m. Cached on what
+    it depends on (an environment rebuilds its scene at every reset); the arrays are shared: do not modify."""
+    booms = np.ascontiguousarray(booms, dtype=np.float64)
+    return _build(scene.membrane, scene.hub.radius, scene.booms.length, booms.tobytes(), booms.shape,
+                  element_length, boom_particle_mass, boom_stowed_thickness)
+
+
+@lru_cache(maxsize=8)
+def _build(mp: MembraneParams, r_in: float, boom_length: float, booms_bytes: bytes, shape: tuple[int, ...],
+           element_length: float, boom_particle_mass: float, boom_stowed_thickness: float) -> MembraneModel:
+    booms = np.frombuffer(booms_bytes, dtype=np.float64).reshape(shape)
     nb, n = booms.shape[:2]
-    r_in = hub.radius
     _, tangents, side, ray = sector_frame(nb, r_in, mp.outer_radius)
-    offset = ray + 0.5 * side - bm.length
+    offset = ray + 0.5 * side - boom_length
     if offset <= 0.0:
-        need = math.hypot(r_in, bm.length + 0.5 * side)
+        need = math.hypot(r_in, boom_length + 0.5 * side)
         raise SceneError("membrane.outer_radius", mp.outer_radius,
                          f"> {need:.4f} m: the corners must lie beyond the deployed boom tips")
     tied = tie_particles(n, mp.ties)

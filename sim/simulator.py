@@ -179,13 +179,21 @@ class Simulator:
     def released_fraction(self) -> float:
         return self.free_particles / (self.model.n_particles - 1)
 
-    def set_state(self, pos: np.ndarray | None = None, vel: np.ndarray | None = None) -> None:
-        """Overwrite free-particle positions (m) and velocities (m/s), shapes (n_booms, n_particles, 2), e.g.
-        to start from a static solution; riding particles are placed back on the hub."""
+    def set_state(self, pos: np.ndarray | None = None, vel: np.ndarray | None = None,
+                  membrane_pos: np.ndarray | None = None, membrane_vel: np.ndarray | None = None) -> None:
+        """Overwrite free-particle positions (m) and velocities (m/s), shapes (n_booms, n_particles, 2), and of the
+        membrane's free nodes, shape (nodes, 3), e.g. to start from a static solution; riding particles and
+        nodes are placed back on the hub."""
         if pos is not None:
             self.pos[:] = pos
         if vel is not None:
             self.vel[:] = vel
+        if (membrane_pos is not None or membrane_vel is not None) and self.model.membrane is None:
+            raise SceneError("membrane", None, "a scene with a [membrane] section to set membrane nodes")
+        if membrane_pos is not None:
+            self.membrane_pos[:] = membrane_pos
+        if membrane_vel is not None:
+            self._mem[1][:] = membrane_vel
         self._fresh = True
         self._record_sample()
 

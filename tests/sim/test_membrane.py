@@ -198,3 +198,19 @@ def test_membrane_scene_deploys_in_4s():
 
     assert shrink(res) > 0.03 and shrink(bare) > 0.03
     assert np.all(res.energy[:, L.E_MEMBRANE] >= 0.0)
+
+
+def test_membrane_is_built_once_per_geometry_and_state_can_be_set():
+    """Environments redraw stiffness and damping at every reset: the membrane (mesh, fold, ties) depends on
+    neither and is reused; set_state writes free membrane nodes and refuses a scene without a membrane."""
+    a = sim.Simulator("membrane_fixed_hub")
+    b = sim.Simulator("membrane_fixed_hub", **{"booms.ei_scale": 1.1, "booms.damping_ratio": 0.04})
+    assert a.model.membrane is b.model.membrane
+    assert sim.Simulator("membrane_fixed_hub", **{"membrane.rings": 12}).model.membrane is not a.model.membrane
+    b.release(0.215)
+    b.advance(0.005)
+    a.release(0.215)
+    a.set_state(membrane_pos=b.membrane_pos, membrane_vel=b._mem[1])
+    assert np.array_equal(a.membrane_pos, b.membrane_pos)
+    with pytest.raises(sim.SceneError, match="membrane"):
+        sim.Simulator("booms_fixed_hub").set_state(membrane_pos=b.membrane_pos)
