@@ -131,3 +131,18 @@ def test_tiny_tune_run_writes_a_yaml_the_trainer_reads(local_ray, tmp_path):
     trials = (tmp_path / "trials.csv").read_text().strip().split("\n")
     assert len(trials) == 3 and "return" in trials[0]
     assert yaml.safe_load(path.read_text())["n_envs"] == load_hyperparams()["n_envs"]
+
+
+def test_sweep_joins_a_running_cluster(local_ray, tmp_path):
+    """--address joins an existing Ray instance (here the test's own, through its GCS address) instead of
+    starting one; the command line path end to end."""
+    import subprocess
+    import sys
+
+    address = ray.get_runtime_context().gcs_address
+    out = subprocess.run([sys.executable, "-m", "agents", "sweep", "--schedules", "case_c", "--address", address,
+                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows, keys = _keys(tmp_path)
+    assert keys == ["case_c#0"] and rows["case_c#0"]["status"] == "ok"
+    assert "1 evaluated now" in out.stdout
