@@ -135,7 +135,9 @@ def evaluate_items(scene, items: list[Item]) -> list[dict]:
         t0 = time.perf_counter()
         kw = env_for(scene, it.schedule, it.randomized)
         key = json.dumps({k: v for k, v in kw.items() if k != "scene"}, sort_keys=True, default=str)
-        env = envs.get(key) or envs.setdefault(key, StepwiseDeploymentEnv(**kw))
+        if key not in envs:
+            envs[key] = StepwiseDeploymentEnv(**kw)
+        env = envs[key]
         row = {"key": it.key, "schedule": it.schedule.name, "draw": it.draw, "worker_pid": os.getpid()}
         try:
             ep = run_episode(env, ScheduleAgent(EnvFacts.of(env), it.schedule), seed=it.draw)

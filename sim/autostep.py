@@ -18,7 +18,6 @@ Results are cached per scene.
 from __future__ import annotations
 
 import dataclasses
-from functools import lru_cache
 
 from .errors import SceneError, SimulationDiverged
 from .model import cyclic_obstacle
@@ -61,8 +60,10 @@ def _first_peak(scene: Scene, stepper: str, cfl: float) -> float | None:
     return float(peaks[0]) if len(peaks) else float(abs(res.hub_rate).max())
 
 
-@lru_cache(maxsize=32)
-def _measured_errors(scene_key: str, scene: Scene) -> tuple[tuple[str, float], ...]:
+_MEASURED: dict[str, tuple[tuple[str, float], ...]] = {}  # scene (without its name) -> errors
+
+
+def _measure(scene: Scene) -> tuple[tuple[str, float], ...]:
     base, _ = _calibration_scene(scene)
     ref = _first_peak(base, reference_stepper(scene), QUARTER * scene.run.cfl)
     if ref is None or ref <= 0.0:
@@ -77,8 +78,11 @@ def _measured_errors(scene_key: str, scene: Scene) -> tuple[tuple[str, float], .
 
 def measured_errors(scene: Scene) -> list[tuple[str, float]]:
     """(stepper, relative error of the first release step's peak |hub rate|) for every candidate, fastest first
-    (inf: the candidate tripped a guard)."""
-    return list(_measured_errors(repr(dataclasses.replace(scene, name="", description="")), scene))
+    (inf: the candidate tripped a guard). Measured once per scene (its name and description aside)."""
+    key = repr(dataclasses.replace(scene, name="", description=""))
+    if key not in _MEASURED:
+        _MEASURED[key] = _measure(scene)
+    return list(_MEASURED[key])
 
 
 def resolve_stepper(scene: Scene) -> str:
