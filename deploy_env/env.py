@@ -67,7 +67,9 @@ class StepwiseDeploymentEnv(gym.Env):
     to the reward) and ``reward_divergence`` when it applies.
 
     ## Starting State
-    All booms wound on the hub at rest (the stowed spiral), hub at angle 0. With ``randomize`` the scene's
+    All booms wound on the hub at rest (the stowed spiral), hub at angle 0. A scene with ``[imperfections]``
+    (the bundled ones) gets a fresh imperfection seed from ``self.np_random`` at every reset: each episode is
+    another physical realisation (per-boom EI, stowage, release delays). With ``randomize`` the scene's
     damping ratio, bearing friction, bending stiffness scale and hub inertia are each multiplied by a factor
     drawn uniformly from the given ranges with ``self.np_random`` at every reset.
 
@@ -137,8 +139,13 @@ class StepwiseDeploymentEnv(gym.Env):
 
     # ----- episode
     def _draw_scene(self) -> sim.Scene:
+        """The episode's scene: its own imperfection draw (when the scene has tolerances) and the
+        randomized parameters, all from self.np_random."""
+        scene = self.base_scene
+        if not scene.imperfections.ideal:
+            scene = scene.with_seed(int(self.np_random.integers(0, 2**63 - 1)))
         if not self.randomize:
-            return self.base_scene
+            return scene
         overrides = {}
         for name in sorted(self.randomize):
             lo, hi = self.randomize[name]
@@ -146,7 +153,7 @@ class StepwiseDeploymentEnv(gym.Env):
             sec, key = field.split(".")
             base = getattr(getattr(self.base_scene, sec), key)
             overrides[field] = float(base * self.np_random.uniform(lo, hi))
-        return self.base_scene.replace(**overrides)
+        return scene.replace(**overrides)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

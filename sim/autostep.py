@@ -1,16 +1,17 @@
 """What ``stepper = "auto"`` runs.
 
-Without ``run.tolerance``: the explicit velocity Verlet reference, on one boom for all (``verlet_cyclic``) when
-the scene is cyclically symmetric, else ``verlet``. It is exact, stable with every term and 6x cheaper by
-symmetry.
+Without ``run.tolerance``: ``verlet``, the explicit velocity Verlet reference on every boom. Never the cyclic
+reduction: it is exact only on the six-fold symmetric solution, which is unstable after the first release, and
+on ensembles its later-step peaks are biased high by far more than their sampling error (docs/work_precision.md,
+section "Ensemble bias"). The cyclic steppers stay available by name for what they are exact for.
 
 With ``run.tolerance`` (accepted relative error of the peak |hub rate| of the first release step, the measure
 the environment's reward uses; with a fixed hub, of the peak tip radius): the fastest applicable stepper whose
 error on this scene meets it. The error of each candidate is measured, not assumed: the scene is run to the
 second release (at most 1 s) with the candidate and with the reference at a quarter of its step, and the first
 step's peaks are compared. Candidates from the fastest: RATTLE (inextensible booms, ~14x longer steps; not with
-a membrane), then explicit Verlet. Runs that trip a guard do not qualify. When none meets the tolerance, a
-SceneError names the smallest error measured: with the measured bending laws (eq. 7) the trajectories are
+a membrane), then explicit Verlet, both on every boom. Runs that trip a guard do not qualify. When none meets
+the tolerance, a SceneError names the smallest error measured: with the measured bending laws (eq. 7) the trajectories are
 ill-conditioned and the errors of all steppers have a floor of a few per cent (docs/work_precision.md).
 Results are cached per scene.
 """
@@ -20,24 +21,18 @@ from __future__ import annotations
 import dataclasses
 
 from .errors import SceneError, SimulationDiverged
-from .model import cyclic_obstacle
 from .scene import Scene
 
 QUARTER = 0.25  # the reference runs at a quarter of the candidate's cfl
 HORIZON = 1.0  # s: calibration ends at the second release or here
 
 
-def reference_stepper(scene: Scene) -> str:
-    return "verlet_cyclic" if cyclic_obstacle(scene) is None else "verlet"
+REFERENCE = "verlet"
 
 
 def candidates(scene: Scene) -> list[str]:
-    """Applicable steppers, fastest first."""
-    cyclic = cyclic_obstacle(scene) is None
-    out = ["rattle_cyclic", "verlet_cyclic"] if cyclic else ["rattle", "verlet"]
-    if scene.membrane is not None:
-        out = [s for s in out if not s.startswith("rattle")]
-    return out
+    """Steppers ``auto`` may pick for the scene, fastest first (none of them biased by a symmetry assumption)."""
+    return ["verlet"] if scene.membrane is not None else ["rattle", "verlet"]
 
 
 def _calibration_scene(scene: Scene) -> tuple[Scene, float]:
@@ -65,7 +60,7 @@ _MEASURED: dict[str, tuple[tuple[str, float], ...]] = {}  # scene (without its n
 
 def _measure(scene: Scene) -> tuple[tuple[str, float], ...]:
     base, _ = _calibration_scene(scene)
-    ref = _first_peak(base, reference_stepper(scene), QUARTER * scene.run.cfl)
+    ref = _first_peak(base, REFERENCE, QUARTER * scene.run.cfl)
     if ref is None or ref <= 0.0:
         raise SceneError("run.tolerance", scene.run.tolerance,
                          "None for this scene: its reference run has no peak to compare (nothing moves)")
@@ -90,7 +85,7 @@ def resolve_stepper(scene: Scene) -> str:
     if scene.run.stepper != "auto":
         return scene.run.stepper
     if scene.run.tolerance is None:
-        return reference_stepper(scene)
+        return REFERENCE
     errors = measured_errors(scene)
     for stepper, err in errors:
         if err <= scene.run.tolerance:

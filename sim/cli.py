@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +24,7 @@ def run_with_progress(scene, schedule, t_end: float, progress: bool = True, fram
     sched = parse_schedule(schedule, sim.scene.schedule)
     sched.validate(sim.scene.booms.length, sim.model.element_length)
     events = [(t, s) for t, s in sched.releases if t <= t_end]
-    chunk = frame_dt or max(t_end / 100.0, 1e-3)
+    chunk = max(frame_dt or max(t_end / 100.0, 1e-3), sim.dt)
 
     def keep_frame():
         if frame_dt:
@@ -47,9 +47,16 @@ def run_with_progress(scene, schedule, t_end: float, progress: bool = True, fram
     return sim, sim.results()
 
 
-def _cmd_run(args) -> int:
-    from .plots import plot_all
+def parse_value(text: str):
+    """A ``--set`` value as a TOML value (``true``, ``0.5``, ``[0, 0, -9.81]``, ``"paper"``); a bare word that
+    is not TOML stays a string (``paper``), and the scene's typed validation judges it."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
 
+
+def _scene_from_args(args):
     overrides = {}
     if args.particles is not None:
         overrides["booms.particles"] = args.particles
@@ -58,13 +65,49 @@ def _cmd_run(args) -> int:
     if args.ei_law is not None:
         overrides["booms.ei_law"] = args.ei_law
     for item in args.set or []:
-        key, _, value = item.partition("=")
-        overrides[key] = json.loads(value) if value[:1] in "[{0123456789-.tfn" else value
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SceneError("--set", item, "SECTION.FIELD=VALUE")
+        value = parse_value(value)
+        overrides[key] = tuple(value) if isinstance(value, list) else value
     scene = load_scene(args.scene)
     if overrides:
         scene = scene.replace(**overrides)
     if args.t_end is not None:
         scene = scene.replace(**{"run.t_end": args.t_end})
+    if args.ideal:
+        scene = scene.ideal()
+    return scene
+
+
+def _cmd_ensemble(args, scene) -> int:
+    from .ensemble import ensemble
+
+    out = Path(args.out)
+    ens = ensemble(scene, args.schedule, replicas=args.replicas, seed=args.seed, workers=args.workers,
+                   progress=not args.quiet)
+    paths = ens.save(out)
+    s = ens.summary()
+    print(f"{scene.name}: {s['finished']} of {s['replicas']} replicas ({s['stepper']}, seed {s['seed']}, "
+          f"{ens.workers} workers) in {ens.wall_time:.1f} s wall")
+    for k, (m, sd, ci) in enumerate(zip(s["peak_per_step_mean"], s["peak_per_step_sd"], s["peak_per_step_ci95"],
+                                        strict=True)):
+        print(f"  step {k + 1} peak |hub rate|: {m:.3f} +- {sd:.3f} rad/s (95 % CI {ci[0]:.3f} .. {ci[1]:.3f})")
+    ci = s["worst_peak_ci95"]
+    print(f"  worst-step peak: {s['worst_peak_mean']:.3f} +- {s['worst_peak_sd']:.3f} rad/s "
+          f"(95 % CI {ci[0]:.3f} .. {ci[1]:.3f}); final mean tip radius {s['final_tip_radius_mean']:.4f} m")
+    if s["diverged"]:
+        print(f"  {s['diverged']} replicas diverged (summary.json lists them)", file=sys.stderr)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from .plots import plot_all
+
+    scene = _scene_from_args(args)
+    if args.replicas is not None:
+        return _cmd_ensemble(args, scene)
     out = Path(args.out)
     frame_dt = args.speed / args.fps if args.animate else None
     try:
@@ -117,6 +160,12 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--stepper", help="time stepper")
     r.add_argument("--ei-law", choices=["paper", "smooth", "constant"], help="bending stiffness law (eq. 7)")
     r.add_argument("--set", action="append", metavar="SECTION.FIELD=VALUE", help="override any scene field")
+    r.add_argument("--ideal", action="store_true",
+                   help="zero the scene's [imperfections] (the paper's symmetric geometry, for reproduction)")
+    r.add_argument("--replicas", type=int, metavar="K",
+                   help="run an ensemble of K imperfection draws: ensemble.csv, summary.json, hub_rate_band.png")
+    r.add_argument("--seed", type=int, default=0, help="seed of the ensemble's draws (default 0)")
+    r.add_argument("--workers", type=int, help="processes for the ensemble (default: one per core)")
     r.add_argument("--out", default="out/run", help="output folder (default out/run)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--animate", action="store_true", help="also write deployment.gif (top view)")

@@ -59,10 +59,11 @@ def contact_energy(k, delta, pen):
 
 
 @kernel(inline=True)
-def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, tip_force,
+def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom, tip_force,
                 cos_t, sin_t, omega, F, u, ln, diag):
     """Forces on the free particles and the clamp particles; returns the torque on the hub (N m).
 
+    ei_boom (n_booms,) scales each boom's EI law (imperfections).
     diag receives [max |strain|, boom, particle of a strain beyond the limit (-1 if none), damping power W].
     clamp_dir is in the hub frame and rotated here by the hub angle (cos_t, sin_t).
     """
@@ -93,6 +94,7 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
         if fs >= n:
             continue
         c = fs - 1
+        sb = ei_boom[b]
         for i in range(c, n):
             F[b, i, 0] = 0.0
             F[b, i, 1] = 0.0
@@ -129,11 +131,11 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
             phi = signed_angle(px * qy - py * qx, px * qx + py * qy)
             g2 = inv
             if j == c:
-                m = hinge_moment(ei_table, phi, half, lref)
+                m = sb * hinge_moment(ei_table, phi, half, lref)
                 tau += m  # the clamp direction turns with the hub: d(phi)/d(theta) = -1
                 g1 = 0.0
             else:
-                m = hinge_moment(ei_table, phi, l0, lref)
+                m = sb * hinge_moment(ei_table, phi, l0, lref)
                 g1 = m * pinv
             g2 = m * inv
             # -M grad(phi): grad wrt x_{j-1} = n_{j-1}/l_{j-1}, x_{j+1} = n_j/l_j, x_j = minus both; n = (-uy, ux)
@@ -196,7 +198,7 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
 
 
 @kernel
-def boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table,
+def boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
                 cos_t, sin_t, omega, inertia_total, out):
     """Kinetic, axial, bending (all hinges, constant stowed part included), contact energy (J), angular
     momentum (kg m^2/s) and max strain into out (layout E_* columns). Fixed particles must be up to date."""
@@ -215,6 +217,7 @@ def boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
     for b in range(nb):
         fs = free_start[b]
         c = fs - 1
+        e_b0 = e_b
         for i in range(fs, n):
             vx = vel[b, i, 0]
             vy = vel[b, i, 1]
@@ -253,6 +256,7 @@ def boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
             by = pos[b, 1, 1] - pos[b, 0, 1]
             phi_free = signed_angle(dx * by - dy * bx, dx * bx + dy * by)
             e_b += hinge_energy(ei_table, phi_free, 0.5 * l0, lref)
+        e_b = e_b0 + ei_boom[b] * (e_b - e_b0)
     out[E_KINETIC] = kin
     out[E_AXIAL] = e_ax
     out[E_BENDING] = e_b

@@ -22,31 +22,41 @@ def _spiral_point(phase: float, r0: float, pitch: float, psi: float) -> np.ndarr
     return np.array([r * math.cos(phase + psi), r * math.sin(phase + psi)])
 
 
-def root_geometry(n_booms: int, hub_radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """Root points on the hub surface and their CCW tangents, shapes (n, 2) and (n, 2)."""
+def root_geometry(n_booms: int, hub_radius: float,
+                  phase_offsets: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Root points on the hub surface and their CCW tangents, shapes (n, 2) and (n, 2); phase offsets (rad)
+    turn each boom's root from its nominal angle 2 pi k / n."""
     phase = 2.0 * np.pi * np.arange(n_booms) / n_booms
+    if phase_offsets is not None:
+        phase = phase + phase_offsets
     roots = hub_radius * np.stack([np.cos(phase), np.sin(phase)], axis=1)
     tangents = np.stack([-np.sin(phase), np.cos(phase)], axis=1)
     return roots, tangents
 
 
-def stowed_spiral(n_booms: int, n_particles: int, l0: float, hub_radius: float, thickness: float) -> np.ndarray:
+def stowed_spiral(n_booms: int, n_particles: int, l0: float, hub_radius: float, thickness: float,
+                  phase_offsets: np.ndarray | None = None, radius_offsets: np.ndarray | None = None) -> np.ndarray:
     """Particle positions of the wound booms, shape (n_booms, n_particles, 2), m.
 
-    The centre line starts at radius R + t/2; each next particle is found by bisection on the spiral
-    parameter so that its chord to the previous one is l0 (to 1e-13 m). Cached: environments rebuild scenes
-    at every reset.
+    The centre line starts at radius R + t/2 (+ the boom's radius offset, m) and angle 2 pi k / n (+ its phase
+    offset, rad); each next particle is found by bisection on the spiral parameter so that its chord to the
+    previous one is l0 (to 1e-13 m), so imperfect stowage carries no axial prestress either. Cached:
+    environments rebuild scenes at every reset.
     """
-    return _stowed_spiral(n_booms, n_particles, l0, hub_radius, thickness).copy()
+    zeros = (0.0,) * n_booms
+    phases = zeros if phase_offsets is None else tuple(float(x) for x in phase_offsets)
+    radii = zeros if radius_offsets is None else tuple(float(x) for x in radius_offsets)
+    return _stowed_spiral(n_booms, n_particles, l0, hub_radius, thickness, phases, radii).copy()
 
 
 @lru_cache(maxsize=64)
-def _stowed_spiral(n_booms: int, n_particles: int, l0: float, hub_radius: float, thickness: float) -> np.ndarray:
-    r0 = hub_radius + 0.5 * thickness
+def _stowed_spiral(n_booms: int, n_particles: int, l0: float, hub_radius: float, thickness: float,
+                   phases: tuple[float, ...], radii: tuple[float, ...]) -> np.ndarray:
     pitch = n_booms * thickness / (2.0 * np.pi)
     pos = np.empty((n_booms, n_particles, 2))
     for k in range(n_booms):
-        phase = 2.0 * np.pi * k / n_booms
+        r0 = hub_radius + 0.5 * thickness + radii[k]
+        phase = 2.0 * np.pi * k / n_booms + phases[k]
         psi = 0.0
         pos[k, 0] = _spiral_point(phase, r0, pitch, 0.0)
         for i in range(1, n_particles):
@@ -72,7 +82,7 @@ def straight_booms(n_booms: int, n_particles: int, l0: float, hub_radius: float)
     return roots[:, None, :] + s[None, :, None] * tangents[:, None, :]
 
 
-def clamp_directions(pos: np.ndarray, hub_radius: float) -> np.ndarray:
+def clamp_directions(pos: np.ndarray, hub_radius: float, phase_offsets: np.ndarray | None = None) -> np.ndarray:
     """Direction imposed at each particle when it is the clamp (root of the free part), shape like pos.
 
     Particle 0: the hub tangent (the boom leaves the hub tangentially). Particle c > 0: the bisector of the
@@ -80,7 +90,7 @@ def clamp_directions(pos: np.ndarray, hub_radius: float) -> np.ndarray:
     (half-hinge angle = half the chord angle) and no energy jump. The tip never clamps; it gets its chord.
     """
     n_booms = pos.shape[0]
-    _, tangents = root_geometry(n_booms, hub_radius)
+    _, tangents = root_geometry(n_booms, hub_radius, phase_offsets)
     chords = np.diff(pos, axis=1)
     chords /= np.linalg.norm(chords, axis=2, keepdims=True)
     d = np.empty_like(pos)

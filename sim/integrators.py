@@ -103,7 +103,7 @@ def _first_nonfinite(pos, vel, free_start):
 
 
 @kernel
-def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table,
+def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table, ei_boom,
                tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag, W, bvec, mem, mdiag,
                out_t, out_hub, out_tip, out_e):
     """Advance n_steps of size dt (s) from global step k0, sampling when the global step is a multiple of
@@ -139,8 +139,8 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     ct = math.cos(theta)
     st = math.sin(theta)
     if fresh:
-        tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, tip_force,
-                          ct, st, omega, F, u, ln, diag)
+        tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
+                          tip_force, ct, st, omega, F, u, ln, diag)
         if membrane:
             tau += membrane_forces(mem, pos, vel, free_start, F, params, mdiag)
     else:
@@ -186,7 +186,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             place_fixed(pos, vel, stow, free_start, ct, st, omega, True)
             if membrane:
                 place_membrane(mem, ct, st, omega)
-        tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table,
+        tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
                           tip_force, ct, st, omega, F, u, ln, diag)
         w_diss += dt * diag[3]
         w_ext += dt * _external_power(vel, free_start, mass, params, flags, tip_force)
@@ -225,7 +225,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                 diag[5] = max(ii, 0) if node < 0 else node
                 break
             place_fixed(pos, vel, stow, free_start, ct, st, omega, False)
-            boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table,
+            boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
                         ct, st, omega, inertia, energies)
             if membrane:
                 place_membrane(mem, ct, st, omega)

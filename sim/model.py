@@ -15,6 +15,7 @@ from . import layout as L
 from .bending import ei_max, ei_value, law_table
 from .errors import SceneError
 from .geometry import clamp_directions, root_geometry, stowed_spiral, straight_booms
+from .imperfections import draw_booms
 from .membrane_model import MembraneModel, build_membrane
 from .scene import Scene
 
@@ -39,6 +40,7 @@ class Model:
     params: np.ndarray  # (layout.N_PARAMS,)
     flags: np.ndarray  # (layout.N_FLAGS,) int64
     ei_table: np.ndarray
+    ei_boom: np.ndarray  # (n_booms,) scale of each boom's EI law (imperfections; 1 = nominal)
     tip_force: np.ndarray  # (n_booms, 2) inertial frame, N
     initial_free_start: np.ndarray  # (n_booms,) int64
     active_terms: tuple[str, ...]
@@ -71,6 +73,8 @@ def cyclic_obstacle(scene: Scene) -> str | None:
         return "booms.count = 1 has no symmetry to use"
     if scene.membrane is not None:
         return "the membrane couples neighbouring booms (the reduction simulates one bare boom)"
+    if not scene.imperfections.ideal:
+        return "imperfections differ from boom to boom (use the ideal scene, or a full stepper)"
     g = scene.loads.gravity
     if g[0] != 0.0 or g[1] != 0.0:
         return f"in-plane gravity loads.gravity = {g} breaks the symmetry"
@@ -105,15 +109,17 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     table[:, 1:] *= bm.ei_scale
     ei0 = float(ei_value(table, 0.0))
     k_ax = ea / l0
+    draws = draw_booms(scene.imperfections, bm.count)
     if bm.layout == "spiral":
         t_stow = bm.thickness if bm.stowed_thickness is None else bm.stowed_thickness
-        stowed = stowed_spiral(bm.count, n, l0, hub.radius, t_stow)[:nb]
+        stowed = stowed_spiral(bm.count, n, l0, hub.radius, t_stow, draws.phase, draws.radius)[:nb]
         free0 = np.full(nb, n, dtype=np.int64)
     else:
         t_stow = bm.thickness
         stowed = straight_booms(bm.count, n, l0, hub.radius)[:nb]
         free0 = np.ones(nb, dtype=np.int64)
-    clamp = clamp_directions(stowed, hub.radius)
+    clamp = clamp_directions(stowed, hub.radius, draws.phase[:nb])
+    ei_boom = draws.ei_scale[:nb].copy()
     r_stow = np.linalg.norm(stowed, axis=2)
 
     omega1 = first_bending_frequency(ei0, rho_a, bm.length)
@@ -121,7 +127,10 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     alpha = 2.0 * bm.damping_ratio * omega1  # mass-proportional: zeta_1 = alpha / (2 omega_1)
     k_c = (hub.contact_stiffness or CONTACT_BENDING_FACTOR * ei_max(table) / l0**3) if hub.contact else 0.0
 
-    membrane = (build_membrane(scene, stowed, l0, m_e, t_stow) if scene.membrane is not None else None)
+    # the fold is laid on the nominal stowage: the ties are slack cords, so sub-millimetre stowage offsets of the
+    # booms leave the film's state unchanged, and one membrane serves every replica
+    nominal = stowed if draws.ideal else stowed_spiral(bm.count, n, l0, hub.radius, t_stow)[:nb]
+    membrane = (build_membrane(scene, nominal, l0, m_e, t_stow) if scene.membrane is not None else None)
     g = loads.gravity
     if hub.normal_load is not None:
         w = hub.normal_load
@@ -182,7 +191,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     # Gershgorin bound on omega^2 (rows of M^-1 K): axial 4k/m, bending stencil 16 (+8 at the root half-hinge)
     # EI/l0^3, contact; the tip has half mass but fewer neighbours.
     # With inextensible booms (constrained steppers) the axial rows drop out and so does the dashpot.
-    k_b = ei_max(table) / l0**3
+    k_b = ei_max(table) * float(ei_boom.max()) / l0**3
     k_axial = 0.0 if inextensible else k_ax
     interior = (4.0 * k_axial + 24.0 * k_b + k_c) / m_e
     tip_row = (4.0 * k_axial + 8.0 * k_b + 2.0 * k_c) / m_e
@@ -191,5 +200,5 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     if membrane is not None:  # the ties add to the rows of the tied boom particles (the tip has half mass)
         omega_max = max(omega_max, membrane.omega_max, math.sqrt(max(interior, tip_row) + 2.0 * membrane.tie_row))
         damping_rate = max(damping_rate, membrane.damping_rate_max)
-    return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, tip, free0, active,
+    return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, ei_boom, tip, free0, active,
                  copies, omega_max, damping_rate, omega1, membrane)

@@ -146,3 +146,30 @@ def plot_all(res: Results, hub_radius: float, out_dir: Path) -> list[Path]:
     paths = [plot_tip_radius(res, out / "tip_radius.png"), plot_hub(res, out / "hub.png")]
     snap = plot_snapshots(res, hub_radius, out / "snapshots.png")
     return paths + ([snap] if snap else [])
+
+
+def plot_ensemble(ens, path: Path) -> Path:
+    """Hub rate (rad/s) and mean tip radius (m) of an ensemble: the mean, a band of +-1 sd and the 5-95 %
+    envelope of the replicas, with the release times (Fig. 21's measure with its spread)."""
+    t, rate, radius = ens.band()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for ax, y, label in ((a1, rate, "hub angular rate [rad/s]"), (a2, radius, "mean tip radius [m]")):
+        for rel_t, _ in ens.schedule.releases:
+            if rel_t <= ens.t_end:
+                ax.axvline(rel_t, color="0.75", lw=0.8, zorder=0)
+        lo, hi = np.percentile(y, [5, 95], axis=0)
+        mean, sd = y.mean(axis=0), y.std(axis=0, ddof=1) if len(y) > 1 else np.zeros(y.shape[1])
+        ax.fill_between(t, lo, hi, color="C0", alpha=0.15, lw=0, label="5-95 % of replicas")
+        ax.fill_between(t, mean - sd, mean + sd, color="C0", alpha=0.35, lw=0, label="mean +- 1 sd")
+        ax.plot(t, mean, color="C0", lw=1.0, label="mean")
+        ax.set_ylabel(label)
+    s = ens.summary()
+    a1.set_title(f"{ens.scene.name}: {s['finished']} replicas (seed {ens.seed}); worst-step peak "
+                 f"{s['worst_peak_mean']:.2f} rad/s, 95 % CI [{s['worst_peak_ci95'][0]:.2f}, "
+                 f"{s['worst_peak_ci95'][1]:.2f}]", fontsize=9)
+    a1.legend(fontsize=7, loc="upper right")
+    a2.set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)

@@ -38,6 +38,7 @@ class Results:
     membrane_snapshots: list[tuple[float, np.ndarray]] = field(default_factory=list)  # (t, nodes (n, 3) m)
     membrane_triangles: np.ndarray | None = None  # (nt, 3) node indices; None without a membrane
     membrane_info: dict | None = None  # counts, mass and final radii of the membrane
+    jump_events: list[tuple[float, float]] = field(default_factory=list)  # (time s, J) of every applied release
 
     @property
     def tip_radius(self) -> np.ndarray:
@@ -51,8 +52,8 @@ class Results:
     def energy_error(self) -> float:
         """Largest |E + W_dissipated - W_external - release jumps - E(0)| relative to the largest E."""
         jumps = np.zeros_like(self.t)
-        for rep, dj in zip(self.releases, self.release_energy_jumps, strict=True):
-            jumps[self.t > rep.time + 1e-12] += dj  # the sample at the release instant is pre-release
+        for t, dj in self.jump_events:
+            jumps[self.t > t + 1e-12] += dj  # the sample at the release instant is pre-release
         balance = L.balance(self.energy, jumps)
         scale = max(float(np.max(np.abs(self.mechanical_energy))), 1e-300)
         return float(np.max(np.abs(balance - balance[0])) / scale)

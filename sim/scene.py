@@ -52,6 +52,8 @@ def _validate(obj, section: str) -> None:
                 raise SceneError(name, value, allowed)
         elif "choices" in f.metadata and value not in f.metadata["choices"]:
             raise SceneError(name, value, f"one of {list(f.metadata['choices'])}")
+        elif f.type == "bool" and not isinstance(value, bool):
+            raise SceneError(name, value, "true or false (a TOML boolean, not a string or number)")
 
 
 @dataclass(frozen=True)
@@ -146,6 +148,26 @@ class LoadParams:
 
 
 @dataclass(frozen=True)
+class ImperfectionParams:
+    """Tolerances of one physical realisation, drawn per boom from ``seed`` (sim/imperfections.py); an ensemble
+    gives each replica its own seed. All zero (the default): the paper's ideal, six-fold symmetric geometry.
+    EI scale relative, phase rad, radius m, release delay s."""
+
+    seed: int = _num(0, 0, 2**63 - 1, integer=True)
+    ei_sd: float = _num(0.0, 0.0, 0.3)  # sd of each boom's relative EI scale (normal, clipped at 3 sd)
+    phase_sd: float = _num(0.0, 0.0, 0.1)  # sd of each boom's stowed start angle on the hub, rad
+    radius_sd: float = _num(0.0, 0.0, 1e-3)  # sd of each boom's stowed radius (winding looseness), m
+    release_jitter: float = _num(0.0, 0.0, 0.1)  # scale of each boom's release delay (half-normal), s
+
+    def __post_init__(self):
+        _validate(self, "imperfections")
+
+    @property
+    def ideal(self) -> bool:
+        return self.ei_sd == 0.0 and self.phase_sd == 0.0 and self.radius_sd == 0.0 and self.release_jitter == 0.0
+
+
+@dataclass(frozen=True)
 class RunParams:
     """Integration settings. Times s; dt None = derived from the stiffest active term."""
 
@@ -185,14 +207,27 @@ class Scene:
     run: RunParams = field(default_factory=RunParams)
     schedule: Schedule = field(default_factory=Schedule)
     membrane: MembraneParams | None = None  # None: booms only, no membrane arrays or terms
+    imperfections: ImperfectionParams = field(default_factory=ImperfectionParams)
 
     def __post_init__(self):
+        t_stow = self.booms.thickness if self.booms.stowed_thickness is None else self.booms.stowed_thickness
+        if 3.0 * self.imperfections.radius_sd >= 0.5 * t_stow:
+            raise SceneError("imperfections.radius_sd", self.imperfections.radius_sd,
+                             f"< {t_stow / 6:.3g} m (3 sd within half the stowed thickness)")
         if self.membrane is not None and self.booms.layout != "spiral":
             raise SceneError("booms.layout", self.booms.layout, "'spiral' for a scene with a membrane")
         if self.booms.layout == "spiral":
             self.schedule.validate(self.booms.length, self.booms.element_length)
         elif self.schedule.releases:
             raise SceneError("schedule.releases", self.schedule.releases, "empty for layout 'straight'")
+
+    def ideal(self) -> Scene:
+        """The same scene without imperfections (the paper's symmetric geometry)."""
+        return dataclasses.replace(self, imperfections=ImperfectionParams())
+
+    def with_seed(self, seed: int) -> Scene:
+        """The same scene with another imperfection seed (one replica of an ensemble)."""
+        return dataclasses.replace(self, imperfections=dataclasses.replace(self.imperfections, seed=seed))
 
     def replace(self, **overrides: Any) -> Scene:
         """A copy with overrides given as ``section__field`` or ``section.field`` (or a short alias)."""
@@ -215,7 +250,7 @@ class Scene:
 
 
 SECTIONS = {"hub": HubParams, "booms": BoomParams, "loads": LoadParams, "run": RunParams,
-            "membrane": MembraneParams}
+            "membrane": MembraneParams, "imperfections": ImperfectionParams}
 OPTIONAL_SECTIONS = ("membrane",)
 ALIASES = {
     "particles": "booms.particles",

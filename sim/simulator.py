@@ -12,6 +12,7 @@ from .autostep import resolve_stepper
 from .constraints import N_W
 from .errors import SceneError, SimulationDiverged
 from .forces import boom_energy
+from .imperfections import ReleaseDelays
 from .integrators import place_fixed, verlet_run
 from .membrane_forces import membrane_energy, place_membrane
 from .membrane_model import empty_tuple
@@ -35,6 +36,9 @@ class Simulator:
                                         inextensible=self.stepper.startswith("rattle"))
         m = self.model
         if scene.run.dt is not None:
+            if scene.run.dt > scene.run.sample_dt:
+                raise SceneError("run.dt", scene.run.dt, f"<= run.sample_dt = {scene.run.sample_dt:g} s (the "
+                                 "samples lie on the step grid)")
             self.dt = scene.run.dt
             self.stride = max(1, round(scene.run.sample_dt / self.dt))
         else:  # the largest step within cfl * limit that divides sample_dt: samples at multiples of it
@@ -66,8 +70,12 @@ class Simulator:
         self._W = np.zeros((*self.pos.shape[:2], N_W))
         self._bvec = np.zeros(self.pos.shape[0])
         self._cum_length = 0.0
+        self._commanded = int(m.n_particles - self.free_start.max())
+        self._delays = ReleaseDelays(scene.imperfections, m.n_booms)
+        self._pending: list[tuple[int, int, int]] = []  # (step, boom, free particles) of delayed releases
         self.releases: list[ReleaseReport] = []
-        self.release_energy_jumps: list[float] = []
+        self.release_energy_jumps: list[float] = []  # per release command, J (all its booms' jumps)
+        self.jump_events: list[tuple[float, float]] = []  # (time s, energy jump J) of every applied release
         self.snapshots: list[tuple[float, np.ndarray]] = []
         self._snap_pending = sorted(scene.run.snapshot_times)
         self._chunks: list[tuple] = []
@@ -114,7 +122,7 @@ class Simulator:
         ct, st = math.cos(self.hub[0]), math.sin(self.hub[0])
         place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[1], False)
         boom_energy(self.pos, self.vel, self.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
-                    m.ei_table, ct, st, self.hub[1], self.hub[2], out)
+                    m.ei_table, m.ei_boom, ct, st, self.hub[1], self.hub[2], out)
         if m.membrane is not None:
             place_membrane(self._mem, ct, st, self.hub[1])
             me = membrane_energy(self._mem, self.pos, np.zeros(4))
@@ -172,12 +180,9 @@ class Simulator:
 
     @property
     def free_particles(self) -> int:
-        """Released particles per boom (the same on every boom)."""
-        return int(self.model.n_particles - self.free_start[0])
-
-    @property
-    def released_fraction(self) -> float:
-        return self.free_particles / (self.model.n_particles - 1)
+        """Released particles per boom as commanded (a boom's own release lags by its delay, when the scene
+        has release jitter: ``free_start`` holds what is applied)."""
+        return self._commanded
 
     def set_state(self, pos: np.ndarray | None = None, vel: np.ndarray | None = None,
                   membrane_pos: np.ndarray | None = None, membrane_vel: np.ndarray | None = None) -> None:
@@ -210,20 +215,47 @@ class Simulator:
         before = self.free_particles
         self._cum_length += length
         target = particles_to_free(self._cum_length, m.element_length, n_max)
-        e0 = float(L.mechanical(self.energies()))
+        self._commanded = max(before, target)
+        jump = 0.0
         if target > before:
-            self._fresh = True
-            self.free_start[:] = m.n_particles - target
-            if m.membrane is not None:
-                self._mfree[:] = m.membrane.free_mask(self.free_start, m.element_length)
-            self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
-        jump = float(L.mechanical(self.energies())) - e0
-        self._jump_total += jump
+            delays = np.rint(self._delays.next() / self.dt).astype(np.int64)
+            jump = self._free_booms(delays == 0, target)
+            self._pending += [(self.steps + int(d), b, target) for b, d in enumerate(delays) if d > 0]
+            self._pending.sort()
         applied = (target - before) * m.element_length
         rep = ReleaseReport(self.t, length, applied, target - before, target)
         self.releases.append(rep)
         self.release_energy_jumps.append(jump)
         return rep
+
+    def _free_booms(self, booms: np.ndarray, target: int) -> float:
+        """Free ``target`` particles on the booms selected by the mask; returns the energy jump (J) of the
+        clamp discretization, which the ledger books at this time."""
+        m = self.model
+        new = np.minimum(self.free_start, m.n_particles - target)
+        booms = booms & (new < self.free_start)
+        if not booms.any():
+            return 0.0
+        e0 = float(L.mechanical(self.energies()))
+        self._fresh = True
+        self.free_start[booms] = new[booms]
+        if m.membrane is not None:
+            self._mfree[:] = m.membrane.free_mask(self.free_start, m.element_length)
+        self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
+        jump = float(L.mechanical(self.energies())) - e0
+        self._jump_total += jump
+        self.jump_events.append((self.t, jump))
+        return jump
+
+    def _apply_pending(self) -> None:
+        """Delayed per-boom releases that are due at the current step."""
+        while self._pending and self._pending[0][0] <= self.steps:
+            _, b, target = self._pending.pop(0)
+            mask = np.zeros(self.model.n_booms, dtype=bool)
+            mask[b] = True
+            jump = self._free_booms(mask, target)
+            if self.releases:
+                self.release_energy_jumps[-1] += jump
 
     def release_particles(self, count: int) -> ReleaseReport:
         """Free ``count`` more particles per boom (exact, no rounding)."""
@@ -238,8 +270,14 @@ class Simulator:
             raise self.diverged
         if not math.isfinite(t_target) or t_target < self.t - 0.5 * self.dt:
             raise SceneError("advance.t_target", t_target, f">= current time {self.t}")
-        while self._snap_pending and self._snap_pending[0] <= t_target + 1e-12:
-            self._advance_to(self._snap_pending[0])
+        while True:
+            t_snap = self._snap_pending[0] if self._snap_pending else np.inf
+            t_rel = self._pending[0][0] * self.dt if self._pending else np.inf
+            t_next = min(t_snap, t_rel)
+            if t_next > t_target + 1e-12:
+                break
+            self._advance_to(t_next)
+            self._apply_pending()
             self._take_snapshots()
         self._advance_to(t_target)
 
@@ -268,8 +306,8 @@ class Simulator:
         t0 = time.perf_counter()
         status, done, k = verlet_run(
             self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
-            m.flags, m.ei_table, m.tip_force, self.dt, n_steps, self.stride, self.steps, self._e_ref, self._fresh,
-            self._F, self._u, self._ln, self._diag, self._W, self._bvec, self._mem, self._mdiag,
+            m.flags, m.ei_table, m.ei_boom, m.tip_force, self.dt, n_steps, self.stride, self.steps, self._e_ref,
+            self._fresh, self._F, self._u, self._ln, self._diag, self._W, self._bvec, self._mem, self._mdiag,
             out_t, out_hub, out_tip, out_e)
         self.wall_time += time.perf_counter() - t0
         self._fresh = False
@@ -361,7 +399,8 @@ class Simulator:
                        jumps, list(self.snapshots), self.stepper,
                        self.dt, self.steps, self.wall_time, m.active_terms, bool(conserves),
                        self.scene.hub.inertia, list(self.membrane_snapshots),
-                       None if mm is None else mm.mesh.triangles, self.membrane_info())
+                       None if mm is None else mm.mesh.triangles, self.membrane_info(),
+                       [(t, j * m.copies) for t, j in self.jump_events])
 
     def membrane_info(self) -> dict | None:
         """Counts, mass (kg) and the current radii (m) of the membrane: corners (mean, min) and the farthest node."""

@@ -30,7 +30,7 @@ def free_forces(sim: Simulator, pos: np.ndarray | None = None) -> np.ndarray:
     diag = np.zeros(8)
     ct, st = math.cos(sim.hub[0]), math.sin(sim.hub[0])
     boom_forces(pos, np.zeros_like(pos), sim.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
-                m.ei_table, m.tip_force, ct, st, 0.0, F, u, ln, diag)
+                m.ei_table, m.ei_boom, m.tip_force, ct, st, 0.0, F, u, ln, diag)
     b, i = _free_index(sim)
     return F[b, i].ravel()
 

@@ -110,9 +110,10 @@ def test_return_is_integral_over_whole_deployment(cost):
 
 
 def test_paper_schedule_through_env_reproduces_simulate():
-    ref = sim.simulate("booms_rotatable_hub", schedule="paper")
     env = StepwiseDeploymentEnv(delay_min=0.0, delay_max=2.0, settle_time=4.0 - 2.3)
     env.reset(seed=0)
+    assert env.scene.imperfections.seed != sim.load_scene("booms_rotatable_hub").imperfections.seed
+    ref = sim.simulate(env.scene, schedule="paper")  # the episode's own realisation
     for rep in ref.releases:
         remaining = env._n_releasable - env.sim.free_particles
         frac = rep.particles / remaining

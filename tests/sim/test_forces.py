@@ -15,7 +15,7 @@ def _energy(s: sim.Simulator, pos: np.ndarray, theta: float = 0.0) -> float:
     m = s.model
     out = np.zeros(L.N_ENERGY)
     boom_energy(pos, np.zeros_like(pos), s.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
-                m.ei_table, math.cos(theta), math.sin(theta), 0.0, m.params[L.P_I_HUB], out)
+                m.ei_table, m.ei_boom, math.cos(theta), math.sin(theta), 0.0, m.params[L.P_I_HUB], out)
     return out[L.E_AXIAL] + out[L.E_BENDING] + out[L.E_CONTACT]
 
 
@@ -24,16 +24,18 @@ def _forces(s: sim.Simulator, pos: np.ndarray, theta: float = 0.0):
     F = np.zeros_like(pos)
     diag = np.zeros(8)
     tau = boom_forces(pos, np.zeros_like(pos), s.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
-                      m.ei_table, m.tip_force, math.cos(theta), math.sin(theta), 0.0, F, np.zeros_like(pos),
+                      m.ei_table, m.ei_boom, m.tip_force, math.cos(theta), math.sin(theta), 0.0, F, np.zeros_like(pos),
                       np.ones(pos.shape[:2]), diag)
     return F, tau
 
 
 def _random_state(law: str, seed: int, free: int):
-    # EA lowered to 30 N so axial, bending and contact forces are of one size and all are checked.
+    # EA lowered to 30 N so axial, bending and contact forces are of one size and all are checked. The scene's
+    # per-boom EI and stowage imperfections stay on (they enter the forces); releases are immediate.
     s = sim.Simulator("booms_rotatable_hub", **{"booms.ei_law": law, "booms.youngs_modulus": 30.0 / 7.52e-6,
                                                 "booms.damping_ratio": 0.0, "booms.axial_damping_ratio": 0.0,
-                                                "hub.contact_stiffness": 50.0})
+                                                "hub.contact_stiffness": 50.0, "imperfections.release_jitter": 0.0})
+    assert np.ptp(s.model.ei_boom) > 0.0
     s.release_particles(free)
     rng = np.random.default_rng(seed)
     n = s.model.n_particles

@@ -20,7 +20,7 @@ TABLE3 = (1386, 4008, 2622)
 
 @pytest.fixture(scope="module")
 def fixed_sim():
-    return sim.Simulator("membrane_fixed_hub")
+    return sim.Simulator(sim.load_scene("membrane_fixed_hub").ideal())
 
 
 def test_default_mesh_is_table3(fixed_sim):
@@ -200,13 +200,24 @@ def test_membrane_scene_deploys_in_4s():
     assert np.all(res.energy[:, L.E_MEMBRANE] >= 0.0)
 
 
+def test_ties_start_slack_on_imperfect_booms():
+    """The fold is laid on the nominal stowage; with the booms' stowage tolerances (3 sd = 15 mrad of phase,
+    0.3 mm of radius) every tie still starts shorter than its natural length: no force at rest."""
+    s = sim.Simulator(sim.load_scene("membrane_fixed_hub").replace(**{"imperfections.phase_sd": 0.015}))
+    mm = s.model.membrane
+    d = np.linalg.norm(mm.stowed[mm.ties[:, 0], :2] - s.model.stowed[mm.ties[:, 1], mm.ties[:, 2]], axis=1)
+    assert np.all(d < mm.tie_rest) and d.max() > 1e-4
+
+
 def test_membrane_is_built_once_per_geometry_and_state_can_be_set():
     """Environments redraw stiffness and damping at every reset: the membrane (mesh, fold, ties) depends on
     neither and is reused; set_state writes free membrane nodes and refuses a scene without a membrane."""
-    a = sim.Simulator("membrane_fixed_hub")
-    b = sim.Simulator("membrane_fixed_hub", **{"booms.ei_scale": 1.1, "booms.damping_ratio": 0.04})
+    ideal = sim.load_scene("membrane_fixed_hub").ideal()
+    a = sim.Simulator(ideal)
+    b = sim.Simulator(ideal, **{"booms.ei_scale": 1.1, "booms.damping_ratio": 0.04})
     assert a.model.membrane is b.model.membrane
-    assert sim.Simulator("membrane_fixed_hub", **{"membrane.rings": 12}).model.membrane is not a.model.membrane
+    assert sim.Simulator(ideal, **{"membrane.rings": 12}).model.membrane is not a.model.membrane
+    assert sim.Simulator("membrane_fixed_hub").model.membrane is a.model.membrane  # imperfect booms, same film
     b.release(0.215)
     b.advance(0.005)
     a.release(0.215)

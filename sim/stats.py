@@ -1,0 +1,103 @@
+"""Statistics of ensembles: mean, sd, Student-t 95 % confidence intervals, paired differences, CVaR.
+
+Numbers about a chaotic deployment are samples; every figure about a schedule is reported as the mean over
+replicas with its spread and the 95 % CI of the mean. Comparisons are paired over the same imperfection draws
+(common random numbers), so the CI of a difference is computed on the per-replica differences.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _t_two_sided(t: float, dof: int) -> float:
+    """P(|T| < t) for Student's t with an integer number of degrees of freedom (Abramowitz & Stegun 26.7.3-4:
+    a finite series in theta = atan(t / sqrt(dof)), exact)."""
+    theta = math.atan(t / math.sqrt(dof))
+    c2 = math.cos(theta) ** 2
+    s = math.sin(theta)
+    if dof % 2 == 1:
+        if dof == 1:
+            return 2.0 * theta / math.pi
+        term, total = math.cos(theta), math.cos(theta)
+        for k in range(1, (dof - 3) // 2 + 1):
+            term *= c2 * (2 * k) / (2 * k + 1)
+            total += term
+        return 2.0 / math.pi * (theta + s * total)
+    term, total = 1.0, 1.0
+    for k in range(1, (dof - 2) // 2 + 1):
+        term *= c2 * (2 * k - 1) / (2 * k)
+        total += term
+    return s * total
+
+
+def t_quantile(confidence: float, dof: int) -> float:
+    """t such that P(|T| < t) = confidence, by bisection on the exact distribution (dof >= 1)."""
+    if not 0.0 < confidence < 1.0 or dof < 1:
+        raise ValueError(f"t_quantile needs 0 < confidence < 1 and dof >= 1, got {confidence}, {dof}")
+    lo, hi = 0.0, 1.0
+    while _t_two_sided(hi, dof) < confidence:
+        hi *= 2.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if _t_two_sided(mid, dof) < confidence:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-12 * hi:
+            break
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Mean of n samples with their sd, the standard error and the 95 % CI of the mean (Student t)."""
+
+    mean: float
+    sd: float
+    n: int
+    lo: float
+    hi: float
+
+    @property
+    def se(self) -> float:
+        return self.sd / math.sqrt(self.n) if self.n > 0 else math.nan
+
+    def text(self, fmt: str = ".3g") -> str:
+        """'mean +- sd [lo, hi]' for tables."""
+        return f"{self.mean:{fmt}} +- {self.sd:{fmt}} [{self.lo:{fmt}}, {self.hi:{fmt}}]"
+
+
+def estimate(samples, confidence: float = 0.95) -> Estimate:
+    """Mean, sd (ddof 1) and the CI of the mean of finite samples; one sample has an infinite CI."""
+    x = np.asarray(samples, dtype=float)
+    x = x[np.isfinite(x)]
+    n = len(x)
+    if n == 0:
+        return Estimate(math.nan, math.nan, 0, math.nan, math.nan)
+    mean = float(x.mean())
+    if n == 1:
+        return Estimate(mean, math.nan, 1, -math.inf, math.inf)
+    sd = float(x.std(ddof=1))
+    half = t_quantile(confidence, n - 1) * sd / math.sqrt(n)
+    return Estimate(mean, sd, n, mean - half, mean + half)
+
+
+def paired_difference(a, b, confidence: float = 0.95) -> Estimate:
+    """Estimate of mean(a - b) over paired samples (the same draws); raises if the lengths differ."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"paired samples need equal shapes, got {a.shape} and {b.shape}")
+    return estimate(a - b, confidence)
+
+
+def cvar(samples, worst_fraction: float = 0.2) -> float:
+    """Mean of the worst (largest) fraction of the samples, at least one of them."""
+    x = np.sort(np.asarray(samples, dtype=float)[np.isfinite(samples)])
+    if not len(x):
+        return math.nan
+    k = max(1, int(math.ceil(worst_fraction * len(x))))
+    return float(x[-k:].mean())
