@@ -11,8 +11,8 @@ error on this scene meets it. The error of each candidate is measured, not assum
 second release (at most 1 s) with the candidate and with the reference at a quarter of its step, and the first
 step's peaks are compared. Candidates from the fastest: RATTLE (inextensible booms, ~14x longer steps; not with
 a membrane), then explicit Verlet, both on every boom. Runs that trip a guard do not qualify. When none meets
-the tolerance, a SceneError names the smallest error measured: with the measured bending laws (eq. 7) the trajectories are
-ill-conditioned and the errors of all steppers have a floor of a few per cent (docs/work_precision.md).
+the tolerance, a SceneError names the smallest error measured: with the measured bending laws (eq. 7) the
+trajectories are ill-conditioned and the errors of all steppers have a floor of a few per cent (docs/work_precision.md).
 Results are cached per scene.
 """
 
