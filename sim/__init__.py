@@ -1,5 +1,6 @@
 """Multi-particle simulator of boom-deployed membranes and a rotatable hub (numpy + numba, standalone)."""
 
+from .ensembles import Ensemble, ensemble
 from .errors import SceneError, SimulationDiverged
 from .model import Model, build_model
 from .results import Results
@@ -9,6 +10,7 @@ from .schedule import ReleaseReport, Schedule, parse_schedule
 from .simulator import Simulator, simulate
 
 __all__ = [
+    "Ensemble",
     "NAMED_SCHEDULES",
     "Model",
     "ReleaseReport",
@@ -20,6 +22,7 @@ __all__ = [
     "Simulator",
     "build_model",
     "bundled_scenes",
+    "ensemble",
     "load_scene",
     "parse_schedule",
     "simulate",

@@ -14,6 +14,7 @@ from tqdm import tqdm
 from .scene import load_scene
 from .schedule import parse_schedule
 from .simulator import Simulator
+from .tables import markdown, write_atomic
 
 SPEED_CASES = (  # (scene, stepper, schedule, simulated seconds)
     ("booms_fixed_hub", "verlet", "paper", 4.0),
@@ -33,12 +34,15 @@ def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float,
               **overrides) -> dict:
     """Best of ``repeats`` runs (kernels compiled or loaded from the cache beforehand)."""
     name = scene_name.split(" ")[0]
-    Simulator(name, stepper=stepper, **overrides).advance(1e-4)
+    scene = load_scene(name)
+    if stepper.endswith("_cyclic"):  # the reduction runs the ideal geometry only
+        scene = scene.ideal()
+    Simulator(scene, stepper=stepper, **overrides).advance(1e-4)
     if name.startswith("membrane"):
         repeats = 1  # 30 s each
     best = None
     for _ in range(repeats):
-        sim = Simulator(name, stepper=stepper, **overrides)
+        sim = Simulator(scene, stepper=stepper, **overrides)
         sched = parse_schedule(schedule, sim.scene.schedule)
         t0 = time.perf_counter()
         for t, s in sched.releases:
@@ -76,11 +80,35 @@ def speed(out: Path | None = None) -> list[dict]:
         lines.append(f"| {r['case']} | {r['stepper']} | {r['particles']} | {r['dt']:.3e} | {r['steps']} | "
                      f"{r['wall_s']:.2f} | {r['wall_per_sim_s']:.3f} | {r['us_per_step']:.2f} | {ratio:.2f}x |")
     text = "\n".join(lines)
-    print(text)
+    scaling = ensemble_scaling()
+    ens_text = markdown(["workers", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],
+                        [[r["workers"], r["replicas"], f"{r['wall_s']:.2f}", f"{r['replicas_per_s']:.3f}",
+                          f"{r['speedup']:.2f}x"] for r in scaling])
+    print(text + "\n\n" + ens_text)
     if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text("# Speed (explicit Verlet)\n\n" + text + "\n\n" + SPEED_NOTE)
+        write_atomic(out, "# Speed (explicit Verlet)\n\n" + text + "\n\n" + SPEED_NOTE
+                     + "\n## Ensembles over worker processes\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE)
     return rows
+
+
+def ensemble_scaling(replicas: int = 8, t_end: float = 4.0) -> list[dict]:
+    """Replicas per second of a paper-scene ensemble on 1 and 2 workers, measured side by side in one run
+    (worker start-up included: it is part of what a user waits for)."""
+    from .ensembles import ensemble
+
+    rows = []
+    for workers in (1, 2, 1, 2):  # interleaved: a slow phase of a shared machine hits both
+        ens = ensemble("booms_rotatable_hub", "paper", replicas=replicas, workers=workers, t_end=t_end)
+        rows.append({"workers": workers, "replicas": replicas, "wall_s": ens.wall_time})
+    best = {w: min(r["wall_s"] for r in rows if r["workers"] == w) for w in (1, 2)}
+    return [{"workers": w, "replicas": replicas, "wall_s": best[w], "replicas_per_s": replicas / best[w],
+             "speedup": best[1] / best[w]} for w in (1, 2)]
+
+
+ENSEMBLE_NOTE = """\
+An ensemble of the paper scene (full six-boom `verlet`, paper schedule, 4 s, imperfections of the scene
+file): wall time of `sim.ensemble(...)` including the worker processes' start, best of two interleaved runs each.
+"""
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,9 +126,34 @@ def main(argv: list[str] | None = None) -> int:
     mb.add_argument("--no-gif", action="store_true", help="skip the animation")
     pr = sub.add_parser("peers", help="straight cantilever here, in MuJoCo and in PyElastica (docs/peers.md)")
     pr.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
+    se = sub.add_parser("sensitivity", help="spread of the peaks against perturbation size, growth rate of "
+                        "neighbouring trajectories, mechanisms (sensitivity.md)")
+    se.add_argument("--out", type=Path, default=Path("out/bench"), help="report folder (default out/bench; "
+                    "docs regenerates the committed report)")
+    se.add_argument("--replicas", type=int, default=8, help="replicas per row (default 8)")
+    se.add_argument("--pairs", type=int, default=4, help="trajectory pairs per mechanism (default 4)")
+    se.add_argument("--workers", type=int, help="processes (default: one per core)")
+    bi = sub.add_parser("bias", help="ensemble bias of steppers, steps and meshes against the fine-step reference "
+                        "(ensemble_bias.md)")
+    bi.add_argument("--out", type=Path, default=Path("out/bench"), help="report folder (default out/bench; "
+                    "docs regenerates the committed report)")
+    bi.add_argument("--replicas", type=int, default=16, help="replicas per ensemble (default 16)")
+    bi.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    bi.add_argument("--quick", action="store_true", help="only auto and the cyclic stepper, 8 replicas")
     stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
     stb.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
     args = p.parse_args(argv)
+    if args.cmd == "sensitivity":
+        from .sensitivity import Settings, sensitivity
+
+        path = sensitivity(args.out, Settings(replicas=args.replicas, pairs=args.pairs), args.workers)
+        print(f"wrote {path}, sensitivity.csv and two figures")
+    if args.cmd == "bias":
+        from .bias import CONFIGS, QUICK, bias_report
+
+        path = bias_report(args.out, 8 if args.quick else args.replicas, args.seed,
+                           configs=QUICK if args.quick else CONFIGS)
+        print(f"wrote {path}, ensemble_bias.csv and ensemble_bias.png")
     if args.cmd == "stability":
         from .stability import stability
 

@@ -81,7 +81,7 @@ def _scene_from_args(args):
 
 
 def _cmd_ensemble(args, scene) -> int:
-    from .ensemble import ensemble
+    from .ensembles import ensemble
 
     out = Path(args.out)
     ens = ensemble(scene, args.schedule, replicas=args.replicas, seed=args.seed, workers=args.workers,
@@ -98,6 +98,25 @@ def _cmd_ensemble(args, scene) -> int:
           f"(95 % CI {ci[0]:.3f} .. {ci[1]:.3f}); final mean tip radius {s['final_tip_radius_mean']:.4f} m")
     if s["diverged"]:
         print(f"  {s['diverged']} replicas diverged (summary.json lists them)", file=sys.stderr)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def _cmd_compare(args) -> int:
+    from .compare import compare
+
+    args.particles = args.stepper = args.ei_law = None
+    args.ideal = False
+    scene = _scene_from_args(args)
+    sep = ";" if ";" in args.schedules else ","
+    names = [x.strip() for x in args.schedules.split(sep) if x.strip()]
+    cmp = compare(scene, names, args.baseline, args.replicas, args.seed, args.workers, progress=not args.quiet)
+    paths = cmp.save(Path(args.out))
+    print(Path(paths[0]).read_text().split("\n\n![compare]")[0].splitlines()[0])
+    for r in cmp.rows():
+        d = r["diff"]
+        tail = "baseline" if d is None else f"{d.mean:+.2f} [{d.lo:+.2f}, {d.hi:+.2f}] vs {cmp.baseline}"
+        print(f"  {r['name']}: worst-step peak {r['worst'].text('.2f')} rad/s; {tail}")
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
@@ -172,6 +191,18 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--fps", type=int, default=20, help="frames per second of the GIF (default 20)")
     r.add_argument("--speed", type=float, default=0.5,
                    help="simulated seconds per GIF second (default 0.5: half speed)")
+    c = sub.add_parser("compare", help="compare schedules on the same imperfection draws (ensembles with CIs)")
+    c.add_argument("scene", help=f"bundled name {bundled_scenes()} or a TOML path")
+    c.add_argument("--schedules", required=True,
+                   help=f"comma-separated names {sorted(NAMED)} or schedule .toml files ('t:len' strings: use ';')")
+    c.add_argument("--baseline", help="schedule the others are compared with (default: the first)")
+    c.add_argument("--replicas", type=int, default=16, help="imperfection draws per schedule (default 16)")
+    c.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    c.add_argument("--workers", type=int, help="processes (default: one per core)")
+    c.add_argument("--t-end", type=float, help="simulated time, s (default: the scene's)")
+    c.add_argument("--set", action="append", metavar="SECTION.FIELD=VALUE", help="override any scene field")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
     sub.add_parser("scenes", help="list the bundled scenes")
     d = sub.add_parser("demo", help="run the paper's boom and membrane scenes with its schedule into a folder")
     d.add_argument("--out", default="out", help="output folder (default out)")
@@ -183,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.cmd == "demo":
             return demo(Path(args.out))
+        if args.cmd == "compare":
+            return _cmd_compare(args)
         return _cmd_run(args)
     except SceneError as exc:
         print(f"error: {exc}", file=sys.stderr)

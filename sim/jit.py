@@ -3,7 +3,8 @@ numpy's error model (no per-division zero check; the divergence guard catches no
 
 numba keys its cache on each function's own file, so a kernel that inlines a function from another module
 keeps a stale copy after that module changes. Unless NUMBA_CACHE_DIR is set, the cache therefore lives in a
-folder named by a hash of all sim sources: any edit starts a fresh cache.
+folder named by a hash of the kernel sources (every module that uses this decorator, and the index constants
+in layout.py): editing a kernel starts a fresh cache, editing a report or a plot does not.
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ def _source_keyed_cache_dir() -> Path:
     here = Path(__file__).parent
     digest = hashlib.sha256()
     for path in sorted(here.glob("*.py")):
+        text = path.read_text()
+        if path.name not in ("jit.py", "layout.py") and "from .jit import kernel" not in text:
+            continue
         digest.update(path.name.encode())
         digest.update(path.read_bytes())
     key = f"numba-{digest.hexdigest()[:16]}"

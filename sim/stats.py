@@ -101,3 +101,18 @@ def cvar(samples, worst_fraction: float = 0.2) -> float:
         return math.nan
     k = max(1, int(math.ceil(worst_fraction * len(x))))
     return float(x[-k:].mean())
+
+
+def welch_difference(a, b, confidence: float = 0.95) -> Estimate:
+    """Estimate of mean(a) - mean(b) for independent samples (Welch; dof rounded down, so the CI is never
+    too narrow). ``sd`` holds the standard error times sqrt(n) with n = 1, so ``se`` is the difference's SE."""
+    a = np.asarray(a, dtype=float)[np.isfinite(a)]
+    b = np.asarray(b, dtype=float)[np.isfinite(b)]
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    se = math.sqrt(va + vb)
+    diff = float(a.mean() - b.mean())
+    if se == 0.0:
+        return Estimate(diff, 0.0, 1, diff, diff)
+    dof = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    half = t_quantile(confidence, max(1, int(dof))) * se
+    return Estimate(diff, se, 1, diff - half, diff + half)

@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from .errors import SimulationDiverged
 from .results import Results
+from .scene import load_scene
 from .simulator import simulate
 
 REFERENCE = ("verlet_cyclic", 0.225)  # explicit stepper at a quarter of its stable step (cfl 0.9 / 4)
@@ -113,6 +114,8 @@ def work_precision(scene: str = "booms_rotatable_hub", laws=("constant", "paper"
     import matplotlib.pyplot as plt
 
     out_dir.mkdir(parents=True, exist_ok=True)
+    name = scene
+    scene = load_scene(scene).ideal()  # trajectory error: the ideal geometry, where the cyclic reduction is exact
     points: list[Point] = []
     jobs = [(law, st, cfl) for law in laws for st, cfls in SWEEP.items() for cfl in cfls]
     refs = {}
@@ -134,7 +137,7 @@ def work_precision(scene: str = "booms_rotatable_hub", laws=("constant", "paper"
                 space.append(run_point(scene, law, st, cfl, n, fine, first_end, repeats=1))
             bar.update()
     bar.close()
-    _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt)
+    _write(points, space, refs, name, first_end, particles_ref, out_dir, plt)
     return points + space
 
 
@@ -186,6 +189,10 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
     plt.close(fig)
     lines = [
         "# Work-precision: error against run time",
+        "",
+        "**Trajectory error is defined only for the well-posed `constant` law**: with the measured laws the "
+        "deployment is chaotic and steppers are judged by the bias of their ensemble statistics, in "
+        "`ensemble_bias.md` (`python -m sim.bench bias`). This report runs the ideal (symmetric) geometry.",
         "",
         f"Scene `{scene}`, paper schedule (Table 2), 4 s, 32 particles per boom unless stated. Reference: the "
         f"explicit velocity Verlet stepper (`{REFERENCE[0]}`, exact under the scene's six-fold symmetry) at a "

@@ -1,5 +1,5 @@
 """Steppers: the cyclic reduction is exact for symmetric scenes and refused otherwise; ``auto`` never assumes
-the symmetry (the symmetric solution is unstable: docs/work_precision.md)."""
+the symmetry (the symmetric solution is unstable: docs/ensemble_bias.md)."""
 
 import numpy as np
 import pytest

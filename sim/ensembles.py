@@ -202,19 +202,30 @@ def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replica
     probe.advance(probe.dt * 2)
     seeds = [replica_seed(seed, r) for r in range(replicas)]
     workers = default_workers(replicas) if workers is None else min(workers, replicas)
-    runs: list[ReplicaRun | None] = [None] * replicas
     t0 = time.perf_counter()
-    desc = f"{scene.name} x{replicas}"
-    if workers == 1:
-        with tqdm(total=replicas, unit="replica", desc=desc, disable=not progress) as bar:
-            for r, s in enumerate(seeds):
-                runs[r] = run_replica(scene, sched, t_end, r, s)
-                bar.update()
-    else:
-        with ProcessPoolExecutor(workers, mp_context=_context()) as pool:
-            futures = {pool.submit(run_replica, scene, sched, t_end, r, s): r for r, s in enumerate(seeds)}
-            with tqdm(total=replicas, unit="replica", desc=desc, disable=not progress) as bar:
-                for fut in as_completed(futures):
-                    runs[futures[fut]] = fut.result()
-                    bar.update()
+    runs = parallel_map(run_replica, [(scene, sched, t_end, r, s) for r, s in enumerate(seeds)], workers,
+                        f"{scene.name} x{replicas}" if progress else None)
     return Ensemble(scene, sched, t_end, seed, runs, workers, time.perf_counter() - t0)
+
+
+def parallel_map(fn, tasks: list[tuple], workers: int, progress: str | None = None) -> list:
+    """[fn(*task) for task in tasks] on ``workers`` processes (1: in this process), in task order, with a
+    progress bar labelled ``progress`` (None: no bar). fn must be a module-level function."""
+    out: list = [None] * len(tasks)
+    if workers > 1:  # compile (or load) the kernels once here: forked workers inherit them
+        warm = Simulator(load_scene("booms_rotatable_hub").ideal())
+        warm.advance(2 * warm.dt)
+    bar = dict(total=len(tasks), unit="run", desc=progress, disable=progress is None)
+    if workers == 1:
+        with tqdm(**bar) as b:
+            for k, task in enumerate(tasks):
+                out[k] = fn(*task)
+                b.update()
+        return out
+    with ProcessPoolExecutor(workers, mp_context=_context()) as pool:
+        futures = {pool.submit(fn, *task): k for k, task in enumerate(tasks)}
+        with tqdm(**bar) as b:
+            for fut in as_completed(futures):
+                out[futures[fut]] = fut.result()
+                b.update()
+    return out
