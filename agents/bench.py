@@ -3,11 +3,11 @@ minute) and its overhead against the same evaluations in one process; writes doc
 
 from __future__ import annotations
 
-import argparse
 import tempfile
 import time
 from pathlib import Path
 
+from sim.cliutil import Parser
 from sim.scene import load_scene
 
 from .sweep import evaluate_items, schedule_set, sweep, work_items
@@ -36,15 +36,20 @@ def bench_sweep(scene: str, schedules: str, draws: int, cpus: tuple[int, ...] = 
     return rows, len(scheds), len(items)
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents.bench", description="Benchmarks of the agents layer.")
+def build_parser() -> Parser:
+    p = Parser(prog="python -m agents.bench", description="Benchmarks of the agents layer.")
     sub = p.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("sweep", help="Ray sweep throughput on 1 and 2 CPUs against one process (docs/sweep.md)")
-    s.add_argument("--scene", default="booms_rotatable_hub")
-    s.add_argument("--schedules", default=DEFAULT_GRID, help=f"as for agents sweep (default {DEFAULT_GRID})")
-    s.add_argument("--randomize", type=int, default=4, help="parameter draws per schedule (default 4)")
-    s.add_argument("--out", type=Path, default=Path("docs/sweep.md"))
-    args = p.parse_args(argv)
+    s.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
+    s.add_argument("--schedules", default=DEFAULT_GRID, help="as for agents sweep")
+    s.add_argument("--randomize", type=int, default=4, help="parameter draws per schedule")
+    s.add_argument("--out", type=Path, default=Path("out/bench/sweep.md"),
+                   help="report written (docs/sweep.md: the committed one)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     rows, n_sched, n_items = bench_sweep(args.scene, args.schedules, args.randomize)
     lines = ["# Sweep throughput (Ray)", "",
              f"`python -m agents.bench sweep`: {n_sched} schedules x {args.randomize} parameter draws = {n_items} "

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
+
+from sim.cliutil import Parser
 
 from .config import env_kwargs
 from .evaluate import DEFAULT_AGENTS, evaluate
@@ -16,42 +17,49 @@ def _print_table(out: Path) -> None:
           f"{out / 'schedules.png'}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m agents", description="Schedules, optimizers and PPO agents for "
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+DEMO_SCHEDULES = ("case_c", "case_a", "case_b", "paper", *(str(EXAMPLES / f) for f in (
+    "schedule_even.toml", "cmaes_3_releases.toml", "cmaes_12_releases.toml")))
+DEMO_REPLICAS = 12
+
+
+def build_parser() -> Parser:
+    p = Parser(prog="python -m agents", description="Schedules, optimizers and PPO agents for "
                                 "stepwise deployment, and their evaluation.")
     sub = p.add_subparsers(dest="cmd", required=True)
     e = sub.add_parser("evaluate", help="evaluate agents on one environment; writes report.md/csv and figures")
-    e.add_argument("--scene", default="booms_rotatable_hub")
-    e.add_argument("--max-releases", type=int, default=3, help="decisions per episode (default 3)")
+    e.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
+    e.add_argument("--max-releases", type=int, default=3, help="decisions per episode")
     e.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
-    e.add_argument("--agents", default=DEFAULT_AGENTS, help=f"comma-separated (default {DEFAULT_AGENTS}); also "
+    e.add_argument("--agents", default=DEFAULT_AGENTS, help="comma-separated agents; besides the default ones also "
                    "one_shot, random, ppo:DIR, file:SCHEDULE.toml")
-    e.add_argument("--episodes", type=int, default=1, help="episodes per agent (default 1)")
+    e.add_argument("--episodes", type=int, default=1, help="episodes per agent")
     e.add_argument("--randomize", action="store_true", help="+-20 %% damping, friction, EI and hub inertia")
     e.add_argument("--cmaes-budget", type=int, default=40, help="evaluations if cmaes must optimize first")
-    e.add_argument("--out", type=Path, default=Path("out/eval"))
+    e.add_argument("--out", type=Path, default=Path("out/eval"), help="folder for report.md, report.csv and figures")
     o = sub.add_parser("optimize", help="CMA-ES over open-loop schedules; writes the best as a schedule file")
-    o.add_argument("--scene", default="booms_rotatable_hub")
-    o.add_argument("--max-releases", type=int, default=3, help="decisions per episode (default 3)")
+    o.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
+    o.add_argument("--max-releases", type=int, default=3, help="decisions per episode")
     o.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
-    o.add_argument("--budget", type=int, default=200, help="episode evaluations (default 200)")
-    o.add_argument("--seed", type=int, default=0)
+    o.add_argument("--budget", type=int, default=200, help="episode evaluations")
+    o.add_argument("--seed", type=int, default=0, help="seed of CMA-ES")
     o.add_argument("--randomize", type=int, default=0, metavar="N", help="average over N randomized draws")
-    o.add_argument("--out", type=Path, default=Path("out/cmaes_schedule.toml"))
+    o.add_argument("--out", type=Path, default=Path("out/cmaes_schedule.toml"), help="schedule file written")
     o.add_argument("--start", type=Path, help="schedule file to start the search from (warm start)")
-    o.add_argument("--sigma", type=float, default=0.5, help="initial step size in action units (default 0.5)")
+    o.add_argument("--sigma", type=float, default=0.5, help="initial step size in action units")
     t = sub.add_parser("train", help="train a PPO schedule policy (stable-baselines3)")
-    t.add_argument("--scene", default="booms_rotatable_hub")
-    t.add_argument("--max-releases", type=int, default=3, help="decisions per episode (default 3)")
+    t.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
+    t.add_argument("--max-releases", type=int, default=3, help="decisions per episode")
     t.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
-    t.add_argument("--timesteps", type=int, default=12000, help="decisions to train on (default 12000)")
-    t.add_argument("--out", type=Path, default=Path("runs/ppo"))
+    t.add_argument("--timesteps", type=int, default=12000, help="decisions to train on")
+    t.add_argument("--out", type=Path, default=Path("runs/ppo"),
+                   help="run folder: checkpoints, policy.npz, policy.json")
     t.add_argument("--resume", action="store_true", help="continue from the last checkpoint in --out")
-    t.add_argument("--hyperparams", type=Path, help="YAML (default agents/ppo.yaml)")
+    t.add_argument("--hyperparams", type=Path, help="YAML of PPO hyperparameters (default: agents/ppo.yaml)")
     t.add_argument("--randomize", action="store_true", help="train under +-20 %% parameter randomization")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=int, default=0, help="seed of the training")
     sw = sub.add_parser("sweep", help="every schedule under N parameter draws as Ray tasks; resumable table")
-    sw.add_argument("--scene", default="booms_rotatable_hub")
+    sw.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
     sw.add_argument("--schedules", required=True, metavar="FILE_OR_GRID",
                     help="a schedule TOML (one, or many as [[schedules]]), a folder of them, names 'paper,case_c', "
                     "'t:len,...;t:len,...', or a grid 'grid:l1=0.1:0.4:4,l2=0.1:0.4:4,gap=0.4:1.6:4' (m, s)")
@@ -59,20 +67,24 @@ def main(argv: list[str] | None = None) -> int:
                     help="parameter draws per schedule (+-20 %% damping, friction, EI, hub inertia); 0: nominal")
     sw.add_argument("--address", help="join this Ray cluster (default: start a local instance)")
     sw.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
-    sw.add_argument("--chunk", type=int, default=1, help="evaluations per Ray task (default 1)")
+    sw.add_argument("--chunk", type=int, default=1, help="evaluations per Ray task")
     sw.add_argument("--out", type=Path, default=Path("out/sweep"), help="results.csv, summary.md/csv here")
     tu = sub.add_parser("tune", help="PPO hyperparameter search with Ray Tune; writes the best as YAML")
-    tu.add_argument("--scene", default="booms_rotatable_hub")
-    tu.add_argument("--max-releases", type=int, default=3, help="decisions per episode (default 3)")
-    tu.add_argument("--trials", type=int, default=16, help="sampled configurations (default 16)")
-    tu.add_argument("--timesteps", type=int, default=3000, help="decisions per trial (default 3000)")
+    tu.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
+    tu.add_argument("--max-releases", type=int, default=3, help="decisions per episode")
+    tu.add_argument("--trials", type=int, default=16, help="sampled configurations")
+    tu.add_argument("--timesteps", type=int, default=3000, help="decisions per trial")
     tu.add_argument("--address", help="join this Ray cluster (default: start a local instance)")
     tu.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
-    tu.add_argument("--seed", type=int, default=0)
+    tu.add_argument("--seed", type=int, default=0, help="seed of the search")
     tu.add_argument("--out", type=Path, default=Path("runs/tune"), help="best_ppo.yaml, trials.csv here")
     d = sub.add_parser("demo", help="the main job: heuristics, a short CMA-ES run and the shipped PPO policy")
-    d.add_argument("--out", type=Path, default=Path("out"))
-    args = p.parse_args(argv)
+    d.add_argument("--out", type=Path, default=Path("out"), help="the demo writes into OUT/demo")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     if args.cmd == "evaluate":
         kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
         evaluate(kw, [a.strip() for a in args.agents.split(",") if a.strip()], args.episodes, args.out,
@@ -108,9 +120,18 @@ def main(argv: list[str] | None = None) -> int:
         path = tune_ppo(kw, args.trials, args.timesteps, args.out, args.address, args.num_cpus, seed=args.seed)
         print(f"wrote {path} and {args.out / 'trials.csv'}; train with: python -m agents train --hyperparams {path}")
     elif args.cmd == "demo":
+        from sim.compare import compare
+
         out = args.out / "demo"
+        print(f"1/2: the paper's schedules and the shipped ones on {DEMO_REPLICAS} imperfection draws (ensembles)")
+        cmp = compare("booms_rotatable_hub", list(DEMO_SCHEDULES), "case_c", DEMO_REPLICAS, progress=True)
+        cmp.save(out / "compare")
+        print((out / "compare" / "compare.md").read_text().split("![compare](compare.png)")[1].strip())
+        print("\n2/2: every agent (heuristics, CMA-ES, PPO) on one realisation each (single runs: compare them "
+              "on ensembles with the table above's command)")
         evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), 1, out, cmaes_budget=40)
         _print_table(out)
+        print(f"wrote {out / 'compare'}/compare.md (ensembles, CIs) and {out}/report.md")
     return 0
 
 

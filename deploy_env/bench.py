@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 from tqdm import tqdm
+
+from sim.cliutil import Parser
+from sim.layout import STEPPERS
 
 from .env import StepwiseDeploymentEnv
 
@@ -34,12 +36,16 @@ def bench(scene: str, episodes: int, stepper: str, seed: int = 0) -> dict:
             "decisions_per_s": decisions / wall, "sim_s_per_wall_s": sim_time / wall}
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m deploy_env.bench", description="Environment throughput.")
+def build_parser() -> Parser:
+    p = Parser(prog="python -m deploy_env.bench", description="Environment throughput.")
     p.add_argument("--scenes", default="booms_rotatable_hub,booms_fixed_hub", help="comma-separated scenes")
-    p.add_argument("--episodes", type=int, default=5, help="episodes per scene (default 5)")
-    p.add_argument("--stepper", default="auto", help="sim stepper (default auto)")
-    args = p.parse_args(argv)
+    p.add_argument("--episodes", type=int, default=5, help="episodes per scene")
+    p.add_argument("--stepper", default="auto", choices=STEPPERS, help="sim stepper")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     rows = [bench(scene, args.episodes, args.stepper) for scene in tqdm(args.scenes.split(","), leave=False)]
     print("| scene | stepper | decisions | wall [s] | decisions / s | sim s / wall s |")
     print("|---|---|---|---|---|---|")

@@ -5,12 +5,12 @@ Speed targets are reported here as numbers and ratios, never asserted in timed t
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
 from tqdm import tqdm
 
+from .cliutil import Parser
 from .scene import load_scene
 from .schedule import parse_schedule
 from .simulator import Simulator
@@ -111,42 +111,52 @@ file): wall time of `sim.ensemble(...)` including the worker processes' start, b
 """
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.bench", description="Benchmarks of the simulator.")
+def build_parser() -> Parser:
+    p = Parser(prog="python -m sim.bench", description="Benchmarks of the simulator.")
     sub = p.add_subparsers(dest="cmd", required=True)
     sp = sub.add_parser("speed", help="wall seconds per simulated second of the bundled scenes")
     sp.add_argument("--out", type=Path, help="also write the table as markdown here")
     wp = sub.add_parser("work-precision", help="error against run time of every stepper (docs/work_precision.md)")
     wp.add_argument("--scene", default="booms_rotatable_hub",
-                    help="scene (default booms_rotatable_hub); a membrane scene runs the membrane report's section")
+                    help="scene; a membrane scene runs the membrane report's section")
     wp.add_argument("--laws", default="constant,paper,smooth", help="EI laws, comma-separated")
-    wp.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
+    wp.add_argument("--out", type=Path, default=Path("out/bench"),
+                    help="report folder (--out docs regenerates the committed report)")
     mb = sub.add_parser("membrane", help="membrane scene, patch test, error vs run time (docs/membrane.md)")
-    mb.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
+    mb.add_argument("--out", type=Path, default=Path("out/bench"),
+                    help="report folder (--out docs regenerates the committed report)")
     mb.add_argument("--no-gif", action="store_true", help="skip the animation")
     pr = sub.add_parser("peers", help="straight cantilever here, in MuJoCo and in PyElastica (docs/peers.md)")
-    pr.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
+    pr.add_argument("--out", type=Path, default=Path("out/bench"),
+                    help="report folder (--out docs regenerates the committed report)")
     se = sub.add_parser("sensitivity", help="spread of the peaks against perturbation size, growth rate of "
                         "neighbouring trajectories, mechanisms (sensitivity.md)")
-    se.add_argument("--out", type=Path, default=Path("out/bench"), help="report folder (default out/bench; "
-                    "docs regenerates the committed report)")
-    se.add_argument("--replicas", type=int, default=8, help="replicas per row (default 8)")
-    se.add_argument("--pairs", type=int, default=4, help="trajectory pairs per mechanism (default 4)")
+    se.add_argument("--out", type=Path, default=Path("out/bench"),
+                    help="report folder (--out docs regenerates the committed report)")
+    se.add_argument("--replicas", type=int, default=8, help="replicas per row")
+    se.add_argument("--pairs", type=int, default=4, help="trajectory pairs per mechanism")
     se.add_argument("--workers", type=int, help="processes (default: one per core)")
+    se.add_argument("--quick", action="store_true", help="a small version (one law, two sizes, 1.2 s): a smoke test")
     bi = sub.add_parser("bias", help="ensemble bias of steppers, steps and meshes against the fine-step reference "
                         "(ensemble_bias.md)")
-    bi.add_argument("--out", type=Path, default=Path("out/bench"), help="report folder (default out/bench; "
-                    "docs regenerates the committed report)")
-    bi.add_argument("--replicas", type=int, default=16, help="replicas per ensemble (default 16)")
-    bi.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    bi.add_argument("--out", type=Path, default=Path("out/bench"),
+                    help="report folder (--out docs regenerates the committed report)")
+    bi.add_argument("--replicas", type=int, default=16, help="replicas per ensemble")
+    bi.add_argument("--seed", type=int, default=0, help="seed of the draws")
     bi.add_argument("--quick", action="store_true", help="only auto and the cyclic stepper, 8 replicas")
     stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
-    stb.add_argument("--out", type=Path, default=Path("docs"), help="report folder (default docs)")
-    args = p.parse_args(argv)
-    if args.cmd == "sensitivity":
-        from .sensitivity import Settings, sensitivity
+    stb.add_argument("--out", type=Path, default=Path("out/bench"),
+                    help="report folder (--out docs regenerates the committed report)")
+    return p
 
-        path = sensitivity(args.out, Settings(replicas=args.replicas, pairs=args.pairs), args.workers)
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.cmd == "sensitivity":
+        from .sensitivity import QUICK, Settings, sensitivity
+
+        cfg = QUICK if args.quick else Settings(replicas=args.replicas, pairs=args.pairs)
+        path = sensitivity(args.out, cfg, args.workers, progress=not args.quick)
         print(f"wrote {path}, sensitivity.csv and two figures")
     if args.cmd == "bias":
         from .bias import CONFIGS, QUICK, bias_report

@@ -11,6 +11,7 @@ ensemble perturbs the EI of all booms alike (same relative sd) and is compared u
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -68,20 +69,34 @@ def _peaks_cyclic(cfg: Config, case: str, replicas: int, seed: int, t_end: float
     return np.array([r.step_peaks if r.status == "ok" else np.full(3, np.nan) for r in runs])
 
 
-def peaks(cfg: Config, case: str, replicas: int, seed: int, t_end: float, scene: str, progress: bool):
+def peaks(cfg: Config, case: str, replicas: int, seed: int, t_end: float, scene: str, progress: bool,
+          cache: Path | None = None) -> np.ndarray:
+    """(replicas, steps) peaks of one configuration and case; kept in ``cache`` (a folder) so an interrupted
+    report resumes where it stopped (the file name holds everything the numbers depend on)."""
+    n = cfg.replicas or replicas
+    key = hashlib.sha256(repr((cfg, case, n, seed, t_end, repr(load_scene(scene)))).encode()).hexdigest()[:16]
+    path = None if cache is None else Path(cache) / f"{case}-{key}.npy"
+    if path is not None and path.exists():
+        return np.load(path)
     fn = _peaks_cyclic if cfg.stepper.endswith("_cyclic") else _peaks_full
-    return fn(cfg, case, cfg.replicas or replicas, seed, t_end, scene, progress)
+    got = fn(cfg, case, n, seed, t_end, scene, progress)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.save(path, got)
+    return got
 
 
 def compare(cfg: Config, got: np.ndarray, ref: np.ndarray) -> list[tuple[Estimate, Estimate, bool]]:
     """Per step: (the config's mean, its difference to the reference, within max(2 %, 2 SE))."""
     out = []
-    paired = not cfg.stepper.endswith("_cyclic") and len(got) == len(ref)
+    paired = not cfg.stepper.endswith("_cyclic")
+    n = min(len(got), len(ref))  # replica r has the same draws in every full-model ensemble of the same seed
     for k in range(ref.shape[1]):
         g, r = got[:, k], ref[:, k]
-        ok = np.isfinite(g) & np.isfinite(r)
+        ok = np.isfinite(g[:n]) & np.isfinite(r[:n])
         if paired and ok.sum() >= 2:
-            d = paired_difference(g[ok], r[ok])
+            g, r = g[:n][ok], r[:n][ok]
+            d = paired_difference(g, r)
         elif np.isfinite(g).sum() >= 2:
             d = welch_difference(g, r)
         else:
@@ -95,7 +110,8 @@ def bias_report(out: Path, replicas: int = 16, seed: int = 0, t_end: float = 3.0
                 scene: str = "booms_rotatable_hub", configs=CONFIGS, progress: bool = True) -> Path:
     out = Path(out)
     cases = sorted({c for cfg in configs for c in cfg.cases})
-    refs = {case: peaks(REFERENCE, case, replicas, seed, t_end, scene, progress) for case in cases}
+    cache = out / "ensemble_bias_runs"
+    refs = {case: peaks(REFERENCE, case, replicas, seed, t_end, scene, progress, cache) for case in cases}
     rows, csv_rows, plot = [], [], {}
     for case in cases:
         ref = refs[case]
@@ -108,7 +124,7 @@ def bias_report(out: Path, replicas: int = 16, seed: int = 0, t_end: float = 3.0
         for cfg in configs:
             if case not in cfg.cases:
                 continue
-            got = peaks(cfg, case, replicas, seed, t_end, scene, progress)
+            got = peaks(cfg, case, replicas, seed, t_end, scene, progress, cache)
             n_div = int(np.sum(~np.isfinite(got).all(axis=1)))
             res = compare(cfg, got, ref)
             plot[case].append((cfg.label, [m for m, _, _ in res]))

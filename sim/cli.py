@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tomllib
 from pathlib import Path
@@ -10,7 +9,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from .cliutil import Parser
 from .errors import SceneError, SimulationDiverged
+from .layout import STEPPERS
 from .scene import bundled_scenes, load_scene
 from .schedule import NAMED, parse_schedule
 from .simulator import Simulator
@@ -167,46 +168,52 @@ def demo(out: Path) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim", description="Multi-particle simulator of stepwise "
+def build_parser() -> Parser:
+    p = Parser(prog="python -m sim", description="Multi-particle simulator of stepwise "
                                 "boom (and membrane) deployment around a hub.")
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run a scene and write history.csv, summary.json and figures")
     r.add_argument("scene", help=f"bundled name {bundled_scenes()} or a TOML path")
-    r.add_argument("--schedule", help=f"a name {sorted(NAMED)} or 't:len,t:len,...' (s:m); default: the scene's")
+    r.add_argument("--schedule", help=f"a name {sorted(NAMED)}, 't:len,t:len,...' (s:m) or a schedule .toml file "
+                   "(default: the scene's)")
     r.add_argument("--t-end", type=float, help="simulated time, s (default: the scene's)")
-    r.add_argument("--particles", type=int, help="particles per boom")
-    r.add_argument("--stepper", help="time stepper")
-    r.add_argument("--ei-law", choices=["paper", "smooth", "constant"], help="bending stiffness law (eq. 7)")
+    r.add_argument("--particles", type=int, help="particles per boom (default: the scene's)")
+    r.add_argument("--stepper", choices=STEPPERS, help="time stepper (default: the scene's run.stepper, auto)")
+    r.add_argument("--ei-law", choices=["paper", "smooth", "constant"],
+                   help="bending stiffness law (eq. 7; default: the scene's)")
     r.add_argument("--set", action="append", metavar="SECTION.FIELD=VALUE", help="override any scene field")
     r.add_argument("--ideal", action="store_true",
                    help="zero the scene's [imperfections] (the paper's symmetric geometry, for reproduction)")
     r.add_argument("--replicas", type=int, metavar="K",
                    help="run an ensemble of K imperfection draws: ensemble.csv, summary.json, hub_rate_band.png")
-    r.add_argument("--seed", type=int, default=0, help="seed of the ensemble's draws (default 0)")
+    r.add_argument("--seed", type=int, default=0, help="seed of the ensemble's draws")
     r.add_argument("--workers", type=int, help="processes for the ensemble (default: one per core)")
-    r.add_argument("--out", default="out/run", help="output folder (default out/run)")
+    r.add_argument("--out", default="out/run", help="output folder")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--animate", action="store_true", help="also write deployment.gif (top view)")
-    r.add_argument("--fps", type=int, default=20, help="frames per second of the GIF (default 20)")
+    r.add_argument("--fps", type=int, default=20, help="frames per second of the GIF")
     r.add_argument("--speed", type=float, default=0.5,
-                   help="simulated seconds per GIF second (default 0.5: half speed)")
+                   help="simulated seconds per GIF second")
     c = sub.add_parser("compare", help="compare schedules on the same imperfection draws (ensembles with CIs)")
     c.add_argument("scene", help=f"bundled name {bundled_scenes()} or a TOML path")
     c.add_argument("--schedules", required=True,
                    help=f"comma-separated names {sorted(NAMED)} or schedule .toml files ('t:len' strings: use ';')")
     c.add_argument("--baseline", help="schedule the others are compared with (default: the first)")
-    c.add_argument("--replicas", type=int, default=16, help="imperfection draws per schedule (default 16)")
-    c.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    c.add_argument("--replicas", type=int, default=16, help="imperfection draws per schedule")
+    c.add_argument("--seed", type=int, default=0, help="seed of the draws")
     c.add_argument("--workers", type=int, help="processes (default: one per core)")
     c.add_argument("--t-end", type=float, help="simulated time, s (default: the scene's)")
     c.add_argument("--set", action="append", metavar="SECTION.FIELD=VALUE", help="override any scene field")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
-    c.add_argument("--out", default="out/compare", help="output folder (default out/compare)")
+    c.add_argument("--out", default="out/compare", help="output folder")
     sub.add_parser("scenes", help="list the bundled scenes")
     d = sub.add_parser("demo", help="run the paper's boom and membrane scenes with its schedule into a folder")
-    d.add_argument("--out", default="out", help="output folder (default out)")
-    args = p.parse_args(argv)
+    d.add_argument("--out", default="out", help="output folder")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     try:
         if args.cmd == "scenes":
             for name in bundled_scenes():

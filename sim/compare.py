@@ -41,7 +41,7 @@ class Comparison:
             diff = paired_difference(worst[ok], ref[ok]) if name != self.baseline else None
             last = max((t for t, _ in ens.schedule.releases if t <= ens.t_end), default=0.0)
             rms = estimate([r.rms_hub_rate for r in ens.ok])
-            out.append({"name": name, "releases": len(ens.schedule.releases), "last_release_s": last,
+            out.append({"name": _label(name), "releases": len(ens.schedule.releases), "last_release_s": last,
                         "worst": estimate(worst), "cvar20": cvar(worst, 0.2), "rms": rms, "diff": diff,
                         "ref_mean": float(np.nanmean(ref[ok])) if ok.any() else np.nan,
                         "diverged": int(np.sum(~np.isfinite(worst)))})
@@ -62,7 +62,7 @@ class Comparison:
                     f"CI {100 * d.lo / r['ref_mean']:+.1f}..{100 * d.hi / r['ref_mean']:+.1f} %), {sig}")
 
         head = ["schedule", "releases", "last release [s]", "worst-step peak [rad/s] mean +- sd [95 % CI]",
-                "CVaR 20 % [rad/s]", "rms hub rate [rad/s]", f"paired difference to {self.baseline} [rad/s]"]
+                "CVaR 20 % [rad/s]", "rms hub rate [rad/s]", f"paired difference to {_label(self.baseline)} [rad/s]"]
         table = [[r["name"], r["releases"], f"{r['last_release_s']:.2f}", r["worst"].text(".2f"),
                   f"{r['cvar20']:.2f}", f"{r['rms'].mean:.2f}", diff_text(r)] for r in rows]
         e0 = self.ensembles[0]
@@ -81,6 +81,11 @@ class Comparison:
                                                  "diff_ci_lo", "diff_ci_hi", "replicas", "diverged"], csv_rows)]
         paths.append(_figure(rows, self.baseline, out / "compare.png"))
         return paths
+
+
+def _label(spec: str) -> str:
+    """How a schedule is named in tables: a file by its name, anything else as given."""
+    return Path(spec).name if spec.endswith(".toml") else spec
 
 
 def _figure(rows: list[dict], baseline: str, path: Path) -> Path:

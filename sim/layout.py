@@ -44,6 +44,8 @@ E_ANGULAR_MOMENTUM = 6  # total angular momentum about the hub axis, kg m^2/s
 E_MAX_STRAIN = 7  # largest |axial strain| over the free part
 E_MEMBRANE = 8  # strain energy of membrane springs and ties, J
 N_ENERGY = 9
+ENERGY_NAMES = ("kinetic_J", "axial_J", "bending_J", "contact_J", "dissipated_J", "external_work_J",
+                "angular_momentum_kg_m2_s", "max_axial_strain", "membrane_J")  # in E_* column order
 
 STEPPERS = ("auto", "verlet", "verlet_cyclic", "rattle", "rattle_cyclic")
 

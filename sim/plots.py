@@ -21,14 +21,18 @@ def _releases(ax, res: Results) -> None:
 
 
 def plot_tip_radius(res: Results, path: Path) -> Path:
-    """Radius of every boom tip against time (m)."""
+    """Radius of every boom tip (thin) and their mean (thick) against time, m."""
     fig, ax = plt.subplots(figsize=(6, 3.5))
     _releases(ax, res)
     r = res.tip_radius
-    for i in range(r.shape[1]):
-        ax.plot(res.t, r[:, i] * 1e3, lw=0.8, label=f"boom {i}")
-    ax.set(xlabel="time [s]", ylabel="tip radius [mm]", title=f"{res.scene_name}: radius of tip ends")
-    ax.legend(fontsize=7, ncol=3)
+    if r.shape[1] > 1 and np.ptp(r, axis=1).max() > 1e-9:
+        ax.plot(res.t, r, lw=0.5, color="0.6")
+        ax.plot([], [], lw=0.5, color="0.6", label=f"each of {r.shape[1]} booms")
+        ax.plot(res.t, r.mean(axis=1), lw=1.2, color="C0", label="mean")
+        ax.legend(fontsize=7)
+    else:  # one boom, or all alike (the ideal symmetric scene): one curve, no legend
+        ax.plot(res.t, r[:, 0], lw=1.0, color="C0")
+    ax.set(xlabel="time [s]", ylabel="tip radius [m]", title=f"{res.scene_name}: radius of tip ends")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -36,14 +40,14 @@ def plot_tip_radius(res: Results, path: Path) -> Path:
 
 
 def plot_hub(res: Results, path: Path) -> Path:
-    """Hub rotation angle (deg) and angular velocity (deg/s) against time."""
+    """Hub rotation angle (rad) and angular velocity (rad/s) against time."""
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
     for ax in (a1, a2):
         _releases(ax, res)
-    a1.plot(res.t, np.degrees(res.hub_angle), lw=0.9)
-    a1.set(ylabel="rotation angle [deg]", title=f"{res.scene_name}: central body")
-    a2.plot(res.t, np.degrees(res.hub_rate), lw=0.9)
-    a2.set(xlabel="time [s]", ylabel="angular velocity [deg/s]")
+    a1.plot(res.t, res.hub_angle, lw=0.9)
+    a1.set(ylabel="rotation angle [rad]", title=f"{res.scene_name}: central body")
+    a2.plot(res.t, res.hub_rate, lw=0.9)
+    a2.set(xlabel="time [s]", ylabel="angular velocity [rad/s]")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -87,6 +91,15 @@ def _membrane_at(res: Results, t: float):
     return None
 
 
+def scale_bar(ax, extent: float) -> None:
+    """A bar of a round length (m) in the lower left of a top view spanning [-extent, extent]."""
+    length = 10 ** np.floor(np.log10(0.6 * extent))
+    length *= 5 if 5 * length <= 0.6 * extent else 2 if 2 * length <= 0.6 * extent else 1
+    x0, y0 = -0.9 * extent, -0.88 * extent
+    ax.plot([x0, x0 + length], [y0, y0], color="k", lw=2, solid_capstyle="butt")
+    ax.text(x0 + 0.5 * length, y0 + 0.04 * extent, f"{length:g} m", ha="center", va="bottom", fontsize=6)
+
+
 def plot_snapshots(res: Results, hub_radius: float, path: Path, extent: float | None = None) -> Path | None:
     """Top views at the snapshot times on a grid of panels (with the membrane when the scene has one);
     None when there are no snapshots."""
@@ -106,6 +119,7 @@ def plot_snapshots(res: Results, hub_radius: float, path: Path, extent: float | 
         ax.set_xlim(-extent, extent)
         ax.set_ylim(-extent, extent)
         ax.set_title(f"{t:.2f} s", fontsize=8)
+        scale_bar(ax, extent)
     for ax in list(axes.flat)[k:]:
         ax.axis("off")
     fig.suptitle(f"{res.scene_name}: top view", fontsize=9)

@@ -44,6 +44,12 @@ class Settings:
     t_end: float = 3.0
     replicas: int = 8
     pairs: int = 4
+    sizes: tuple[float, ...] = SIZES
+    laws: tuple[str, ...] = LAWS
+    mechanisms: tuple = MECHANISMS
+
+
+QUICK = Settings(t_end=1.2, replicas=2, pairs=1, sizes=(1e-9, 1e-3), laws=("paper",), mechanisms=MECHANISMS[:2])
 
 
 def perturbed_scenes(base: Scene, stepper: str, eps: float, replicas: int, seed: int = 0) -> list[Scene]:
@@ -80,18 +86,18 @@ def spread_table(cfg: Settings, workers: int, progress: bool) -> list[dict]:
     base = load_scene(cfg.scene)
     sched = parse_schedule(cfg.schedule)
     tasks, keys = [], []
-    for law in LAWS:
+    for law in cfg.laws:
         for stepper in STEPPERS:
-            for eps in SIZES:
+            for eps in cfg.sizes:
                 for r, sc in enumerate(perturbed_scenes(base.replace(**{"booms.ei_law": law}), stepper, eps,
                                                         cfg.replicas)):
                     tasks.append((sc, sched, cfg.t_end, r, sc.imperfections.seed))
                     keys.append((law, stepper, eps))
     runs = parallel_map(run_replica, tasks, workers, "sensitivity: spread" if progress else None)
     rows = []
-    for law in LAWS:
+    for law in cfg.laws:
         for stepper in STEPPERS:
-            for eps in SIZES:
+            for eps in cfg.sizes:
                 mine = [run for run, k in zip(runs, keys, strict=True) if k == (law, stepper, eps)]
                 ok = [run for run in mine if run.status == "ok"]
                 peaks = np.array([run.step_peaks for run in ok])
@@ -109,7 +115,7 @@ def spread_table(cfg: Settings, workers: int, progress: bool) -> list[dict]:
 def mechanism_table(cfg: Settings, workers: int, progress: bool) -> tuple[list[dict], dict]:
     base = load_scene(cfg.scene).ideal().replace(**{"run.stepper": "verlet"})
     tasks, keys = [], []
-    for label, overrides, schedule in MECHANISMS:
+    for label, overrides, schedule in cfg.mechanisms:
         sched = schedule or cfg.schedule
         for p in range(cfg.pairs):
             a = base.replace(**overrides, **{"imperfections.ei_sd": 1e-9, "imperfections.seed": 7000 + p})
@@ -119,7 +125,7 @@ def mechanism_table(cfg: Settings, workers: int, progress: bool) -> tuple[list[d
     out = parallel_map(_tips, tasks, workers, "sensitivity: growth" if progress else None)
     by = dict(zip(keys, out, strict=True))
     rows, curves = [], {}
-    for label, _, _ in MECHANISMS:
+    for label, _, _ in cfg.mechanisms:
         rates, reached, dists = [], [], []
         for p in range(cfg.pairs):
             (t, ta), (_, tb) = by[(label, p, "a")], by[(label, p, "b")]
@@ -140,8 +146,10 @@ def _figures(rows: list[dict], curves: dict, out: Path) -> list[Path]:
     from .plots import plt
 
     paths = []
-    fig, axes = plt.subplots(1, len(LAWS), figsize=(10, 3.2), sharey=True)
-    for ax, law in zip(axes, LAWS, strict=True):
+    laws = list(dict.fromkeys(r["law"] for r in rows))
+    fig, axes = plt.subplots(1, len(laws), figsize=(3.4 * len(laws) + 0.4, 3.2), sharey=True, squeeze=False)
+    axes = axes[0]
+    for ax, law in zip(axes, laws, strict=True):
         for stepper, marker in zip(STEPPERS, "os", strict=True):
             sel = [r for r in rows if r["law"] == law and r["stepper"] == stepper]
             ax.plot([r["eps"] for r in sel], [100 * r["worst_rel_sd"] for r in sel], marker=marker, label=stepper)
@@ -154,7 +162,8 @@ def _figures(rows: list[dict], curves: dict, out: Path) -> list[Path]:
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
 
-    fig, axes = plt.subplots(1, len(curves), figsize=(13, 3.0), sharey=True)
+    fig, axes = plt.subplots(1, len(curves), figsize=(2.6 * len(curves) + 0.4, 3.0), sharey=True, squeeze=False)
+    axes = axes[0]
     for ax, (label, (t, d)) in zip(axes, curves.items(), strict=True):
         for row in d:
             ax.semilogy(t, np.maximum(row, 1e-16), lw=0.7, color="C0", alpha=0.7)

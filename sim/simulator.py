@@ -133,6 +133,10 @@ class Simulator:
         out[L.E_EXTERNAL] = self.hub[4]
         return out
 
+    def energy_terms(self) -> dict[str, float]:
+        """energies() by name, with the unit in each name (layout.ENERGY_NAMES), for the whole system."""
+        return dict(zip(L.ENERGY_NAMES, map(float, self.total_energies()), strict=True))
+
     @property
     def hub_angle(self) -> float:
         """Hub rotation angle, rad (counter-clockwise positive)."""
