@@ -31,7 +31,7 @@ def build_parser() -> Parser:
     e.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
     e.add_argument("--max-releases", type=int, default=3, help="decisions per episode")
     e.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
-    e.add_argument("--agents", default=DEFAULT_AGENTS, help="comma-separated agents; besides the default ones also "
+    e.add_argument("--agents", default=DEFAULT_AGENTS, help="comma-separated agents; also "
                    "one_shot, random, ppo:DIR, file:SCHEDULE.toml")
     e.add_argument("--episodes", type=int, default=1, help="episodes per agent")
     e.add_argument("--randomize", action="store_true", help="+-20 %% damping, friction, EI and hub inertia")

@@ -27,6 +27,7 @@ from .tables import markdown, write_atomic, write_csv
 SIZES = (1e-12, 1e-9, 1e-6, 1e-4, 1e-2)
 LAWS = ("paper", "smooth", "constant")
 STEPPERS = ("verlet", "verlet_cyclic")
+FLOOR = 1e-3  # %: spreads below this are drawn at it (log axis)
 D_LOW, D_HIGH = 1e-8, 1e-3  # m: the growth rate is fitted while the tip distance grows between these
 MECHANISMS = (  # (label, overrides, schedule or None for the base schedule)
     ("all terms (paper law, contact, friction, 3 releases)", {}, None),
@@ -152,10 +153,12 @@ def _figures(rows: list[dict], curves: dict, out: Path) -> list[Path]:
     for ax, law in zip(axes, laws, strict=True):
         for stepper, marker in zip(STEPPERS, "os", strict=True):
             sel = [r for r in rows if r["law"] == law and r["stepper"] == stepper]
-            ax.plot([r["eps"] for r in sel], [100 * r["worst_rel_sd"] for r in sel], marker=marker, label=stepper)
-        ax.set(xscale="log", yscale="symlog", title=f"EI law '{law}'", xlabel="perturbation of EI (relative)")
+            ax.plot([r["eps"] for r in sel], [max(100 * r["worst_rel_sd"], FLOOR) for r in sel], marker=marker,
+                    label=stepper)
+        ax.set(xscale="log", yscale="log", title=f"EI law '{law}'", xlabel="perturbation of EI (relative)",
+               ylim=(0.5 * FLOOR, 100.0))
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("sd / mean of worst-step peak [%]")
+    axes[0].set_ylabel(f"sd / mean of worst-step peak [%] (floor {FLOOR:g})")
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     paths.append(out / "sensitivity_spread.png")
@@ -228,5 +231,56 @@ rate is the slope to its largest value, a lower bound.
 
 ## What is physics and what is numerics
 
-See the discussion in the text that follows the tables of this report (written with the numbers in view).
+{discussion(spread, mech)}
 """
+
+
+def _worst_range(spread: list[dict], law: str, stepper: str) -> tuple[float, float]:
+    vals = [100 * r["worst_rel_sd"] for r in spread if r["law"] == law and r["stepper"] == stepper]
+    return (min(vals), max(vals)) if vals else (math.nan, math.nan)
+
+
+def discussion(spread: list[dict], mech: list[dict]) -> str:
+    """The reading of the tables, with their numbers."""
+    rate = {r["mechanism"].split(" (")[0]: r for r in mech}
+    lines = []
+    lo, hi = _worst_range(spread, "paper", "verlet")
+    if math.isfinite(lo):
+        lines.append(
+            f"- With the measured law (`paper`) the spread of the worst-step peak is {lo:.1f}-{hi:.1f} % for every "
+            "perturbation from 1e-12 to 1e-2: it does not shrink with the perturbation, so it is a property of the "
+            "dynamics, not of the perturbation or of round-off (which only seeds it).")
+    if "all terms" in rate and "no softening" in rate:
+        a, c = rate["all terms"], rate["no softening"]
+        lines.append(
+            f"- Neighbouring trajectories separate at {a['rate_mean']:.0f} 1/s (e-folding in {a['efold_ms']:.1f} ms) "
+            f"with every term on, and at {c['rate_mean']:.0f} 1/s ({c['efold_ms']:.0f} ms) with a constant EI: the "
+            "softening branch of eq. 7 (the moment falls as the angle grows between pi/30 and pi/9, a negative "
+            "tangent stiffness) drives the chaos. A hinge in that band snaps through, as the lenticular section "
+            "of a real BCON boom does when it kinks: this is physics, and a real deployment is no more repeatable "
+            "in its details than the model.")
+    for key, what in (("no hub contact", "hub contact"), ("no bearing friction", "bearing friction"),
+                      ("no clamp switching", "the switching of the clamp at releases")):
+        if key in rate and "all terms" in rate:
+            r = rate[key]
+            lines.append(f"- Without {what}: {r['rate_mean']:.0f} 1/s (CI {r['rate_lo']:.0f}-{r['rate_hi']:.0f}) "
+                         f"against {rate['all terms']['rate_mean']:.0f} 1/s with it: "
+                         + ("not a driver." if r["rate_lo"] > 0.5 * rate["all terms"]["rate_mean"]
+                            else "a driver."))
+    clo, chi = _worst_range(spread, "constant", "verlet")
+    if math.isfinite(clo):
+        lines.append(
+            f"- With the constant law the first step is well posed (its spread grows in proportion to the "
+            f"perturbation) and the worst-step spread goes from {clo:.2f} % to {chi:.1f} % as the perturbation "
+            "grows: later steps, after booms have hit the hub, amplify large perturbations.")
+    plo, phi = _worst_range(spread, "paper", "verlet_cyclic")
+    full = [r["worst_mean"] for r in spread if r["law"] == "paper" and r["stepper"] == "verlet"]
+    cyc = [r["worst_mean"] for r in spread if r["law"] == "paper" and r["stepper"] == "verlet_cyclic"]
+    if full and cyc:
+        lines.append(
+            f"- What is numerics: the cyclic stepper keeps the six booms identical, which the full model does not "
+            f"(the symmetric solution is unstable). Its mean worst-step peak ({min(cyc):.1f}-{max(cyc):.1f} rad/s "
+            f"over the rows) sits above the full model's ({min(full):.1f}-{max(full):.1f}): a bias of the "
+            "reduction, measured on the paper's cases in ensemble_bias.md. The discontinuities of the verbatim "
+            "law add O(dt) force jumps; step size and mesh effects on the statistics are in ensemble_bias.md too.")
+    return "\n".join(lines)

@@ -32,7 +32,8 @@ def test_every_flag_has_help_with_its_default_and_choices(module):
         assert action.help, f"{sub.prog} {action.option_strings or action.dest} has no help"
         text = sub.format_help()
         if action.option_strings and action.default not in (None, False):
-            assert f"default: {action.default}" in " ".join(text.split()), (sub.prog, action.option_strings)
+            flat = "".join(text.split())  # help wraps long values anywhere
+            assert f"default:{action.default}".replace(" ", "") in flat, (sub.prog, action.option_strings)
         for choice in action.choices or ():
             assert str(choice) in text
 

@@ -63,3 +63,26 @@ def test_membrane_run_with_animation(tmp_path):
     with Image.open(out / "deployment.gif") as gif:
         assert gif.n_frames >= 10  # 0.06 s at 0.1 simulated s per GIF second, 20 frames/s
     assert (out / "snapshots.png").stat().st_size > 1000
+
+
+def test_a_step_longer_than_the_sample_interval_is_refused_not_looped(tmp_path, capsys):
+    """A requested dt of 0.1 s with 1 ms samples used to round every chunk to zero steps and loop forever;
+    dt 1.0 s wrote a zero-step result. Both are refused naming run.dt and the sample interval."""
+    for dt, t_end in (("0.1", "4.0"), ("1.0", "0.05")):
+        rc = main(["run", "booms_rotatable_hub", "--particles", "8", "--set", f"run.dt={dt}", "--t-end", t_end,
+                   "--out", str(tmp_path), "--quiet"])
+        err = capsys.readouterr().err
+        assert rc == 2 and "run.dt" in err and "sample_dt" in err
+
+
+def test_set_values_are_toml_and_typed(tmp_path, capsys):
+    """`--set hub.contact=False` (Python spelling) and `booms.ei_law=nope` are one-line errors naming the
+    field; TOML values (`false`, lists, strings) are taken as such."""
+    from sim.cli import parse_value
+
+    assert parse_value("false") is False and parse_value("[0, 0, -9.81]") == [0, 0, -9.81]
+    assert parse_value('"paper"') == "paper" and parse_value("paper") == "paper" and parse_value("2e-3") == 2e-3
+    for item, field in (("hub.contact=False", "hub.contact"), ("booms.ei_law=nope", "booms.ei_law"),
+                        ("hub.rotatable=1", "hub.rotatable")):
+        assert main(["run", "booms_rotatable_hub", "--set", item, "--out", str(tmp_path), "--quiet"]) == 2
+        assert field in capsys.readouterr().err
