@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from sim.cliutil import Parser
-from sim.scene import load_scene
+from sim.config.scene import load_scene
 
 from .sweep import evaluate_items, schedule_set, sweep, work_items
 

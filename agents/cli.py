@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         from .optimize import optimize
 
         kw = env_kwargs(args.scene, bool(args.randomize), max_releases=args.max_releases, delay_max=args.delay_max)
-        from sim.schedule import load_schedule_file
+        from sim.config.schedule import load_schedule_file
 
         start = load_schedule_file(args.start) if args.start else None
         sched, ret = optimize(kw, args.budget, args.seed, max(1, args.randomize), args.sigma, args.out, start=start)

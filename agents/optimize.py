@@ -15,7 +15,7 @@ import numpy as np
 from tqdm import tqdm
 
 from deploy_env import StepwiseDeploymentEnv, action_for
-from sim.schedule import Schedule
+from sim.config.schedule import Schedule
 
 from .base import EnvFacts
 from .schedules import ScheduleAgent, write_schedule_file

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.schedule import NAMED, Schedule, load_schedule_file
+from sim.config.schedule import NAMED, Schedule, load_schedule_file
 
 from .base import Agent, EnvFacts
 

@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.config.schedule import Schedule, load_schedule_file, parse_schedule
 from sim.errors import SceneError
-from sim.schedule import Schedule, load_schedule_file, parse_schedule
 
 from .config import EVAL_ENV, RANDOMIZE_20
 
@@ -239,7 +239,7 @@ def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None
     """Evaluate every schedule x draw as Ray tasks of ``chunk`` items; resume from out/results.csv."""
     from tqdm import tqdm
 
-    from sim.scene import load_scene
+    from sim.config.scene import load_scene
 
     from .ppo import warm_kernels
 

@@ -8,7 +8,7 @@ import numpy as np
 from tqdm import tqdm
 
 from sim.cliutil import Parser
-from sim.layout import STEPPERS
+from sim.steppers import NAMES as STEPPERS
 
 from .env import StepwiseDeploymentEnv
 

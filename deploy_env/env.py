@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 import sim
-from sim import layout as L
+from sim.kernels import layout as L
 
 from .rewards import COSTS, vibration_cost
 from .spaces import ACCEL_SCALE, OBS_BOUND, OBS_NAMES, RATE_SCALE, map_action, particles_for

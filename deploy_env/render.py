@@ -9,7 +9,7 @@ import numpy as np  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from sim.plots import draw_top_view  # noqa: E402
+from sim.viz.plots import draw_top_view  # noqa: E402
 
 
 def top_view_rgb(pos: np.ndarray, hub_radius: float, hub_angle: float, extent: float, title: str,

@@ -1,12 +1,12 @@
 """Multi-particle simulator of boom-deployed membranes and a rotatable hub (numpy + numba, standalone)."""
 
+from .config.scene import Scene, bundled_scenes, load_scene
+from .config.schedule import NAMED as NAMED_SCHEDULES
+from .config.schedule import ReleaseReport, Schedule, parse_schedule
 from .ensembles import Ensemble, ensemble
 from .errors import SceneError, SimulationDiverged
-from .model import Model, build_model
+from .model.assemble import Model, build_model
 from .results import Results
-from .scene import Scene, bundled_scenes, load_scene
-from .schedule import NAMED as NAMED_SCHEDULES
-from .schedule import ReleaseReport, Schedule, parse_schedule
 from .simulator import Simulator, simulate
 
 __all__ = [

@@ -11,8 +11,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from .cliutil import Parser
-from .scene import load_scene
-from .schedule import parse_schedule
+from .config.scene import load_scene
+from .config.schedule import parse_schedule
 from .simulator import Simulator
 from .tables import markdown, write_atomic
 
@@ -153,40 +153,40 @@ def build_parser() -> Parser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.cmd == "sensitivity":
-        from .sensitivity import QUICK, Settings, sensitivity
+        from .reports.sensitivity import QUICK, Settings, sensitivity
 
         cfg = QUICK if args.quick else Settings(replicas=args.replicas, pairs=args.pairs)
         path = sensitivity(args.out, cfg, args.workers, progress=not args.quick)
         print(f"wrote {path}, sensitivity.csv and two figures")
     if args.cmd == "bias":
-        from .bias import CONFIGS, QUICK, bias_report
+        from .reports.bias import CONFIGS, QUICK, bias_report
 
         path = bias_report(args.out, 8 if args.quick else args.replicas, args.seed,
                            configs=QUICK if args.quick else CONFIGS)
         print(f"wrote {path}, ensemble_bias.csv and ensemble_bias.png")
     if args.cmd == "stability":
-        from .stability import stability
+        from .reports.stability import stability
 
         rows = stability(args.out)
         print(f"wrote {args.out / 'stability.md'} ({len(rows)} runs)")
     if args.cmd == "peers":
-        from .peers import peers
+        from .reports.peers import peers
 
         peers(args.out)
     if args.cmd == "membrane":
-        from .membrane_report import membrane_report
+        from .reports.membrane import membrane_report
 
         membrane_report(args.out, gif=not args.no_gif)
         print(f"wrote {args.out / 'membrane.md'}, membrane.csv and {args.out / 'membrane'}/")
     if args.cmd == "speed":
         speed(args.out)
     elif args.cmd == "work-precision" and load_scene(args.scene).membrane is not None:
-        from .membrane_report import membrane_report
+        from .reports.membrane import membrane_report
 
         membrane_report(args.out, gif=False)  # its error-against-run-time section covers the membrane scene
         print(f"membrane scene: wrote {args.out / 'membrane.md'} (section 'Error against run time') and membrane.csv")
     elif args.cmd == "work-precision":
-        from .workprecision import work_precision
+        from .reports.workprecision import work_precision
 
         work_precision(args.scene, tuple(args.laws.split(",")), args.out)
         print(f"wrote {args.out / 'work_precision.md'}, work_precision.csv, work_precision.png, "

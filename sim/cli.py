@@ -10,11 +10,11 @@ import numpy as np
 from tqdm import tqdm
 
 from .cliutil import Parser
+from .config.scene import bundled_scenes, load_scene
+from .config.schedule import NAMED, parse_schedule
 from .errors import SceneError, SimulationDiverged
-from .layout import STEPPERS
-from .scene import bundled_scenes, load_scene
-from .schedule import NAMED, parse_schedule
 from .simulator import Simulator
+from .steppers import NAMES as STEPPERS
 
 
 def run_with_progress(scene, schedule, t_end: float, progress: bool = True, frame_dt: float | None = None):
@@ -123,7 +123,7 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from .plots import plot_all
+    from .viz.plots import plot_all
 
     scene = _scene_from_args(args)
     if args.replicas is not None:
@@ -138,7 +138,7 @@ def _cmd_run(args) -> int:
     res.save(out)
     figs = plot_all(res, scene.hub.radius, out)
     if args.animate:
-        from .plots import animate
+        from .viz.plots import animate
 
         tris = None if sim.model.membrane is None else sim.model.membrane.mesh.triangles
         figs.append(animate(sim.frames, tris, scene.hub.radius, out / "deployment.gif", scene.name, args.fps))

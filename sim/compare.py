@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .config.scene import Scene, load_scene
+from .config.schedule import parse_schedule
 from .ensembles import Ensemble, ensemble
 from .errors import SceneError
-from .scene import Scene, load_scene
-from .schedule import parse_schedule
 from .stats import Estimate, cvar, estimate, paired_difference
 from .tables import markdown, write_atomic, write_csv
 
@@ -89,7 +89,7 @@ def _label(spec: str) -> str:
 
 
 def _figure(rows: list[dict], baseline: str, path: Path) -> Path:
-    from .plots import plt
+    from .viz.plots import plt
 
     fig, ax = plt.subplots(figsize=(7, 0.45 * len(rows) + 1.4))
     y = np.arange(len(rows))[::-1]

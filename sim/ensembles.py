@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from .config.scene import Scene, load_scene
+from .config.schedule import Schedule, parse_schedule
 from .errors import SceneError, SimulationDiverged
-from .imperfections import replica_seed
-from .scene import Scene, load_scene
-from .schedule import Schedule, parse_schedule
+from .model.imperfections import replica_seed
 from .simulator import Simulator, simulate
 from .stats import cvar, estimate
 from .tables import write_atomic, write_csv
@@ -163,7 +163,7 @@ class Ensemble:
 
     def save(self, out: Path) -> list[Path]:
         """ensemble.csv, summary.json (key "ensemble") and the band figure into out; returns the paths."""
-        from .plots import plot_ensemble
+        from .viz.plots import plot_ensemble
 
         out = Path(out)
         header, rows = self.table()

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import layout as L
-from .schedule import ReleaseReport
+from .config.schedule import ReleaseReport
+from .kernels import layout as L
 
 
 @dataclass

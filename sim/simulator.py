@@ -7,19 +7,20 @@ import time
 
 import numpy as np
 
-from . import layout as L
-from .autostep import resolve_stepper
-from .constraints import N_W
+from . import steppers
+from .config.scene import Scene, load_scene
+from .config.schedule import ReleaseReport, Schedule, parse_schedule, particles_to_free
 from .errors import SceneError, SimulationDiverged
-from .forces import boom_energy
-from .imperfections import ReleaseDelays
-from .integrators import place_fixed, verlet_run
-from .membrane_forces import membrane_energy, place_membrane
-from .membrane_model import empty_tuple
-from .model import Model, build_model
+from .kernels import layout as L
+from .kernels.boom import boom_energy
+from .kernels.constraints import N_W
+from .kernels.membrane import membrane_energy, place_membrane
+from .kernels.verlet import place_fixed, verlet_run
+from .model.assemble import Model, build_model
+from .model.imperfections import ReleaseDelays
+from .model.membrane import empty_tuple
 from .results import Results
-from .scene import Scene, load_scene
-from .schedule import ReleaseReport, Schedule, parse_schedule, particles_to_free
+from .steppers.auto import resolve_stepper
 
 
 class Simulator:
@@ -30,10 +31,12 @@ class Simulator:
         scene = load_scene(scene)
         if overrides:
             scene = scene.replace(**overrides)
-        self.stepper = resolve_stepper(scene)
+        self.stepper = resolve_stepper(scene, simulate)
+        spec = steppers.get(self.stepper)
+        if why := spec.applies(scene):
+            raise SceneError("run.stepper", self.stepper, why)
         self.scene = scene
-        self.model: Model = build_model(scene, cyclic=self.stepper.endswith("_cyclic"),
-                                        inextensible=self.stepper.startswith("rattle"))
+        self.model: Model = build_model(scene, cyclic=spec.cyclic, inextensible=spec.inextensible)
         m = self.model
         if scene.run.dt is not None:
             if scene.run.dt > scene.run.sample_dt:

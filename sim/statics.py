@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .forces import boom_forces
+from .kernels.boom import boom_forces
 from .simulator import Simulator
 
 

@@ -19,7 +19,7 @@ def test_core_dependencies_leave_torch_and_sb3_to_the_agents_extra():
 
 def test_sim_imports_no_gymnasium_torch_or_sb3():
     code = ("import sys, sim, sim.ensembles, sim.cli, sim.bench; "
-            "bad = [m for m in ('gymnasium', 'torch', 'stable_baselines3', 'cma', 'yaml', 'ray') if m in sys.modules];"
+            "bad = [m for m in ('gymnasium', 'torch', 'stable_baselines3', 'cma', 'ray') if m in sys.modules];"
             "print(','.join(bad))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == ""

@@ -14,7 +14,7 @@ from agents.evaluate import COLUMNS, evaluate, make_agent, run_episode
 from agents.optimize import optimize
 from agents.ppo import PolicyAgent, latest_checkpoint, load_hyperparams, load_sb3, shipped_policy, train
 from deploy_env import StepwiseDeploymentEnv
-from sim.schedule import Schedule
+from sim.config.schedule import Schedule
 
 FAST_ENV = env_kwargs(settle_time=0.3)
 

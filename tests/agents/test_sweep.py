@@ -120,7 +120,7 @@ def test_tiny_tune_run_writes_a_yaml_the_trainer_reads(local_ray, tmp_path):
     from agents.tune import tune_ppo
 
     scene = tmp_path / "coarse.toml"  # 8 particles per boom: a cheap environment for the test
-    scene.write_text((sim.scene.SCENE_DIR / "booms_rotatable_hub.toml").read_text().replace("particles = 32",
+    scene.write_text((sim.config.scene.SCENE_DIR / "booms_rotatable_hub.toml").read_text().replace("particles = 32",
                                                                                           "particles = 8"))
     space = {"n_steps": tune.choice([8, 16]), "batch_size": 8, "learning_rate": tune.loguniform(1e-4, 1e-3),
              "net_arch": "tiny", "n_epochs": 1}

@@ -5,7 +5,7 @@ import math
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.angles import signed_angle
+from sim.kernels.angles import signed_angle
 
 
 @given(a=st.floats(-math.pi, math.pi), r=st.floats(1e-6, 1e6))

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.bending import X1, X2, ei_energy_integral, ei_value, hinge_energy, hinge_moment, law_table
+from sim.kernels.bending import X1, X2, ei_energy_integral, ei_value, hinge_energy, hinge_moment, law_table
 
 
 def test_paper_law_verbatim_values():
@@ -23,7 +23,7 @@ def test_paper_law_verbatim_values():
 
 
 def test_default_floor_is_flattened_section():
-    from sim.scene import BoomParams
+    from sim.config.scene import BoomParams
 
     b = BoomParams()
     assert b.flattened_ei == pytest.approx(b.youngs_modulus * 7.52e-6**3 / (48 * 0.016**2))

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sim
-from sim import layout as L
+from sim.kernels import layout as L
 
 CONSERVATIVE = {"hub.friction_coefficient": 0.0, "booms.damping_ratio": 0.0, "booms.axial_damping_ratio": 0.0}
 

@@ -11,9 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import sim
-from sim import layout as L
 from sim.ensembles import ensemble, run_replica
-from sim.imperfections import ReleaseDelays, draw_booms, replica_seed
+from sim.kernels import layout as L
+from sim.model.imperfections import ReleaseDelays, draw_booms, replica_seed
 from sim.stats import estimate, paired_difference, t_quantile
 from sim.tables import csv_text
 

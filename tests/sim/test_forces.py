@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import sim
-from sim import layout as L
-from sim.forces import boom_energy, boom_forces
+from sim.kernels import layout as L
+from sim.kernels.boom import boom_energy, boom_forces
 
 
 def _energy(s: sim.Simulator, pos: np.ndarray, theta: float = 0.0) -> float:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sim.geometry import clamp_directions, stowed_spiral, straight_booms
+from sim.model.geometry import clamp_directions, stowed_spiral, straight_booms
 
 
 def test_stowed_chords_are_natural_length():

@@ -9,10 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import sim
-from sim import layout as L
-from sim.membrane_forces import membrane_energy, membrane_forces, spring_energy, spring_force
-from sim.membrane_mesh import annular_polygon, buckling_length, lumped_masses
-from sim.membrane_report import patch_test
+from sim.kernels import layout as L
+from sim.kernels.membrane import membrane_energy, membrane_forces, spring_energy, spring_force
+from sim.model.membrane_mesh import annular_polygon, buckling_length, lumped_masses
+from sim.reports.membrane import patch_test
 
 E, NU, H, RHO = 3.1e9, 0.34, 25e-6, 1420.0
 TABLE3 = (1386, 4008, 2622)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import sim
-from sim import layout as L
+from sim.kernels import layout as L
 
 STRAIGHT_TIP_RADIUS = np.hypot(0.065 + 0.0055 / 2, 0.826)  # tangential root at R + t/2: 0.8288 m
 

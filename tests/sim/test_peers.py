@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.peers import F_EXACT, analyse, mode_shape, run_ours
+from sim.reports.peers import F_EXACT, analyse, mode_shape, run_ours
 
 
 def test_analyse_recovers_a_known_sine():

@@ -7,8 +7,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import sim
-from sim import layout as L
-from sim.scene import SCENE_DIR, scene_from_dict
+from sim.config.scene import SCENE_DIR, scene_from_dict
+from sim.kernels import layout as L
 
 ACTIVE = {
     "booms_fixed_hub": ("boom_axial", "boom_bending", "boom_root_clamp", "boom_axial_damping",
@@ -51,7 +51,7 @@ def test_zero_friction_and_orbit_drop_friction():
 def test_friction_torque_from_weight():
     m = sim.build_model(sim.load_scene("booms_rotatable_hub"))
     weight = 9.81 * (1.2 + 6 * 3178 * 7.52e-6 * 0.826)
-    from sim import layout as L
+    from sim.kernels import layout as L
     assert m.params[L.P_TAU_FRICTION] == pytest.approx(0.001 * weight * 0.01)
 
 

@@ -4,7 +4,7 @@ import dataclasses
 
 import pytest
 
-from sim.stability import CASES, run_case
+from sim.reports.stability import CASES, run_case
 
 FAST = {
     "everything released at t = 0": 0.3,

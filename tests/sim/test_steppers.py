@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sim
-from sim.autostep import candidates, measured_errors, resolve_stepper
+from sim.steppers.auto import candidates, measured_errors, resolve_stepper
 
 IDEAL = sim.load_scene("booms_rotatable_hub").ideal()
 
@@ -48,13 +48,30 @@ def test_auto_with_tolerance_picks_the_fastest_stepper_that_meets_it():
     projection fails (the guard stops it), so Verlet is taken. Paper law: RATTLE trips the guard, a 50 %
     tolerance takes Verlet, and 0.1 % (below the ill-conditioned problem's error floor) is refused."""
     const = IDEAL.replace(**{"booms.ei_law": "constant", "run.tolerance": 0.05})
-    errors = dict(measured_errors(const))
-    assert errors["rattle"] < 0.01 and resolve_stepper(const) == "rattle"
+    errors = dict(measured_errors(const, sim.simulate))
+    assert errors["rattle"] < 0.01 and resolve_stepper(const, sim.simulate) == "rattle"
     imperfect = sim.load_scene("booms_rotatable_hub").replace(**{"booms.ei_law": "constant", "run.tolerance": 0.05})
-    assert dict(measured_errors(imperfect))["rattle"] == float("inf") and resolve_stepper(imperfect) == "verlet"
+    assert dict(measured_errors(imperfect, sim.simulate))["rattle"] == float("inf")
+    assert resolve_stepper(imperfect, sim.simulate) == "verlet"
     paper = sim.load_scene("booms_rotatable_hub").replace(**{"run.tolerance": 0.5})
-    errors = dict(measured_errors(paper))
-    assert errors["rattle"] == float("inf") and resolve_stepper(paper) == "verlet"
+    errors = dict(measured_errors(paper, sim.simulate))
+    assert errors["rattle"] == float("inf") and resolve_stepper(paper, sim.simulate) == "verlet"
     with pytest.raises(sim.SceneError, match="run.tolerance"):
-        resolve_stepper(paper.replace(**{"run.tolerance": 1e-3}))
+        resolve_stepper(paper.replace(**{"run.tolerance": 1e-3}), sim.simulate)
     assert sim.Simulator(const).stepper == "rattle"
+
+
+def test_every_registered_stepper_says_which_scenes_it_cannot_run():
+    from sim import steppers
+
+    membrane = sim.load_scene("membrane_fixed_hub")
+    for spec in steppers.SPECS:
+        reason = spec.applies(IDEAL)
+        assert reason is None, (spec.name, reason)
+        if spec.cyclic:
+            assert "imperfections" in spec.applies(sim.load_scene("booms_rotatable_hub"))
+        if spec.cyclic or spec.inextensible:
+            assert spec.applies(membrane)
+            with pytest.raises(sim.SceneError, match="run.stepper"):
+                sim.Simulator(membrane, stepper=spec.name)
+    assert steppers.NAMES == ("auto", *steppers.REGISTRY)

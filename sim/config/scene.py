@@ -13,11 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import SceneError
-from .layout import STEPPERS
+from ..errors import SceneError
+from ..steppers import NAMES as STEPPER_NAMES
 from .schedule import Schedule, parse_schedule
 
-SCENE_DIR = Path(__file__).parent / "scenes"
+SCENE_DIR = Path(__file__).parents[1] / "scenes"
 INF = math.inf
 
 
@@ -149,7 +149,7 @@ class LoadParams:
 
 @dataclass(frozen=True)
 class ImperfectionParams:
-    """Tolerances of one physical realisation, drawn per boom from ``seed`` (sim/imperfections.py); an ensemble
+    """Tolerances of one physical realisation, drawn per boom from ``seed`` (sim/model/imperfections.py); an ensemble
     gives each replica its own seed. All zero (the default): the paper's ideal, six-fold symmetric geometry.
     EI scale relative, phase rad, radius m, release delay s."""
 
@@ -172,10 +172,10 @@ class RunParams:
     """Integration settings. Times s; dt None = derived from the stiffest active term."""
 
     t_end: float = _num(4.0, 0.0, 1e6, lo_open=True)
-    stepper: str = _choice("auto", STEPPERS)
+    stepper: str = _choice("auto", STEPPER_NAMES)
     dt: float | None = _num(None, 0.0, 1.0, lo_open=True)
     cfl: float = _num(0.9, 0.0, 4.0, lo_open=True)
-    # auto only: accepted relative error of the first release step's peak |hub rate| (sim/autostep.py);
+    # auto only: accepted relative error of the first release step's peak |hub rate| (sim/steppers/auto.py);
     # None: the explicit reference stepper
     tolerance: float | None = _num(None, 0.0, 10.0, lo_open=True)
     sample_dt: float = _num(1e-3, 0.0, 10.0, lo_open=True)

@@ -13,15 +13,16 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from . import layout as L
-from .errors import SceneError, SimulationDiverged
-from .scene import load_scene
-from .simulator import Simulator
+from ..config.scene import load_scene
+from ..errors import SceneError, SimulationDiverged
+from ..kernels import layout as L
+from ..simulator import Simulator
+from ..steppers import REGISTRY
 
 BASE_SCENE = "booms_rotatable_hub"
 MEMBRANE_SCENE = "membrane_rotatable_hub"
 BASE_SCHEDULE = "0:0.3,0.4:0.3,0.7:0.226"  # three releases within the first second
-STEPPERS = tuple(s for s in L.STEPPERS if s != "auto")
+STEPPERS = tuple(REGISTRY)
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,8 @@ numpy's error model (no per-division zero check; the divergence guard catches no
 
 numba keys its cache on each function's own file, so a kernel that inlines a function from another module
 keeps a stale copy after that module changes. Unless NUMBA_CACHE_DIR is set, the cache therefore lives in a
-folder named by a hash of the kernel sources (every module that uses this decorator, and the index constants
-in layout.py): editing a kernel starts a fresh cache, editing a report or a plot does not.
+folder named by a hash of the kernel sources (this folder, and any module elsewhere that uses the decorator):
+editing a kernel starts a fresh cache, editing a report or a plot does not.
 """
 
 from __future__ import annotations
@@ -25,14 +25,14 @@ FASTMATH = {"contract", "arcp", "reassoc", "nsz"}
 def _source_keyed_cache_dir() -> Path:
     here = Path(__file__).parent
     digest = hashlib.sha256()
-    for path in sorted(here.glob("*.py")):
+    for path in sorted(here.parent.rglob("*.py")):
         text = path.read_text()
-        if path.name not in ("jit.py", "layout.py") and "from .jit import kernel" not in text:
+        if path.parent != here and "jit import kernel" not in text:
             continue
-        digest.update(path.name.encode())
+        digest.update(str(path.relative_to(here.parent)).encode())
         digest.update(path.read_bytes())
     key = f"numba-{digest.hexdigest()[:16]}"
-    for base in (here / "__pycache__", Path(tempfile.gettempdir()) / "stepwise-deploy"):
+    for base in (here.parent / "__pycache__", Path(tempfile.gettempdir()) / "stepwise-deploy"):
         try:
             base.mkdir(parents=True, exist_ok=True)
             if os.access(base, os.W_OK):

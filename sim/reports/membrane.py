@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .membrane_mesh import rectangle, spring_constants
-from .results import Results
-from .simulator import simulate
+from ..model.membrane_mesh import rectangle, spring_constants
+from ..results import Results
+from ..simulator import simulate
 from .workprecision import compare
 
 TABLE3 = {"particles": 1386, "springs": 4008, "triangles": 2622}
@@ -56,7 +56,7 @@ def _shrink(res: Results, t_release: float = 2.3, window: float = 0.3) -> float:
 
 
 def _compare_figure(mem: Results, bare: Results, path: Path) -> Path:
-    from .plots import plt
+    from ..viz.plots import plt
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
     for rep in mem.releases:
@@ -73,8 +73,8 @@ def _compare_figure(mem: Results, bare: Results, path: Path) -> Path:
 
 def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
     """Run the scenes, write docs/membrane.md, membrane.csv and docs/membrane/ figures; returns the numbers."""
-    from .cli import run_with_progress
-    from .plots import animate, plot_all
+    from ..cli import run_with_progress
+    from ..viz.plots import animate, plot_all
 
     out_dir.mkdir(parents=True, exist_ok=True)
     fig_dir = out_dir / "membrane"
@@ -112,7 +112,7 @@ def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
         "`python -m sim.bench membrane` regenerates this page, `docs/membrane.csv` and `docs/membrane/`.",
         "",
         "## Model",
-        f"- Mesh (`sim/membrane_mesh.py`): {info['particles']} particles, {info['springs']} springs, "
+        f"- Mesh (`sim/model/membrane_mesh.py`): {info['particles']} particles, {info['springs']} springs, "
         f"{info['triangles']} triangles (Table 3: {TABLE3['particles']}, {TABLE3['springs']}, "
         f"{TABLE3['triangles']}); particles - springs + triangles = 0. Fold lines as mesh edges: the six "
         "diagonals (extensions of the hub hexagon's sides, along the booms) and the rings parallel to the cut "
@@ -123,7 +123,7 @@ def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
         "a central-force triangular lattice has nu = 1/3 whatever its spring constants.",
         f"- {info['ties']} ties (five per boom, the last at the tip): tension-only cords as long as the tie "
         "node's distance from its boom particle in the flat deployed design (15.7 mm), stiffness E h.",
-        "- Stowed state (`sim/folding.py`): diagonals rolled with the booms, the rest projected so that no spring "
+        "- Stowed state (`sim/model/folding.py`): diagonals rolled with the booms, the rest projected so that no spring "
         "is longer than its natural length; nodes ride on the hub until the boom under them is released.",
         "",
         "## Deployment, fixed hub, paper schedule",

@@ -11,13 +11,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import layout as L
-from .bending import ei_max, ei_value, law_table
-from .errors import SceneError
+from ..config.scene import Scene
+from ..errors import SceneError
+from ..kernels import layout as L
+from ..kernels.bending import ei_max, ei_value, law_table
+from ..steppers import StepperSpec
 from .geometry import clamp_directions, root_geometry, stowed_spiral, straight_booms
 from .imperfections import draw_booms
-from .membrane_model import MembraneModel, build_membrane
-from .scene import Scene
+from .membrane import MembraneModel, build_membrane
 
 BETA1 = 1.8751040687119611  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
 CONTACT_BENDING_FACTOR = 24.0  # contact penalty = 24 EI_max / l0^3, the bending stiffness scale of a particle:
@@ -56,29 +57,11 @@ class Model:
         z = self.damping_rate_max / (2.0 * self.omega_max)
         return 2.0 / self.omega_max * (math.sqrt(1.0 + z * z) - z)
 
-    @property
-    def boom_mass(self) -> float:
-        return float(self.mass.sum())
 
 
 def first_bending_frequency(ei: float, rho_a: float, length: float) -> float:
     """Euler-Bernoulli clamped-free first mode, rad/s: beta1^2 sqrt(EI / (rho A L^4))."""
     return BETA1**2 * math.sqrt(ei / (rho_a * length**4))
-
-
-def cyclic_obstacle(scene: Scene) -> str | None:
-    """Why the scene is not n-fold cyclically symmetric (None when it is): every boom must be a rotated copy
-    of boom 0 under the same loads and releases."""
-    if scene.booms.count < 2:
-        return "booms.count = 1 has no symmetry to use"
-    if scene.membrane is not None:
-        return "the membrane couples neighbouring booms (the reduction simulates one bare boom)"
-    if not scene.imperfections.ideal:
-        return "imperfections differ from boom to boom (use the ideal scene, or a full stepper)"
-    g = scene.loads.gravity
-    if g[0] != 0.0 or g[1] != 0.0:
-        return f"in-plane gravity loads.gravity = {g} breaks the symmetry"
-    return None
 
 
 def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) -> Model:
@@ -88,11 +71,9 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     cyclically symmetric scene because booms interact only through the hub (raise SceneError otherwise).
     inextensible: chords keep length l0 by constraints (RATTLE); the axial spring and dashpot drop out."""
     hub, bm, loads = scene.hub, scene.booms, scene.loads
-    if cyclic and (why := cyclic_obstacle(scene)):
-        raise SceneError("run.stepper", scene.run.stepper, f"a stepper without cyclic reduction: {why}")
-    if inextensible and scene.membrane is not None:
-        raise SceneError("run.stepper", scene.run.stepper,
-                         "'verlet' or 'auto' for a scene with a membrane (the constrained steppers carry booms only)")
+    spec = StepperSpec("model", "", cyclic=cyclic, inextensible=inextensible)
+    if why := spec.applies(scene):
+        raise SceneError("run.stepper", scene.run.stepper, why)
     copies = bm.count if cyclic else 1
     nb, n = bm.count // copies, bm.particles
     l0 = bm.element_length

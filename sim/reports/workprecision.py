@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from .errors import SimulationDiverged
-from .results import Results
-from .scene import load_scene
-from .simulator import simulate
+from ..config.scene import load_scene
+from ..errors import SimulationDiverged
+from ..results import Results
+from ..simulator import simulate
 
 REFERENCE = ("verlet_cyclic", 0.225)  # explicit stepper at a quarter of its stable step (cfl 0.9 / 4)
 SWEEP = {  # stepper -> cfl values
@@ -69,7 +69,7 @@ SHORT = 0.1  # s: the short horizon
 MEMBRANE_LINE = ("The membrane scene has its error against run time in `docs/membrane.md` (`python -m sim.bench "
                  "work-precision --scene membrane_rotatable_hub`); `stepper = \"auto\"` with `run.tolerance` uses "
                  "the error of the first release step's peak (the `peaks` measure on one step) to choose a "
-                 "stepper (`sim/autostep.py`).")
+                 "stepper (`sim/steppers/auto.py`).")
 
 
 def compare(ref: Results, res: Results, first_end: float) -> tuple[float, ...]:

@@ -47,8 +47,6 @@ N_ENERGY = 9
 ENERGY_NAMES = ("kinetic_J", "axial_J", "bending_J", "contact_J", "dissipated_J", "external_work_J",
                 "angular_momentum_kg_m2_s", "max_axial_strain", "membrane_J")  # in E_* column order
 
-STEPPERS = ("auto", "verlet", "verlet_cyclic", "rattle", "rattle_cyclic")
-
 MECHANICAL = (E_KINETIC, E_AXIAL, E_BENDING, E_CONTACT, E_MEMBRANE)
 
 

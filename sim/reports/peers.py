@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import BETA1
+from ..model.assemble import BETA1
 
 LENGTH, EI, RHO_A = 0.826, 0.0879, 3178.0 * 7.52e-6  # Table 1: m, N m^2, kg/m
 ELEMENTS, T_END, V_TIP = 32, 2.0, 0.01
@@ -57,7 +57,7 @@ def analyse(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 
 def run_ours(stepper: str = "verlet", cfl: float = 0.9) -> dict:
     """This simulator: the bundled cantilever with 33 particles (32 elements), no tip load, no damping."""
-    from .simulator import Simulator
+    from ..simulator import Simulator
 
     sim = Simulator("cantilever", particles=ELEMENTS + 1, stepper=stepper,
                     **{"loads.tip_force": (0.0, 0.0), "run.cfl": cfl, "run.sample_dt": 2.5e-4})

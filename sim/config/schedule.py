@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
+from ..errors import SceneError
 
 # Table 2 (experiment) and Table 4 (cases A-C, steps one second apart); lengths in m.
 NAMED = {

@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
+from .boom import boom_energy, boom_forces
 from .constraints import rattle_velocities, save_old, shake_positions
-from .forces import boom_energy, boom_forces
 from .jit import kernel
 from .layout import (
     CONSTRAINT_MAX_ITER,
@@ -46,7 +46,7 @@ from .layout import (
     P_L0,
     P_TAU_FRICTION,
 )
-from .membrane_forces import first_nonfinite_node, membrane_energy, membrane_forces, membrane_kick, place_membrane
+from .membrane import first_nonfinite_node, membrane_energy, membrane_forces, membrane_kick, place_membrane
 
 
 @kernel

@@ -9,7 +9,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .errors import SceneError
+from ..config.scene import MembraneParams, Scene
+from ..errors import SceneError
 from .folding import stow
 from .membrane_mesh import (
     Mesh,
@@ -19,7 +20,6 @@ from .membrane_mesh import (
     sector_frame,
     spring_constants,
 )
-from .scene import MembraneParams, Scene
 
 
 @dataclass(frozen=True)

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .ensembles import default_workers, ensemble, parallel_map, run_replica
-from .scene import load_scene
-from .schedule import parse_schedule
-from .stats import Estimate, estimate, paired_difference, welch_difference
-from .tables import markdown, write_atomic, write_csv
+from ..config.scene import load_scene
+from ..config.schedule import parse_schedule
+from ..ensembles import default_workers, ensemble, parallel_map, run_replica
+from ..stats import Estimate, estimate, paired_difference, welch_difference
+from ..tables import markdown, write_atomic, write_csv
 
 TOLERANCE = 0.02  # relative bias accepted when the sampling error is smaller than this
 
@@ -147,7 +147,7 @@ def bias_report(out: Path, replicas: int = 16, seed: int = 0, t_end: float = 3.0
 
 
 def _figure(plot: dict, path: Path) -> None:
-    from .plots import plt
+    from ..viz.plots import plt
 
     fig, axes = plt.subplots(1, len(plot), figsize=(4.2 * len(plot), 3.6), sharey=True, squeeze=False)
     for ax, (case, series) in zip(axes[0], plot.items(), strict=True):

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from .jit import kernel
+from ..kernels.jit import kernel
 from .membrane_mesh import Mesh
 
 PBD_ITERATIONS = 4000

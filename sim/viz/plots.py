@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .results import Results  # noqa: E402
+from ..results import Results  # noqa: E402
 
 
 def _releases(ax, res: Results) -> None:

@@ -19,20 +19,25 @@ Results are cached per scene.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
-from .errors import SceneError, SimulationDiverged
-from .scene import Scene
+from ..config.scene import Scene
+from ..errors import SceneError, SimulationDiverged
+from . import REGISTRY
+
+Run = Callable[[Scene], object]  # runs a scene to its t_end and returns its Results (sim.simulate)
 
 QUARTER = 0.25  # the reference runs at a quarter of the candidate's cfl
 HORIZON = 1.0  # s: calibration ends at the second release or here
 
 
 REFERENCE = "verlet"
+FASTEST_FIRST = ("rattle", "verlet")  # never a cyclic stepper: its ensembles are biased (module docstring)
 
 
 def candidates(scene: Scene) -> list[str]:
-    """Steppers ``auto`` may pick for the scene, fastest first (none of them biased by a symmetry assumption)."""
-    return ["verlet"] if scene.membrane is not None else ["rattle", "verlet"]
+    """Steppers ``auto`` may pick for the scene, fastest first."""
+    return [name for name in FASTEST_FIRST if REGISTRY[name].applies(scene) is None]
 
 
 def _calibration_scene(scene: Scene) -> tuple[Scene, float]:
@@ -41,12 +46,10 @@ def _calibration_scene(scene: Scene) -> tuple[Scene, float]:
     return scene.replace(**{"run.t_end": t_end, "run.tolerance": None, "run.snapshot_times": ()}), t_end
 
 
-def _first_peak(scene: Scene, stepper: str, cfl: float) -> float | None:
+def _first_peak(scene: Scene, stepper: str, cfl: float, run: Run) -> float | None:
     """Peak |hub rate| (rad/s) of the first release step, or with a fixed hub the peak mean tip radius (m)."""
-    from .simulator import simulate
-
     try:
-        res = simulate(scene.replace(**{"run.stepper": stepper, "run.cfl": cfl}))
+        res = run(scene.replace(**{"run.stepper": stepper, "run.cfl": cfl}))
     except (SimulationDiverged, SceneError):
         return None
     if not scene.hub.rotatable:
@@ -58,39 +61,43 @@ def _first_peak(scene: Scene, stepper: str, cfl: float) -> float | None:
 _MEASURED: dict[str, tuple[tuple[str, float], ...]] = {}  # scene (without its name) -> errors
 
 
-def _measure(scene: Scene) -> tuple[tuple[str, float], ...]:
+def _measure(scene: Scene, run: Run) -> tuple[tuple[str, float], ...]:
     base, _ = _calibration_scene(scene)
-    ref = _first_peak(base, REFERENCE, QUARTER * scene.run.cfl)
+    ref = _first_peak(base, REFERENCE, QUARTER * scene.run.cfl, run)
     if ref is None or ref <= 0.0:
         raise SceneError("run.tolerance", scene.run.tolerance,
                          "None for this scene: its reference run has no peak to compare (nothing moves)")
     out = []
     for stepper in candidates(scene):
-        peak = _first_peak(base, stepper, scene.run.cfl)
+        peak = _first_peak(base, stepper, scene.run.cfl, run)
         out.append((stepper, float("inf") if peak is None else abs(peak - ref) / ref))
     return tuple(out)
 
 
-def measured_errors(scene: Scene) -> list[tuple[str, float]]:
+def measured_errors(scene: Scene, run: Run) -> list[tuple[str, float]]:
     """(stepper, relative error of the first release step's peak |hub rate|) for every candidate, fastest first
-    (inf: the candidate tripped a guard). Measured once per scene (its name and description aside)."""
+    (inf: the candidate tripped a guard), measured with ``run`` (sim.simulate). Measured once per scene (its
+    name and description aside)."""
     key = repr(dataclasses.replace(scene, name="", description=""))
     if key not in _MEASURED:
-        _MEASURED[key] = _measure(scene)
+        _MEASURED[key] = _measure(scene, run)
     return list(_MEASURED[key])
 
 
-def resolve_stepper(scene: Scene) -> str:
-    """The stepper a scene runs with (module docstring)."""
+def resolve_stepper(scene: Scene, run: Run | None = None) -> str:
+    """The stepper a scene runs with (module docstring); ``run`` (sim.simulate) is needed to measure the
+    candidates when the scene asks for ``run.tolerance``."""
     if scene.run.stepper != "auto":
         return scene.run.stepper
     if scene.run.tolerance is None:
         return REFERENCE
-    errors = measured_errors(scene)
+    if run is None:
+        raise ValueError("resolve_stepper needs run=sim.simulate to measure the steppers for run.tolerance")
+    errors = measured_errors(scene, run)
     for stepper, err in errors:
         if err <= scene.run.tolerance:
             return stepper
     best = min(err for _, err in errors)
     raise SceneError("run.tolerance", scene.run.tolerance,
                      f">= {best:.3g}, the smallest error of any stepper on this scene's first release step "
-                     f"({', '.join(f'{s} {e:.3g}' for s, e in errors)}; docs/work_precision.md explains the floor)")
+                     f"({', '.join(f'{s} {e:.3g}' for s, e in errors)}; docs/ensemble_bias.md explains the floor)")

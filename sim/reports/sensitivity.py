@@ -17,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .ensembles import default_workers, parallel_map, run_replica
-from .scene import Scene, load_scene
-from .schedule import parse_schedule
-from .simulator import simulate
-from .stats import estimate
-from .tables import markdown, write_atomic, write_csv
+from ..config.scene import Scene, load_scene
+from ..config.schedule import parse_schedule
+from ..ensembles import default_workers, parallel_map, run_replica
+from ..simulator import simulate
+from ..stats import estimate
+from ..tables import markdown, write_atomic, write_csv
 
 SIZES = (1e-12, 1e-9, 1e-6, 1e-4, 1e-2)
 LAWS = ("paper", "smooth", "constant")
@@ -144,7 +144,7 @@ def mechanism_table(cfg: Settings, workers: int, progress: bool) -> tuple[list[d
 
 
 def _figures(rows: list[dict], curves: dict, out: Path) -> list[Path]:
-    from .plots import plt
+    from ..viz.plots import plt
 
     paths = []
     laws = list(dict.fromkeys(r["law"] for r in rows))

@@ -1,0 +1,1 @@
+"""Scene input: frozen, validated parameter sections loaded from TOML, and release schedules."""

@@ -1,0 +1,1 @@
+"""Figures: the paper-style run figures, ensemble bands, top views and animations."""
