@@ -123,8 +123,8 @@ def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
         "a central-force triangular lattice has nu = 1/3 whatever its spring constants.",
         f"- {info['ties']} ties (five per boom, the last at the tip): tension-only cords as long as the tie "
         "node's distance from its boom particle in the flat deployed design (15.7 mm), stiffness E h.",
-        "- Stowed state (`sim/model/folding.py`): diagonals rolled with the booms, the rest projected so that no spring "
-        "is longer than its natural length; nodes ride on the hub until the boom under them is released.",
+        "- Stowed state (`sim/model/folding.py`): diagonals rolled with the booms, the rest projected so that no "
+        "spring is longer than its natural length; nodes ride on the hub until the boom under them is released.",
         "",
         "## Deployment, fixed hub, paper schedule",
         f"- Runs to 4 s without divergence: {mem.steps} steps of {mem.dt:.3e} s in {mem.wall_time:.1f} s of "
