@@ -17,15 +17,18 @@ class SettleThenRelease(Agent):
     Decisions come right after a release, before the hub has reacted, so the agent predicts the amplitude the
     release just excited as ``gain`` x released length (rad/s per m; ~50-70 for the paper's boom, from the
     paper-schedule run) plus the observed residual, and its decay as exp(-zeta omega_1 t) with the deployed
-    cantilever's first mode: delay = ln(A / threshold) / (zeta omega_1), clipped to the environment's range.
+    cantilever's first mode (zeta and omega_1 from the scene unless given): delay = ln(A / threshold) /
+    (zeta omega_1), clipped to the environment's range.
     Lengths: an equal share of what remains over the releases left.
     """
 
     name = "settle_then_release"
 
-    def __init__(self, facts: EnvFacts, threshold: float = 2.0, gain: float = 60.0, zeta: float = 0.035,
-                 omega1: float = 9.88):
+    def __init__(self, facts: EnvFacts, threshold: float = 2.0, gain: float = 60.0, zeta: float | None = None,
+                 omega1: float | None = None):
         super().__init__(facts)
+        zeta = facts.damping_ratio if zeta is None else zeta
+        omega1 = facts.first_mode if omega1 is None else omega1
         self.threshold, self.gain, self.rate_decay = threshold, gain, zeta * omega1
         self._released_before = 0.0
 
@@ -83,16 +86,3 @@ class ZeroVibrationShaper(Agent):
         if k == 1:
             return self.first_length / remaining, self.half_period
         return 1.0, self.final_delay
-
-
-class RandomAgent(Agent):
-    """Uniform random actions from a seeded generator (a floor for comparisons)."""
-
-    name = "random_actions"
-
-    def __init__(self, facts: EnvFacts, seed: int = 0):
-        super().__init__(facts)
-        self.rng = np.random.default_rng(seed)
-
-    def decide(self, obs):
-        return float(self.rng.uniform()), float(self.rng.uniform(self.facts.delay_min, self.facts.delay_max))

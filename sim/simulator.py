@@ -141,6 +141,20 @@ class Simulator:
         return dict(zip(L.ENERGY_NAMES, map(float, self.total_energies()), strict=True))
 
     @property
+    def membrane_vel(self) -> np.ndarray:
+        """(nodes, 3) velocities of the membrane nodes, m/s (riding ones move with the hub)."""
+        if self.model.membrane is None:
+            raise SceneError("membrane", None, "a scene with a [membrane] section")
+        return self._mem[1]
+
+    @property
+    def membrane_free(self) -> np.ndarray:
+        """(nodes,) bool: membrane nodes released from the hub (their boom is free under them)."""
+        if self.model.membrane is None:
+            raise SceneError("membrane", None, "a scene with a [membrane] section")
+        return self._mfree.astype(bool)
+
+    @property
     def hub_angle(self) -> float:
         """Hub rotation angle, rad (counter-clockwise positive)."""
         return float(self.hub[0])
@@ -402,12 +416,14 @@ class Simulator:
         conserves = not (m.flags[L.F_FRICTION] or m.flags[L.F_GRAVITY] or m.flags[L.F_TIP_FORCE])
         jumps = [j * m.copies for j in self.release_energy_jumps]
         mm = m.membrane
-        return Results(self.scene.name, t, hub[:, 0], hub[:, 1], hub[:, 2], tip, e, list(self.releases),
-                       jumps, list(self.snapshots), self.stepper,
-                       self.dt, self.steps, self.wall_time, m.active_terms, bool(conserves),
-                       self.scene.hub.inertia, list(self.membrane_snapshots),
-                       None if mm is None else mm.mesh.triangles, self.membrane_info(),
-                       [(t, j * m.copies) for t, j in self.jump_events])
+        return Results(
+            scene_name=self.scene.name, t=t, hub_angle=hub[:, 0], hub_rate=hub[:, 1], hub_accel=hub[:, 2], tip=tip,
+            energy=e, releases=list(self.releases), release_energy_jumps=jumps, snapshots=list(self.snapshots),
+            stepper=self.stepper, dt=self.dt, steps=self.steps, wall_time=self.wall_time,
+            active_terms=m.active_terms, conserves_angular_momentum=bool(conserves),
+            hub_inertia=self.scene.hub.inertia, membrane_snapshots=list(self.membrane_snapshots),
+            membrane_triangles=None if mm is None else mm.mesh.triangles, membrane_info=self.membrane_info(),
+            jump_events=[(tj, j * m.copies) for tj, j in self.jump_events])
 
     def membrane_info(self) -> dict | None:
         """Counts, mass (kg) and the current radii (m) of the membrane: corners (mean, min) and the farthest node."""

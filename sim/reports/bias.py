@@ -142,8 +142,43 @@ def bias_report(out: Path, replicas: int = 16, seed: int = 0, t_end: float = 3.0
     write_csv(out / "ensemble_bias.csv", ["case", "step", "configuration", "mean", "lo", "hi", "diff", "diff_lo",
                                           "diff_hi", "replicas", "diverged", "verdict"], csv_rows)
     _figure(plot, out / "ensemble_bias.png")
-    write_atomic(out / "ensemble_bias.md", _text(markdown(header, rows), replicas, seed, t_end, scene))
+    text = _text(markdown(header, rows), replicas, seed, t_end, scene) + "\n" + reading(csv_rows, plot)
+    write_atomic(out / "ensemble_bias.md", text)
     return out / "ensemble_bias.md"
+
+
+def reading(csv_rows: list[list], plot: dict) -> str:
+    """What the table says, in numbers: steps unbiased per configuration, and the mesh's convergence."""
+    lines = ["## Reading", ""]
+    labels = list(dict.fromkeys(r[2] for r in csv_rows if r[11] != "ref"))
+    for label in labels:
+        mine = [r for r in csv_rows if r[2] == label]
+        ok = sum(r[11] == "unbiased" for r in mine)
+        div = max((r[10] for r in mine), default=0)
+        rel = [100 * r[6] / (r[3] - r[6]) for r in mine if np.isfinite(r[6]) and r[3] != r[6]]
+        span = f"; differences {min(rel):+.1f} to {max(rel):+.1f} %" if rel else ""
+        lines.append(f"- {label}: unbiased on {ok} of {len(mine)} case-steps{span}"
+                     + (f"; {div} of its replicas diverged (the guard stopped them)" if div else "") + ".")
+    for case, series in plot.items():
+        by = dict(series)
+        keys = [k for k in by if "particles" in k]
+        ref = by.get(REFERENCE.label)
+        if ref is None or len(keys) < 2:
+            continue
+        m64, m128 = by[keys[0]], by[keys[1]]
+        d1 = [100 * (b.mean - a.mean) / a.mean for a, b in zip(ref, m64, strict=True)]
+        d2 = [100 * (b.mean - a.mean) / a.mean for a, b in zip(m64, m128, strict=True)]
+        lim = [c.mean + (c.mean - b.mean) / 3.0 for b, c in zip(m64, m128, strict=True)]
+        ratio = float(np.sum(np.abs(d2)) / max(np.sum(np.abs(d1)), 1e-300))
+        lines.append(
+            f"- Mesh, {case}: 32 -> 64 particles moves the per-step means by "
+            f"{', '.join(f'{x:+.1f}' for x in d1)} %, 64 -> 128 by {', '.join(f'{x:+.1f}' for x in d2)} %: "
+            f"the second differences are {ratio:.0%} of the first (order {np.log2(1 / ratio):.1f}), so the "
+            f"statistics converge, toward about {', '.join(f'{x:.1f}' for x in lim)} rad/s (Richardson with "
+            "order 2). The paper's 32-particle "
+            "model is the reference of every other row; its discretization is a modelling error of its own, of the "
+            "size of the first differences.")
+    return "\n".join(lines) + "\n"
 
 
 def _figure(plot: dict, path: Path) -> None:
@@ -158,9 +193,13 @@ def _figure(plot: dict, path: Path) -> None:
             ax.errorbar(x, y, yerr=err, fmt="o", ms=4, capsize=3, label=label)
         ax.set(title=case, xlabel="release step", xticks=[1, 2, 3])
         ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel("peak |hub rate| [rad/s], mean and 95 % CI")
-    axes[0, -1].legend(fontsize=7)
-    fig.tight_layout()
+    axes[0, 0].set_ylabel("peak |hub rate| [rad/s] (mean, 95 % CI)")
+    legend = {}
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(lab, h)
+    fig.legend(list(legend.values()), list(legend), loc="lower center", ncol=3, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

@@ -61,7 +61,7 @@ def test_agents_answer_like_sb3(env):
         assert batch.shape == (2, 2)
 
 
-def test_cmaes_improves_on_its_start_and_saves_a_schedule(tmp_path):
+def test_cmaes_saves_a_schedule_that_replays_to_its_best_return(tmp_path):
     sched, ret = optimize(FAST_ENV, budget=12, seed=0, out=tmp_path / "best.toml", progress=False)
     assert (tmp_path / "best.toml").exists() and len(sched.releases) >= 1
     agent = schedules.from_file(EnvFacts.of(StepwiseDeploymentEnv(**FAST_ENV)), tmp_path / "best.toml")
@@ -95,8 +95,7 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
 
 def test_shipped_policy_loads_without_pickle():
     path = shipped_policy("booms_rotatable_hub")
-    if not path.exists():
-        pytest.skip("no policy shipped yet")
+    assert path.exists() and path.with_name("policy.json").exists()
     env = StepwiseDeploymentEnv(**env_kwargs())
     agent = PolicyAgent(EnvFacts.of(env), path)
     obs, _ = env.reset(seed=0)

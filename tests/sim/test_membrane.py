@@ -137,7 +137,7 @@ def test_stowed_state(fixed_sim):
     assert np.abs(x[:, 2]).max() <= 0.5 * s.scene.membrane.stowed_height + 1e-12
     for node, b, p in mm.ties:
         assert np.linalg.norm(x[node, :2] - s.model.stowed[b, p]) < 1e-12 and x[node, 2] == 0.0
-    assert not s._mfree.any() and not np.any(s._mem[1])
+    assert not s.membrane_free.any() and not np.any(s.membrane_vel)
     assert len(mm.ties) == 30  # five per boom, the last at the tip
     assert set(mm.ties[:, 2]) == {6, 12, 19, 25, 31}
 
@@ -146,7 +146,7 @@ def test_release_frees_membrane_with_its_boom():
     s = sim.Simulator("membrane_fixed_hub")
     mm = s.model.membrane
     s.release(0.215)
-    free = s._mfree.astype(bool)
+    free = s.membrane_free
     l0 = s.model.element_length
     assert np.all(mm.release_arclength[free] >= s.free_start[0] * l0 - 1e-9)
     assert np.all(mm.release_arclength[~free] < s.free_start[0] * l0)
@@ -221,7 +221,7 @@ def test_membrane_is_built_once_per_geometry_and_state_can_be_set():
     b.release(0.215)
     b.advance(0.005)
     a.release(0.215)
-    a.set_state(membrane_pos=b.membrane_pos, membrane_vel=b._mem[1])
+    a.set_state(membrane_pos=b.membrane_pos, membrane_vel=b.membrane_vel)
     assert np.array_equal(a.membrane_pos, b.membrane_pos)
     with pytest.raises(sim.SceneError, match="membrane"):
         sim.Simulator("booms_fixed_hub").set_state(membrane_pos=b.membrane_pos)
