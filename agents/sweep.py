@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.config.schedule import Schedule, load_schedule_file, parse_schedule
+from sim.config.schedule import Schedule, load_schedule_file, parse_schedule, releases_from
 from sim.errors import SceneError
 
 from .config import EVAL_ENV, RANDOMIZE_20
@@ -77,7 +77,8 @@ def schedule_set(spec: str, boom_length: float, element_length: float) -> list[S
         with Path(spec).open("rb") as fh:
             data = tomllib.load(fh)
         if "schedules" in data:
-            found = [Schedule(tuple((float(t), float(s)) for t, s in d["releases"]), str(d.get("name", f"s{i}")))
+            found = [Schedule(releases_from(d.get("releases"), f"{spec}: schedules[{i}].releases"),
+                              str(d.get("name", f"s{i}")))
                      for i, d in enumerate(data["schedules"])]
         else:
             found = [load_schedule_file(spec)]

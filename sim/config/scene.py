@@ -15,7 +15,7 @@ from typing import Any
 
 from ..errors import SceneError
 from ..steppers import NAMES as STEPPER_NAMES
-from .schedule import Schedule, parse_schedule
+from .schedule import Schedule, parse_schedule, releases_from
 
 SCENE_DIR = Path(__file__).parents[1] / "scenes"
 INF = math.inf
@@ -285,11 +285,8 @@ def scene_from_dict(data: dict, default_name: str = "custom") -> Scene:
         if key not in ("name", "releases"):
             raise SceneError(f"schedule.{key}", sched[key], "'name' or 'releases'")
     if "releases" in sched:
-        try:
-            pairs = tuple((float(t), float(s)) for t, s in sched["releases"])
-        except (TypeError, ValueError) as exc:
-            raise SceneError("schedule.releases", sched["releases"], "a list of [time_s, length_m]") from exc
-        kwargs["schedule"] = Schedule(pairs, sched.get("name", "custom"))
+        kwargs["schedule"] = Schedule(releases_from(sched["releases"], "schedule.releases"),
+                                      str(sched.get("name", "custom")))
     elif "name" in sched:
         kwargs["schedule"] = parse_schedule(sched["name"])
     return Scene(name=data.get("name", default_name), description=data.get("description", ""), **kwargs)
@@ -307,7 +304,11 @@ def load_scene(name_or_path: str | Path | Scene) -> Scene:
     path = Path(name_or_path)
     if not path.suffix and (SCENE_DIR / f"{name_or_path}.toml").exists():
         path = SCENE_DIR / f"{name_or_path}.toml"
-    if not path.exists():
-        raise SceneError("scene", str(name_or_path), f"a TOML path or a bundled name in {bundled_scenes()}")
-    with path.open("rb") as fh:
-        return scene_from_dict(tomllib.load(fh), default_name=path.stem)
+    if not path.is_file():
+        raise SceneError("scene", str(name_or_path), f"a TOML file or a bundled name in {bundled_scenes()}")
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as exc:
+        raise SceneError("scene", str(name_or_path), f"a readable TOML file ({exc})") from exc
+    return scene_from_dict(data, default_name=path.stem)

@@ -53,19 +53,31 @@ class Schedule:
             raise SceneError("schedule.releases (sum of lengths)", round(total, 9), f"<= {limit:.6g} m")
 
 
+def releases_from(value, where: str) -> tuple[tuple[float, float], ...]:
+    """The one parser of a release list ``[[time_s, length_m], ...]`` from TOML (scene files, schedule files,
+    sweep tables); ``where`` names the field in the error."""
+    ok = isinstance(value, list | tuple) and all(
+        isinstance(p, list | tuple) and len(p) == 2
+        and all(isinstance(x, int | float) and not isinstance(x, bool) for x in p) for p in value)
+    if not ok:
+        raise SceneError(where, value, "a list of [time_s, length_m] pairs of numbers")
+    return tuple((float(t), float(s)) for t, s in value)
+
+
 def load_schedule_file(path: str | Path) -> Schedule:
     """A schedule file: TOML with ``releases = [[time_s, length_m], ...]`` (top level or under [schedule])."""
     path = Path(path)
-    with path.open("rb") as fh:
-        data = tomllib.load(fh)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as exc:
+        raise SceneError("schedule", str(path), f"a readable schedule TOML file ({exc})") from exc
     data = data.get("schedule", data)
+    if not isinstance(data, dict):
+        raise SceneError(f"{path}: schedule", data, "a table with releases = [[time_s, length_m], ...]")
     if "releases" not in data:
         raise SceneError(f"{path}: releases", None, "a list of [time_s, length_m] pairs")
-    try:
-        pairs = tuple((float(t), float(s)) for t, s in data["releases"])
-    except (TypeError, ValueError) as exc:
-        raise SceneError(f"{path}: releases", data["releases"], "a list of [time_s, length_m] pairs") from exc
-    return Schedule(pairs, str(data.get("name", path.stem)))
+    return Schedule(releases_from(data["releases"], f"{path}: releases"), str(data.get("name", path.stem)))
 
 
 def parse_schedule(spec: str | Path | Schedule | None, default: Schedule | None = None) -> Schedule:
@@ -75,6 +87,8 @@ def parse_schedule(spec: str | Path | Schedule | None, default: Schedule | None 
         return default if default is not None else Schedule()
     if isinstance(spec, Schedule):
         return spec
+    if not isinstance(spec, str | Path):
+        raise SceneError("schedule", spec, "a name, a 't:len,...' string or a schedule .toml file")
     if isinstance(spec, Path) or str(spec).strip().endswith(".toml"):
         return load_schedule_file(spec)
     key = spec.strip()

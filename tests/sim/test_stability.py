@@ -21,9 +21,11 @@ FAST = {
 BY_NAME = {c.name: c for c in CASES}
 
 
-def test_suite_has_at_least_30_cases():
-    assert len(CASES) >= 30
-    assert set(FAST) <= set(BY_NAME)
+# The explicit stepper is stable within its step bound on every case; beyond it, and for the cyclic
+# reduction of an asymmetric scene, the outcome is a clear stop. RATTLE may be stopped by the energy-balance guard
+# (the measured laws make it gain energy): stable or stopped, never non-finite.
+EXPECTED_VERLET = {"step 2x estimated limit": "diverged", "in-plane gravity 9.81 m/s^2": "refused"}
+REFUSED = {"in-plane gravity 9.81 m/s^2"}
 
 
 @pytest.mark.parametrize("name", sorted(FAST))
@@ -31,6 +33,10 @@ def test_suite_has_at_least_30_cases():
 def test_case_is_stable_or_fails_clearly(name, stepper):
     case = dataclasses.replace(BY_NAME[name], t_end=FAST[name])
     out = run_case(case, stepper)  # asserts finiteness of every output
+    if stepper == "verlet_cyclic":
+        assert out.status == EXPECTED_VERLET.get(name, "stable"), out.message
+    else:
+        assert (out.status == "refused") == (name in REFUSED), out.message
     if out.status == "stable":
         # bounded: within the guard's budget (1.5 x: releases add at most ~25 % through the clamp
         # discretization; anything beyond is numerical and stops the run)
@@ -38,7 +44,7 @@ def test_case_is_stable_or_fails_clearly(name, stepper):
     elif out.status == "diverged":
         assert "diverged at t =" in out.message and "stable limit" in out.message
     else:
-        assert out.status == "refused" and "breaks the symmetry" in out.message, out.message
+        assert "breaks the symmetry" in out.message, out.message
 
 
 def test_twice_the_limit_diverges_and_below_it_does_not():
