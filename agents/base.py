@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from deploy_env.spaces import OBS_NAMES, action_for
+from deploy_env.observations import OBS_NAMES
+from deploy_env.spaces import action_for
 
 I_RELEASED = OBS_NAMES.index("released_fraction")
 I_TIME = OBS_NAMES.index("time_used")

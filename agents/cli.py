@@ -6,9 +6,12 @@ import sys
 from pathlib import Path
 
 from sim.cliutil import Parser
+from sim.errors import SceneError
 
 from .config import env_kwargs
 from .evaluate import DEFAULT_AGENTS, evaluate
+from .parallel import RayUnavailable
+from .registry import AgentSpecError
 
 
 def _print_table(out: Path) -> None:
@@ -84,7 +87,17 @@ def build_parser() -> Parser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run a command; a user error (bad scene, schedule, agent spec, unreachable cluster) is one line on stderr
+    and exit code 2."""
     args = build_parser().parse_args(argv)
+    try:
+        return _run(args)
+    except (SceneError, AgentSpecError, RayUnavailable) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _run(args) -> int:
     if args.cmd == "evaluate":
         kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
         evaluate(kw, [a.strip() for a in args.agents.split(",") if a.strip()], args.episodes, args.out,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -11,11 +10,10 @@ from tqdm import tqdm
 
 from deploy_env import StepwiseDeploymentEnv
 from sim.results import Results
+from sim.tables import markdown, write_atomic, write_csv
 
-from . import heuristics, schedules
 from .base import Agent, EnvFacts
-from .optimize import cmaes_agent, optimize
-from .ppo import PolicyAgent, shipped_policy
+from .registry import Context, make
 
 DEFAULT_AGENTS = "paper,case_a,case_b,case_c,equal,front_loaded,settle_then_release,zv_shaper,cmaes,ppo"
 
@@ -46,30 +44,10 @@ class AgentReport:
 
 def make_agent(spec: str, env, facts: EnvFacts, work_dir: Path, seed: int = 0, cmaes_budget: int = 40,
                env_kwargs: dict | None = None) -> Agent:
-    """An agent from its name: a named or hand-made schedule, a heuristic, ``cmaes`` (the schedule saved in
-    work_dir, optimized there first if missing), ``ppo`` (the shipped policy), ``ppo:DIR`` or ``file:PATH``."""
-    scene = env.unwrapped.scene
-    if spec in ("paper", "case_a", "case_b", "case_c"):
-        return schedules.named(facts, spec)
-    simple = {"equal": schedules.equal, "one_shot": schedules.one_shot, "front_loaded": schedules.front_loaded,
-              "random": lambda f: schedules.random_schedule(f, seed),
-              "settle_then_release": heuristics.SettleThenRelease,
-              "zv_shaper": lambda f: heuristics.ZeroVibrationShaper(f, scene)}
-    if spec in simple:
-        return simple[spec](facts)
-    if spec == "cmaes":
-        path = work_dir / "cmaes_schedule.toml"
-        if not path.exists():
-            if env_kwargs is None:
-                raise ValueError("cmaes needs the environment's arguments to optimize on")
-            optimize(env_kwargs, budget=cmaes_budget, seed=seed, out=path)
-        return cmaes_agent(facts, schedules.load_schedule_file(path))
-    if spec == "ppo" or spec.startswith("ppo:"):
-        path = Path(spec[4:]) if spec.startswith("ppo:") else shipped_policy(scene.name)
-        return PolicyAgent(facts, path)
-    if spec.startswith("file:"):
-        return schedules.from_file(facts, spec[5:])
-    raise ValueError(f"unknown agent {spec!r}; names: {DEFAULT_AGENTS}, one_shot, random, ppo:DIR, file:PATH")
+    """An agent from its spec through the registry (agents/registry.py): a named or hand-made schedule, a
+    heuristic, ``cmaes``, ``ppo`` / ``ppo:DIR`` or ``file:PATH``."""
+    ctx = Context(facts, env.unwrapped.scene, Path(work_dir), seed, cmaes_budget, dict(env_kwargs or {}))
+    return make(spec, ctx)
 
 
 def run_episode(env, agent: Agent, seed: int) -> Episode:
@@ -105,45 +83,45 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
     return reports
 
 
-COLUMNS = ("agent", "episodes", "return_mean", "return_worst", "peak_mean", "peak_worst", "peak_step_1",
-           "peak_step_2", "peak_step_3", "peak_per_step", "rms_hub_rate", "deployment_time_s", "final_hub_angle_rad")
+BASE_COLUMNS = ("agent", "episodes", "return_mean", "return_worst", "peak_mean", "peak_worst")
+TAIL_COLUMNS = ("peak_per_step", "rms_hub_rate", "deployment_time_s", "final_hub_angle_rad")
 
 
-def _row(rep: AgentReport) -> dict:
-    steps = [[e.step_peaks[i] if i < len(e.step_peaks) else 0.0 for e in rep.episodes] for i in range(3)]
+def columns(n_steps: int) -> tuple[str, ...]:
+    """report.csv's columns for schedules of up to n_steps release steps."""
+    return (*BASE_COLUMNS, *(f"peak_step_{i + 1}" for i in range(n_steps)), *TAIL_COLUMNS)
+
+
+def _row(rep: AgentReport, n_steps: int) -> dict:
+    steps = [[e.step_peaks[i] if i < len(e.step_peaks) else 0.0 for e in rep.episodes] for i in range(n_steps)]
     return {"agent": rep.name, "episodes": len(rep.episodes), "return_mean": rep.stat("ret", "mean"),
             "return_worst": rep.stat("ret", "min"), "peak_mean": rep.stat("peak", "mean"),
-            "peak_worst": rep.stat("peak", "max"), "peak_step_1": float(np.mean(steps[0])),
-            "peak_step_2": float(np.mean(steps[1])), "peak_step_3": float(np.mean(steps[2])),
+            "peak_worst": rep.stat("peak", "max"),
+            **{f"peak_step_{i + 1}": float(np.mean(steps[i])) for i in range(n_steps)},
             "peak_per_step": " ".join(f"{p:.2f}" for p in rep.episodes[0].step_peaks),  # every step, episode 1
             "rms_hub_rate": rep.stat("rms", "mean"), "deployment_time_s": rep.stat("deploy_time", "mean"),
             "final_hub_angle_rad": rep.stat("final_angle", "mean")}
 
 
 def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, out: Path) -> None:
-    rows = [_row(r) for r in reports]
-    with (out / "report.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
+    n = max(len(e.step_peaks) for r in reports for e in r.episodes)
+    rows = [_row(r, n) for r in reports]
+    cols = columns(n)
+    write_csv(out / "report.csv", cols, [[row[c] for c in cols] for row in rows])
+    head = ["agent", "return (mean)", "return (worst)", "peak (mean)", "peak (worst)",
+            *(f"step {i + 1}" for i in range(n)), "rms rate", "deploy time [s]", "final angle [rad]"]
+    table = [[r["agent"], f"{r['return_mean']:.3f}", f"{r['return_worst']:.3f}", f"{r['peak_mean']:.2f}",
+              f"{r['peak_worst']:.2f}", *(f"{r[f'peak_step_{i + 1}']:.2f}" for i in range(n)),
+              f"{r['rms_hub_rate']:.2f}", f"{r['deployment_time_s']:.2f}", f"{r['final_hub_angle_rad']:.2f}"]
+             for r in rows]
     lines = [f"# Evaluation on `{env_kwargs['scene']}`", "",
              f"Environment: {', '.join(f'{k}={v}' for k, v in env_kwargs.items() if k != 'scene')}; "
              f"{episodes} episode(s) per agent" + (" with parameter randomization" if "randomize" in env_kwargs
                                                    else "") + ". Peaks are |hub rate| in rad/s.", "",
-             "| agent | return (mean) | return (worst) | peak (mean) | peak (worst) | step 1 | step 2 | step 3 | "
-             "rms rate | deploy time [s] | final angle [rad] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['agent']} | {r['return_mean']:.3f} | {r['return_worst']:.3f} | {r['peak_mean']:.2f} | "
-                     f"{r['peak_worst']:.2f} | {r['peak_step_1']:.2f} | {r['peak_step_2']:.2f} | "
-                     f"{r['peak_step_3']:.2f} | {r['rms_hub_rate']:.2f} | {r['deployment_time_s']:.2f} | "
-                     f"{r['final_hub_angle_rad']:.2f} |")
-    if any(len(r["peak_per_step"].split()) > 3 for r in rows):
-        lines += ["", "Peak of every release step (first episode):", ""]
-        lines += [f"- {r['agent']}: {r['peak_per_step']}" for r in rows]
+             markdown(head, table)]
     lines += ["", "![hub rate](hub_rate.png)", "", "![tip radius](tip_radius.png)", "", "![schedules](schedules.png)",
               ""]
-    (out / "report.md").write_text("\n".join(lines))
+    write_atomic(out / "report.md", "\n".join(lines))
 
 
 def plot_report(reports: list[AgentReport], out: Path) -> None:

@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 
-from deploy_env.spaces import RATE_SCALE
+from deploy_env.observations import RATE_SCALE
 
 from .base import I_RATE, Agent, EnvFacts
+from .registry import register
 
 
 class SettleThenRelease(Agent):
@@ -86,3 +87,9 @@ class ZeroVibrationShaper(Agent):
         if k == 1:
             return self.first_length / remaining, self.half_period
         return 1.0, self.final_delay
+
+
+register("settle_then_release", "wait for the vibration to decay, then release")(
+    lambda ctx, arg: SettleThenRelease(ctx.facts))
+register("zv_shaper", "zero-vibration input shaper on the hub's period")(
+    lambda ctx, arg: ZeroVibrationShaper(ctx.facts, ctx.scene))

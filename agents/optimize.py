@@ -18,7 +18,8 @@ from deploy_env import StepwiseDeploymentEnv, action_for
 from sim.config.schedule import Schedule
 
 from .base import EnvFacts
-from .schedules import ScheduleAgent, write_schedule_file
+from .registry import register
+from .schedules import ScheduleAgent, load_schedule_file, write_schedule_file
 
 
 def play_actions(env, actions: np.ndarray, seed: int) -> tuple[float, Schedule]:
@@ -79,3 +80,13 @@ def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 
 def cmaes_agent(facts: EnvFacts, schedule: Schedule) -> ScheduleAgent:
     """The optimized schedule as an agent."""
     return ScheduleAgent(facts, schedule, "cmaes")
+
+
+@register("cmaes", "the CMA-ES schedule in the work folder (optimized there first if missing)")
+def _cmaes(ctx, arg):
+    path = ctx.work_dir / "cmaes_schedule.toml"
+    if not path.exists():
+        if not ctx.env_kwargs:
+            raise ValueError("cmaes needs the environment's arguments to optimize on")
+        optimize(ctx.env_kwargs, budget=ctx.cmaes_budget, seed=ctx.seed, out=path)
+    return cmaes_agent(ctx.facts, load_schedule_file(path))

@@ -20,6 +20,7 @@ import yaml
 from deploy_env import MAKE_ID
 
 from .base import Agent, EnvFacts
+from .registry import register
 
 HYPERPARAMS = Path(__file__).with_name("ppo.yaml")
 SHIPPED = Path(__file__).parent / "policies"
@@ -231,3 +232,8 @@ class PolicyAgent(Agent):
 def shipped_policy(scene: str) -> Path:
     """The policy shipped in the repository for a scene."""
     return SHIPPED / scene / "policy.npz"
+
+
+@register("ppo", "a PPO policy: the shipped one, or ppo:DIR (policy.npz + policy.json)", takes_arg=True)
+def _ppo(ctx, arg):
+    return PolicyAgent(ctx.facts, Path(arg) if arg else shipped_policy(ctx.scene.name))

@@ -11,6 +11,7 @@ import numpy as np
 from sim.config.schedule import NAMED, Schedule, load_schedule_file
 
 from .base import Agent, EnvFacts
+from .registry import register
 
 
 class ScheduleAgent(Agent):
@@ -78,3 +79,13 @@ def write_schedule_file(path: Path, schedule: Schedule, comment: str = "") -> Pa
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))
     return path
+
+
+for _name in NAMED:
+    register(_name, f"the paper's schedule {_name!r} (Tables 2 and 4)")(
+        lambda ctx, arg, _n=_name: named(ctx.facts, _n))
+register("equal", "equal lengths 1 s apart")(lambda ctx, arg: equal(ctx.facts))
+register("one_shot", "everything at t = 0")(lambda ctx, arg: one_shot(ctx.facts))
+register("front_loaded", "halving lengths 1 s apart")(lambda ctx, arg: front_loaded(ctx.facts))
+register("random", "a seeded random schedule (a floor)")(lambda ctx, arg: random_schedule(ctx.facts, ctx.seed))
+register("file", "a schedule file: file:PATH.toml", takes_arg=True)(lambda ctx, arg: from_file(ctx.facts, arg))

@@ -30,8 +30,8 @@ from sim.config.schedule import Schedule, load_schedule_file, parse_schedule, re
 from sim.errors import SceneError
 
 from .config import EVAL_ENV, RANDOMIZE_20
+from .parallel import start_ray
 
-ONE_THREAD = {v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")}
 COLUMNS = ("key", "schedule", "draw", "status", "return", "peak", "step_peaks", "rms_hub_rate",
            "deployment_time_s", "final_hub_angle_rad", "releases", "worker_pid", "wall_s")
 STATUSES = ("ok", "diverged")
@@ -218,22 +218,6 @@ class SweepResult:
     ray_start_s: float
 
 
-def start_ray(address: str | None, num_cpus: int | None) -> bool:
-    """Join the cluster at address, or start a local instance (loopback only) with num_cpus (default: all
-    cores). Workers run one BLAS/numba/torch thread each. Returns whether this call started Ray."""
-    import ray
-
-    if ray.is_initialized():
-        return False
-    common = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False,
-              "runtime_env": {"env_vars": ONE_THREAD}}
-    if address:
-        ray.init(address=address, **common)
-    else:
-        ray.init(num_cpus=num_cpus or os.cpu_count(), _node_ip_address="127.0.0.1", **common)
-    return True
-
-
 def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None = None,
           num_cpus: int | None = None, chunk: int = 1, progress: bool = True,
           on_rows: Callable[[list[dict]], None] | None = None) -> SweepResult:
@@ -258,10 +242,11 @@ def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None
         t0 = time.perf_counter()
         started = start_ray(address, num_cpus)
         ray_start = time.perf_counter() - t0
-        task = ray.remote(num_cpus=1, max_retries=3)(evaluate_items)
-        chunks = [todo[i:i + chunk] for i in range(0, len(todo), chunk)]
-        pending = {task.remote(scene, c): (c, 0) for c in chunks}
+        pending: dict = {}
         try:
+            task = ray.remote(num_cpus=1, max_retries=3)(evaluate_items)
+            chunks = [todo[i:i + chunk] for i in range(0, len(todo), chunk)]
+            pending = {task.remote(scene, c): (c, 0) for c in chunks}
             with tqdm(total=len(items), initial=len(items) - len(todo), desc="sweep", unit="eval",
                       disable=not progress) as bar:
                 while pending:

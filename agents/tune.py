@@ -77,19 +77,17 @@ def tune_ppo(env_kwargs: dict, trials: int, timesteps: int, out: Path, address: 
              num_cpus: int | None = None, space: dict | None = None, eval_episodes: int = 1,
              seed: int = 0) -> Path:
     """Run ``trials`` sampled configurations; write out/best_ppo.yaml and out/trials.csv; returns the YAML."""
-    import ray
     from ray import tune
 
+    from .parallel import ray_session
     from .ppo import one_thread_per_worker, warm_kernels
-    from .sweep import start_ray
 
     one_thread_per_worker()
     warm_kernels(env_kwargs)
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     base = load_hyperparams()
-    started = start_ray(address, num_cpus)
-    try:
+    with ray_session(address, num_cpus):
         trainable = tune.with_parameters(_trial, env_kwargs=env_kwargs, timesteps=timesteps,
                                          eval_episodes=eval_episodes, base=base)
         tuner = tune.Tuner(
@@ -100,9 +98,6 @@ def tune_ppo(env_kwargs: dict, trials: int, timesteps: int, out: Path, address: 
             run_config=tune.RunConfig(name="ppo_tune", storage_path=str(out / "ray_results"), verbose=0),
         )
         grid = tuner.fit()
-    finally:
-        if started:
-            ray.shutdown()
     rows = []
     for res in grid:
         ret = res.metrics.get("return", math.nan) if res.metrics else math.nan

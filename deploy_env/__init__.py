@@ -7,7 +7,8 @@ Importing the package registers ``StepwiseDeployment-v0``, so ``gymnasium.make(
 from gymnasium.envs.registration import register, registry
 
 from .env import StepwiseDeploymentEnv
-from .spaces import OBS_NAMES, Decision, action_for, map_action
+from .observations import OBS_NAMES
+from .spaces import Decision, action_for, map_action
 
 ENV_ID = "StepwiseDeployment-v0"
 MAKE_ID = f"deploy_env:{ENV_ID}"  # the module prefix makes gymnasium import (and register) it in any process

@@ -12,8 +12,9 @@ from gymnasium import spaces
 import sim
 from sim.kernels import layout as L
 
-from .rewards import COSTS, vibration_cost
-from .spaces import ACCEL_SCALE, OBS_BOUND, OBS_NAMES, RATE_SCALE, map_action, particles_for
+from .observations import OBS_BOUND, OBS_NAMES, Snapshot, observe
+from .rewards import COSTS, reward_terms, vibration_cost
+from .spaces import map_action, particles_for
 
 RANDOMIZE_FIELDS = {  # name -> scene field it scales
     "damping": "booms.damping_ratio",
@@ -63,8 +64,8 @@ class StepwiseDeploymentEnv(gym.Env):
     Costs (``cost``): ``rms`` integrates the hub rate squared, ``acceleration`` the hub angular acceleration
     squared, ``peak`` charges the rise of the running maximum of |hub rate| (so the return is minus the
     worst peak, the measure of the paper's Fig. 21). Every cost is additive over steps, so an episode's return
-    does not depend on how its time was split. ``info`` holds ``reward_vibration``, ``reward_time`` (they sum
-    to the reward) and ``reward_divergence`` when it applies.
+    does not depend on how its time was split. ``info`` holds every named term of ``rewards.REWARD_TERMS``
+    as ``reward_<name>`` (``reward_vibration``, ``reward_time``, ``reward_divergence``); they sum to the reward.
 
     ## Starting State
     All booms wound on the hub at rest (the stowed spiral), hub at angle 0. A scene with ``[imperfections]``
@@ -170,26 +171,16 @@ class StepwiseDeploymentEnv(gym.Env):
         e = self.sim.total_energies()
         return float(e[L.E_AXIAL] + e[L.E_BENDING] + e[L.E_CONTACT])
 
+    def _snapshot(self, hub_angle: float, hub_rate: float, hub_accel: float, t: float, tips: np.ndarray,
+                  elastic: float) -> Snapshot:
+        return Snapshot(hub_angle, hub_rate, hub_accel, t, np.linalg.norm(tips, axis=-1), elastic,
+                        self.sim.free_particles / self._n_releasable, self.time_budget,
+                        (self.max_releases - self._decisions) / self.max_releases, self.scene.booms.length,
+                        self._e_stowed, self._last_action)
+
     def _observation(self) -> np.ndarray:
         s = self.sim
-        radius = np.linalg.norm(s.tip_positions, axis=1)
-        length = self.scene.booms.length
-        used = s.t / self.time_budget
-        obs = np.array([
-            s.hub_angle / math.pi,
-            s.hub_rate / RATE_SCALE,
-            s.hub_accel / ACCEL_SCALE,
-            s.free_particles / self._n_releasable,
-            used,
-            max(0.0, 1.0 - used),
-            (self.max_releases - self._decisions) / self.max_releases,
-            float(radius.mean()) / length,
-            float(radius.std()) / length,
-            self._elastic() / self._e_stowed,
-            self._last_action[0],
-            self._last_action[1],
-        ], dtype=np.float32)
-        return np.clip(obs, -OBS_BOUND, OBS_BOUND)
+        return observe(self._snapshot(s.hub_angle, s.hub_rate, s.hub_accel, s.t, s.tip_positions, self._elastic()))
 
     def _advance(self, t_target: float) -> tuple[float, float]:
         """Advance and score the interval; returns (vibration cost, peak |rate| in the interval)."""
@@ -213,7 +204,6 @@ class StepwiseDeploymentEnv(gym.Env):
         cost = 0.0
         peak = 0.0
         terminated = truncated = False
-        reward_div = 0.0
         try:
             c, p = self._advance(t_start + decision.delay)
             cost += c
@@ -234,40 +224,27 @@ class StepwiseDeploymentEnv(gym.Env):
                 terminated = True
         except sim.SimulationDiverged as exc:
             truncated = True
-            reward_div = -self.divergence_penalty
             info["diverged"] = True
             info["error"] = str(exc)
         interval = self.sim.t - t_start
-        reward_vib = -self.vibration_weight * cost
-        reward_time = -self.time_penalty * interval
-        info.update({
-            "reward_vibration": reward_vib,
-            "reward_time": reward_time,
-            "dt": interval,
-            "sim_time": self.sim.t,
-            "peak_hub_rate": peak,
-        })
-        if info["diverged"]:
-            info["reward_divergence"] = reward_div
+        terms = reward_terms(self.vibration_weight, cost, self.time_penalty, interval, self.divergence_penalty,
+                             info["diverged"])
+        info.update({f"reward_{name}": value for name, value in terms.items()})
+        info.update({"dt": interval, "sim_time": self.sim.t, "peak_hub_rate": peak})
         info.setdefault("released_length", 0.0)
         info.setdefault("release_rounding", 0.0)
         obs = self._observation() if not truncated else self._safe_observation()
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward_vib + reward_time + reward_div), bool(terminated), bool(truncated), info
+        return obs, float(sum(terms.values())), bool(terminated), bool(truncated), info
 
     def _safe_observation(self) -> np.ndarray:
-        """Observation after a divergence: the last finite sample's hub state, the rest as before."""
+        """Observation after a divergence: the last finite sample (acceleration 0), through the same terms."""
         r = self.sim.results()
-        obs = np.zeros(len(OBS_NAMES), dtype=np.float32)
-        obs[0] = r.hub_angle[-1] / math.pi
-        obs[1] = r.hub_rate[-1] / RATE_SCALE
-        obs[3] = self.sim.free_particles / self._n_releasable
-        obs[4] = r.t[-1] / self.time_budget
-        obs[5] = max(0.0, 1.0 - obs[4])
-        obs[6] = (self.max_releases - self._decisions) / self.max_releases
-        obs[10:] = self._last_action
-        return np.clip(obs, -OBS_BOUND, OBS_BOUND)
+        e = r.energy[-1]
+        elastic = float(e[L.E_AXIAL] + e[L.E_BENDING] + e[L.E_CONTACT])
+        return observe(self._snapshot(float(r.hub_angle[-1]), float(r.hub_rate[-1]), 0.0, float(r.t[-1]),
+                                      r.tip[-1], elastic))
 
     # ----- rendering
     def render(self):

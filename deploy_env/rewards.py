@@ -6,6 +6,17 @@ from __future__ import annotations
 import numpy as np
 
 COSTS = ("rms", "peak", "acceleration")
+# The reward of a step is the sum of these named terms, each reported as info["reward_<name>"]:
+# vibration = -vibration_weight * vibration_cost, time = -time_penalty * simulated seconds of the step,
+# divergence = -divergence_penalty on the step whose integration diverged (else 0).
+REWARD_TERMS = ("vibration", "time", "divergence")
+
+
+def reward_terms(vibration_weight: float, cost: float, time_penalty: float, interval: float,
+                 divergence_penalty: float, diverged: bool) -> dict[str, float]:
+    """The weighted terms of one step's reward (REWARD_TERMS order)."""
+    return {"vibration": -vibration_weight * cost, "time": -time_penalty * interval,
+            "divergence": -divergence_penalty if diverged else 0.0}
 
 
 def vibration_cost(cost: str, rate: np.ndarray, accel: np.ndarray, sample_dt: float, peak_before: float) -> float:

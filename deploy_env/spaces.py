@@ -1,4 +1,5 @@
-"""Action and observation layout of the environment, and the one helper that maps actions to physics."""
+"""The action of the environment and the one helper that maps actions to physics (the observation is in
+observations.py)."""
 
 from __future__ import annotations
 
@@ -6,24 +7,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-OBS_NAMES = (
-    "hub_angle",  # rad / pi
-    "hub_rate",  # rad/s / RATE_SCALE
-    "hub_accel",  # rad/s^2 / ACCEL_SCALE
-    "released_fraction",  # released particles / particles that can be released
-    "time_used",  # sim time / time budget
-    "time_left",  # 1 - time_used (clipped at 0)
-    "releases_left",  # decisions left / max_releases
-    "tip_radius_mean",  # m / boom length
-    "tip_radius_spread",  # standard deviation over booms, m / boom length
-    "elastic_energy",  # J / stowed elastic energy
-    "last_length_action",
-    "last_delay_action",
-)
-RATE_SCALE = 10.0  # rad/s: hub rates of the paper's rotatable scene peak at ~20 rad/s
-ACCEL_SCALE = 1000.0  # rad/s^2
-OBS_BOUND = 100.0  # observations are clipped to [-100, 100]
 
 
 @dataclass(frozen=True)

@@ -158,7 +158,7 @@ def _figures(rows: list[dict], curves: dict, out: Path) -> list[Path]:
         ax.set(xscale="log", yscale="log", title=f"EI law '{law}'", xlabel="perturbation of EI (relative)",
                ylim=(0.5 * FLOOR, 100.0))
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel(f"sd / mean of worst-step peak [%] (floor {FLOOR:g})")
+    axes[0].set_ylabel("worst-step peak: sd / mean [%]")
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     paths.append(out / "sensitivity_spread.png")

@@ -10,7 +10,7 @@ import pytest
 from agents import heuristics, schedules
 from agents.base import EnvFacts
 from agents.config import env_kwargs
-from agents.evaluate import COLUMNS, evaluate, make_agent, run_episode
+from agents.evaluate import columns, evaluate, make_agent, run_episode
 from agents.optimize import optimize
 from agents.ppo import PolicyAgent, latest_checkpoint, load_hyperparams, load_sb3, shipped_policy, train
 from deploy_env import StepwiseDeploymentEnv
@@ -106,7 +106,7 @@ def test_shipped_policy_loads_without_pickle():
 def test_report_files_have_the_columns(tmp_path):
     evaluate(FAST_ENV, ["paper", "case_c", "equal"], episodes=1, out=tmp_path, progress=False)
     header = next(csv.reader((tmp_path / "report.csv").open()))
-    assert tuple(header) == COLUMNS
+    assert tuple(header) == columns(3)
     text = (tmp_path / "report.md").read_text()
     assert "| paper |" in text and "| case_c |" in text
     for fig in ("hub_rate.png", "tip_radius.png", "schedules.png"):
@@ -119,3 +119,26 @@ def test_randomized_evaluation_reports_worst_case(tmp_path):
     rets = [e.ret for e in reps[0].episodes]
     assert rets[0] != rets[1]  # different draws
     assert reps[0].stat("ret", "min") == min(rets)
+
+
+def test_report_columns_follow_the_number_of_releases(tmp_path):
+    """A 4-release schedule file gets four step columns (the number of steps comes from the episodes)."""
+    sched = tmp_path / "four.toml"
+    sched.write_text("releases = [[0.0, 0.2], [0.3, 0.2], [0.6, 0.2], [0.9, 0.226]]\n")
+    kw = dict(FAST_ENV, max_releases=4)
+    evaluate(kw, [f"file:{sched}"], episodes=1, out=tmp_path / "rep", progress=False)
+    header = next(csv.reader((tmp_path / "rep" / "report.csv").open()))
+    assert [h for h in header if h.startswith("peak_step_")] == [f"peak_step_{i}" for i in range(1, 5)]
+
+
+def test_registry_knows_every_default_agent_and_refuses_unknown_ones(tmp_path):
+    from agents.evaluate import DEFAULT_AGENTS
+    from agents.registry import known
+
+    names = known()
+    assert set(DEFAULT_AGENTS.split(",")) <= set(names) and all(names.values())
+    env = StepwiseDeploymentEnv(**FAST_ENV)
+    with pytest.raises(ValueError, match="unknown agent 'nope'"):
+        make_agent("nope", env, EnvFacts.of(env), tmp_path)
+    with pytest.raises(ValueError, match="takes no"):
+        make_agent("equal:3", env, EnvFacts.of(env), tmp_path)

@@ -199,3 +199,16 @@ def test_membrane_scene_episode():
         done = term or trunc
     assert term and not trunc and total < 0.0
     assert env.unwrapped.sim.free_particles == env.unwrapped.sim.model.n_particles - 1
+
+
+def test_observation_table_and_reward_terms_follow_their_spec_lists():
+    """The docstring's observation table is the spec list's; every reward term is in info and they sum."""
+    from deploy_env.observations import OBSERVATION, docstring_table
+    from deploy_env.rewards import REWARD_TERMS
+
+    assert docstring_table() in StepwiseDeploymentEnv.__doc__
+    env = StepwiseDeploymentEnv(max_releases=2, settle_time=0.2)
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (len(OBSERVATION),)
+    _, reward, *_, info = env.step(np.array([0.0, -1.0], dtype=np.float32))
+    assert reward == pytest.approx(sum(info[f"reward_{n}"] for n in REWARD_TERMS), rel=1e-12, abs=1e-15)
