@@ -111,6 +111,11 @@ file): wall time of `sim.ensemble(...)` including the worker processes' start, b
 """
 
 
+def _report_out(parser) -> None:
+    parser.add_argument("--out", type=Path, default=Path("out/bench"),
+                        help="report folder (--out docs regenerates the committed report)")
+
+
 def build_parser() -> Parser:
     p = Parser(prog="python -m sim.bench", description="Benchmarks of the simulator.")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -120,33 +125,27 @@ def build_parser() -> Parser:
     wp.add_argument("--scene", default="booms_rotatable_hub",
                     help="scene; a membrane scene runs the membrane report's section")
     wp.add_argument("--laws", default="constant,paper,smooth", help="EI laws, comma-separated")
-    wp.add_argument("--out", type=Path, default=Path("out/bench"),
-                    help="report folder (--out docs regenerates the committed report)")
+    _report_out(wp)
     mb = sub.add_parser("membrane", help="membrane scene, patch test, error vs run time (docs/membrane.md)")
-    mb.add_argument("--out", type=Path, default=Path("out/bench"),
-                    help="report folder (--out docs regenerates the committed report)")
+    _report_out(mb)
     mb.add_argument("--no-gif", action="store_true", help="skip the animation")
     pr = sub.add_parser("peers", help="straight cantilever here, in MuJoCo and in PyElastica (docs/peers.md)")
-    pr.add_argument("--out", type=Path, default=Path("out/bench"),
-                    help="report folder (--out docs regenerates the committed report)")
+    _report_out(pr)
     se = sub.add_parser("sensitivity", help="spread of the peaks against perturbation size, growth rate of "
                         "neighbouring trajectories, mechanisms (sensitivity.md)")
-    se.add_argument("--out", type=Path, default=Path("out/bench"),
-                    help="report folder (--out docs regenerates the committed report)")
+    _report_out(se)
     se.add_argument("--replicas", type=int, default=8, help="replicas per row")
     se.add_argument("--pairs", type=int, default=4, help="trajectory pairs per mechanism")
     se.add_argument("--workers", type=int, help="processes (default: one per core)")
     se.add_argument("--quick", action="store_true", help="a small version (one law, two sizes, 1.2 s): a smoke test")
     bi = sub.add_parser("bias", help="ensemble bias of steppers, steps and meshes against the fine-step reference "
                         "(ensemble_bias.md)")
-    bi.add_argument("--out", type=Path, default=Path("out/bench"),
-                    help="report folder (--out docs regenerates the committed report)")
+    _report_out(bi)
     bi.add_argument("--replicas", type=int, default=16, help="replicas per ensemble")
     bi.add_argument("--seed", type=int, default=0, help="seed of the draws")
     bi.add_argument("--quick", action="store_true", help="only auto and the cyclic stepper, 8 replicas")
     stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
-    stb.add_argument("--out", type=Path, default=Path("out/bench"),
-                    help="report folder (--out docs regenerates the committed report)")
+    _report_out(stb)
     return p
 
 
