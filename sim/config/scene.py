@@ -143,7 +143,7 @@ class LoadParams:
 
     def __post_init__(self):
         for name, vec, n in (("gravity", self.gravity, 3), ("tip_force", self.tip_force, 2)):
-            if len(vec) != n or not all(isinstance(v, int | float) and math.isfinite(v) for v in vec):
+            if not isinstance(vec, tuple | list) or len(vec) != n or not all(isinstance(v, int | float) and math.isfinite(v) for v in vec):
                 raise SceneError(f"loads.{name}", vec, f"{n} finite numbers")
 
 
@@ -190,6 +190,8 @@ class RunParams:
 
     def __post_init__(self):
         _validate(self, "run")
+        if not isinstance(self.snapshot_times, tuple | list):
+            raise SceneError("run.snapshot_times", self.snapshot_times, "a list of times in s, e.g. [0.5, 1.0]")
         for k, t in enumerate(self.snapshot_times):
             if isinstance(t, bool) or not isinstance(t, int | float) or not 0.0 <= t < INF:
                 raise SceneError(f"run.snapshot_times[{k}]", t, "a time >= 0 s (times after the end are not reached)")
