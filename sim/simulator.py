@@ -58,18 +58,18 @@ class Simulator:
                                         self._mfree)
         else:
             self._mem = empty_tuple(m.n_booms)
-        self._mdiag = np.zeros(4)
+        self._mdiag = np.zeros(L.N_MDIAG)
         self.membrane_snapshots: list[tuple[float, np.ndarray]] = []
-        self.hub = np.zeros(7)
+        self.hub = np.zeros(L.N_HUB)
         self._fresh = True
-        self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
+        self.hub[L.H_INERTIA] = m.params[L.P_I_HUB] + self._riding_inertia()
         self.steps = 0
         self.wall_time = 0.0
         self.diverged: SimulationDiverged | None = None
         self._F = np.zeros_like(self.pos)
         self._u = np.zeros_like(self.pos)
         self._ln = np.ones(self.pos.shape[:2])
-        self._diag = np.zeros(8)
+        self._diag = np.zeros(L.N_DIAG)
         self._W = np.zeros((*self.pos.shape[:2], N_W))
         self._bvec = np.zeros(self.pos.shape[0])
         self._cum_length = 0.0
@@ -94,13 +94,17 @@ class Simulator:
         e = self.energies()
         self._e_ref = max(self._e_ref, float(L.mechanical(e)))
         self._balance0 = float(L.balance(e, self._jump_total))
-        sample = (np.array([self.t]), np.array([[self.hub[0], self.hub[1], self.hub[5]]]),
-                  self.pos[:, -1][None].copy(), e[None].copy())
+        sample = self._sample_now(e)
         if self._chunks and len(self._chunks[-1][0]) and self._chunks[-1][0][-1] == self.t:
             last = self._chunks.pop()
             if len(last[0]) > 1:
                 self._chunks.append(tuple(a[:-1] for a in last))
         self._chunks.append(sample)
+
+    def _sample_now(self, e: np.ndarray) -> tuple:
+        """The current state as one sample chunk: (t, [angle, rate, accel], tips, energies e)."""
+        hub = [[self.hub[L.H_ANGLE], self.hub[L.H_RATE], self.hub[L.H_ACCEL]]]
+        return np.array([self.t]), np.array(hub), self.pos[:, -1][None].copy(), e[None].copy()
 
     @property
     def t(self) -> float:
@@ -122,18 +126,18 @@ class Simulator:
         """Current diagnostics (layout.E_* columns): energies J, angular momentum kg m^2/s, max strain."""
         m = self.model
         out = np.zeros(L.N_ENERGY)
-        ct, st = math.cos(self.hub[0]), math.sin(self.hub[0])
-        place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[1], False)
+        ct, st = math.cos(self.hub[L.H_ANGLE]), math.sin(self.hub[L.H_ANGLE])
+        place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[L.H_RATE], False)
         boom_energy(self.pos, self.vel, self.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
-                    m.ei_table, m.ei_boom, ct, st, self.hub[1], self.hub[2], out)
+                    m.ei_table, m.ei_boom, ct, st, self.hub[L.H_RATE], self.hub[L.H_INERTIA], out)
         if m.membrane is not None:
-            place_membrane(self._mem, ct, st, self.hub[1])
+            place_membrane(self._mem, ct, st, self.hub[L.H_RATE])
             me = membrane_energy(self._mem, self.pos, np.zeros(4))
             out[L.E_KINETIC] += me[0]
             out[L.E_MEMBRANE] = me[1]
             out[L.E_ANGULAR_MOMENTUM] += me[2]
-        out[L.E_DISSIPATED] = self.hub[3]
-        out[L.E_EXTERNAL] = self.hub[4]
+        out[L.E_DISSIPATED] = self.hub[L.H_DISSIPATED]
+        out[L.E_EXTERNAL] = self.hub[L.H_EXTERNAL]
         return out
 
     def energy_terms(self) -> dict[str, float]:
@@ -145,7 +149,7 @@ class Simulator:
         """(nodes, 3) velocities of the membrane nodes, m/s (riding ones move with the hub)."""
         if self.model.membrane is None:
             raise SceneError("membrane", None, "a scene with a [membrane] section")
-        return self._mem[1]
+        return self._mem[L.M_V]
 
     @property
     def membrane_free(self) -> np.ndarray:
@@ -157,17 +161,17 @@ class Simulator:
     @property
     def hub_angle(self) -> float:
         """Hub rotation angle, rad (counter-clockwise positive)."""
-        return float(self.hub[0])
+        return float(self.hub[L.H_ANGLE])
 
     @property
     def hub_rate(self) -> float:
         """Hub angular rate, rad/s."""
-        return float(self.hub[1])
+        return float(self.hub[L.H_RATE])
 
     @property
     def hub_accel(self) -> float:
         """Hub angular acceleration over the last step, rad/s^2."""
-        return float(self.hub[5])
+        return float(self.hub[L.H_ACCEL])
 
     def _expand(self, a: np.ndarray, boom_axis: int) -> np.ndarray:
         """Booms simulated by cyclic symmetry copied to all of them (rotations by 2 pi k / n)."""
@@ -219,7 +223,7 @@ class Simulator:
         if membrane_pos is not None:
             self.membrane_pos[:] = membrane_pos
         if membrane_vel is not None:
-            self._mem[1][:] = membrane_vel
+            self._mem[L.M_V][:] = membrane_vel
         self._fresh = True
         self._record_sample()
 
@@ -262,7 +266,7 @@ class Simulator:
         self.free_start[booms] = new[booms]
         if m.membrane is not None:
             self._mfree[:] = m.membrane.free_mask(self.free_start, m.element_length)
-        self.hub[2] = m.params[L.P_I_HUB] + self._riding_inertia()
+        self.hub[L.H_INERTIA] = m.params[L.P_I_HUB] + self._riding_inertia()
         jump = float(L.mechanical(self.energies())) - e0
         self._jump_total += jump
         self.jump_events.append((self.t, jump))
@@ -362,7 +366,7 @@ class Simulator:
         return k
 
     def _divergence(self, status: int, t_fail: float, dt: float) -> SimulationDiverged:
-        b, i = int(self._diag[4]), int(self._diag[5])
+        b, i = int(self._diag[L.D_FAIL_BOOM]), int(self._diag[L.D_FAIL_ITEM])
         limit = self.model.stable_dt
         if status == L.DIVERGED_STRAIN:
             detail = f"axial strain beyond the limit {self.scene.run.strain_limit:g}"
@@ -407,8 +411,7 @@ class Simulator:
         last_t = next((float(c[0][-1]) for c in reversed(chunks) if len(c[0])), 0.0)
         if self.diverged is None and self.t > last_t + 1e-12:
             e = self.energies()
-            chunks.append((np.array([self.t]), np.array([[self.hub[0], self.hub[1], self.hub[5]]]),
-                           self.pos[:, -1][None].copy(), e[None].copy()))
+            chunks.append(self._sample_now(e))
         t, hub, tip, e = (np.concatenate(parts) for parts in zip(*chunks, strict=True))
         tip = self._expand(tip, 1)
         e = self._scale_energy(e)

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .kernels import layout as L
 from .kernels.boom import boom_forces
 from .simulator import Simulator
 
@@ -27,8 +28,8 @@ def free_forces(sim: Simulator, pos: np.ndarray | None = None) -> np.ndarray:
     F = np.zeros_like(pos)
     u = np.zeros_like(pos)
     ln = np.ones(pos.shape[:2])
-    diag = np.zeros(8)
-    ct, st = math.cos(sim.hub[0]), math.sin(sim.hub[0])
+    diag = np.zeros(L.N_DIAG)
+    ct, st = math.cos(sim.hub[L.H_ANGLE]), math.sin(sim.hub[L.H_ANGLE])
     boom_forces(pos, np.zeros_like(pos), sim.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
                 m.ei_table, m.ei_boom, m.tip_force, ct, st, 0.0, F, u, ln, diag)
     b, i = _free_index(sim)

@@ -143,7 +143,9 @@ class LoadParams:
 
     def __post_init__(self):
         for name, vec, n in (("gravity", self.gravity, 3), ("tip_force", self.tip_force, 2)):
-            if not isinstance(vec, tuple | list) or len(vec) != n or not all(isinstance(v, int | float) and math.isfinite(v) for v in vec):
+            finite = isinstance(vec, tuple | list) and all(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in vec)
+            if not finite or len(vec) != n:
                 raise SceneError(f"loads.{name}", vec, f"{n} finite numbers")
 
 

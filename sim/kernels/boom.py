@@ -16,6 +16,10 @@ from .angles import signed_angle
 from .bending import hinge_energy, hinge_moment
 from .jit import kernel
 from .layout import (
+    D_BAD_BOOM,
+    D_BAD_PARTICLE,
+    D_MAX_STRAIN,
+    D_POWER,
     E_ANGULAR_MOMENTUM,
     E_AXIAL,
     E_BENDING,
@@ -154,13 +158,13 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
             x = pos[b, i, 0]
             y = pos[b, i, 1]
             if lat_damp:
-                # velocity relative to the hub frame, lateral part only: internal, no torque on rigid rotation
                 if i < n - 1:
                     tx = u[b, i - 1, 0] + u[b, i, 0]
                     ty = u[b, i - 1, 1] + u[b, i, 1]
                 else:
                     tx = u[b, i - 1, 0]
                     ty = u[b, i - 1, 1]
+                # velocity relative to the hub frame, lateral part only: internal, no torque on rigid rotation
                 vx = vel[b, i, 0] + omega * y
                 vy = vel[b, i, 1] - omega * x
                 t2 = tx * tx + ty * ty
@@ -190,10 +194,10 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
             F[b, n - 1, 1] += tip_force[b, 1]
         if hub_free:
             tau += pos[b, c, 0] * F[b, c, 1] - pos[b, c, 1] * F[b, c, 0]
-    diag[0] = max_strain
-    diag[1] = bad_b
-    diag[2] = bad_i
-    diag[3] = power
+    diag[D_MAX_STRAIN] = max_strain
+    diag[D_BAD_BOOM] = bad_b
+    diag[D_BAD_PARTICLE] = bad_i
+    diag[D_POWER] = power
     return tau
 
 

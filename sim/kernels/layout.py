@@ -60,6 +60,35 @@ def balance(e, jumps=0.0):
     return mechanical(e) + e[..., E_DISSIPATED] - e[..., E_EXTERNAL] - jumps
 
 
+# hub state vector (Simulator.hub), read and written in place by the stepping kernel
+H_ANGLE = 0  # rad
+H_RATE = 1  # rad/s
+H_INERTIA = 2  # hub plus riding particles and nodes, kg m^2
+H_DISSIPATED = 3  # cumulative work of dampers and friction, J
+H_EXTERNAL = 4  # cumulative work of external loads, J
+H_ACCEL = 5  # over the last step, rad/s^2
+H_TORQUE = 6  # torque on the hub, carried to the next call (Verlet's second kick needs it), N m
+N_HUB = 7
+
+# diagnostics of the boom force kernel, and where the stepping kernel reports a failure
+D_MAX_STRAIN = 0  # largest |axial strain| of the last force evaluation
+D_BAD_BOOM = 1  # boom of a strain beyond the limit (-1: none)
+D_BAD_PARTICLE = 2  # its particle (-1: none)
+D_POWER = 3  # power of the boom dampers, W
+D_FAIL_BOOM = 4  # boom of a failure the stepping kernel stopped at (-1: the membrane)
+D_FAIL_ITEM = 5  # particle, or membrane node / spring
+N_DIAG = 8
+
+# diagnostics of the membrane force kernel
+MD_WORST = 0  # largest tensile strain
+MD_BAD = 1  # spring beyond the strain limit (-1: none)
+MD_POWER = 2  # damper power, W
+MD_EXTERNAL_POWER = 3  # gravity power, W
+N_MDIAG = 4
+
+# slots of the membrane tuple the kernels take (model.membrane.MembraneModel.kernel_tuple)
+M_X, M_V, M_F, M_STOWED, M_MASS, M_FREE, M_EDGES, M_K, M_REST, M_LCR, M_C, M_TIES, M_TIE_K, M_TIE_REST = range(14)
+
 # guard status codes
 OK = 0
 DIVERGED_STRAIN = 1

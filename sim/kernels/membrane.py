@@ -14,7 +14,30 @@ from __future__ import annotations
 import math
 
 from .jit import kernel
-from .layout import P_GX, P_GY, P_GZ, P_STRAIN_LIMIT
+from .layout import (
+    D_BAD_BOOM,
+    D_BAD_PARTICLE,
+    D_MAX_STRAIN,
+    D_POWER,
+    M_C,
+    M_EDGES,
+    M_F,
+    M_FREE,
+    M_K,
+    M_LCR,
+    M_MASS,
+    M_REST,
+    M_STOWED,
+    M_TIE_K,
+    M_TIE_REST,
+    M_TIES,
+    M_V,
+    M_X,
+    P_GX,
+    P_GY,
+    P_GZ,
+    P_STRAIN_LIMIT,
+)
 
 
 @kernel(inline=True)
@@ -34,7 +57,7 @@ def spring_energy(k, rest, l_cr, l):
 @kernel
 def place_membrane(mem, cos_t, sin_t, omega):
     """Riding nodes at R(theta) stowed with velocity omega z x r."""
-    x, v, _, stow, _, free = mem[0], mem[1], mem[2], mem[3], mem[4], mem[5]
+    x, v, _, stow, _, free = mem[M_X], mem[M_V], mem[M_F], mem[M_STOWED], mem[M_MASS], mem[M_FREE]
     for i in range(x.shape[0]):
         if free[i] == 0:
             px = cos_t * stow[i, 0] - sin_t * stow[i, 1]
@@ -50,7 +73,7 @@ def place_membrane(mem, cos_t, sin_t, omega):
 @kernel
 def membrane_kick(mem, h, drift_dt):
     """v += h F / m on free nodes, then x += drift_dt v (drift_dt = 0: kick only)."""
-    x, v, f, mass, free = mem[0], mem[1], mem[2], mem[4], mem[5]
+    x, v, f, mass, free = mem[M_X], mem[M_V], mem[M_F], mem[M_MASS], mem[M_FREE]
     for i in range(x.shape[0]):
         if free[i] != 0:
             s = h / mass[i]
@@ -64,9 +87,9 @@ def membrane_forces(mem, pos, vel, free_start, F, params, diag):
     """Add membrane forces into mem's F (free nodes) and tie forces into the boom forces F (free particles).
     Returns the torque on the hub (N m) of forces on riding nodes and particles. diag receives [max tensile
     strain, first edge beyond the strain limit (-1), damping power W, gravity power W]."""
-    x, v, fm, mass, free = mem[0], mem[1], mem[2], mem[4], mem[5]
-    edges, k, rest, l_cr, c = mem[6], mem[7], mem[8], mem[9], mem[10]
-    ties, tie_k, tie_rest = mem[11], mem[12], mem[13]
+    x, v, fm, mass, free = mem[M_X], mem[M_V], mem[M_F], mem[M_MASS], mem[M_FREE]
+    edges, k, rest, l_cr, c = mem[M_EDGES], mem[M_K], mem[M_REST], mem[M_LCR], mem[M_C]
+    ties, tie_k, tie_rest = mem[M_TIES], mem[M_TIE_K], mem[M_TIE_REST]
     limit = params[P_STRAIN_LIMIT]
     gx, gy, gz = params[P_GX], params[P_GY], params[P_GZ]
     gravity = gx != 0.0 or gy != 0.0 or gz != 0.0
@@ -134,10 +157,10 @@ def membrane_forces(mem, pos, vel, free_start, F, params, diag):
             fm[i, 1] += m * gy
             fm[i, 2] += m * gz
             gpower += m * (gx * v[i, 0] + gy * v[i, 1] + gz * v[i, 2])
-    diag[0] = worst
-    diag[1] = bad
-    diag[2] = power
-    diag[3] = gpower
+    diag[D_MAX_STRAIN] = worst
+    diag[D_BAD_BOOM] = bad
+    diag[D_BAD_PARTICLE] = power
+    diag[D_POWER] = gpower
     return tau
 
 
@@ -145,9 +168,9 @@ def membrane_forces(mem, pos, vel, free_start, F, params, diag):
 def membrane_energy(mem, pos, out):
     """out = [kinetic energy of free nodes J, strain energy of springs and ties J, angular momentum of free
     nodes kg m^2/s, max tensile strain]. Riding nodes' kinetic energy is in the hub's (their inertia is)."""
-    x, v, mass, free = mem[0], mem[1], mem[4], mem[5]
-    edges, k, rest, l_cr = mem[6], mem[7], mem[8], mem[9]
-    ties, tie_k, tie_rest = mem[11], mem[12], mem[13]
+    x, v, mass, free = mem[M_X], mem[M_V], mem[M_MASS], mem[M_FREE]
+    edges, k, rest, l_cr = mem[M_EDGES], mem[M_K], mem[M_REST], mem[M_LCR]
+    ties, tie_k, tie_rest = mem[M_TIES], mem[M_TIE_K], mem[M_TIE_REST]
     kin = 0.0
     ang = 0.0
     for i in range(x.shape[0]):
@@ -178,7 +201,7 @@ def membrane_energy(mem, pos, out):
 @kernel
 def first_nonfinite_node(mem):
     """Index of the first free node with a non-finite position or velocity (-1 if none)."""
-    x, v, free = mem[0], mem[1], mem[5]
+    x, v, free = mem[M_X], mem[M_V], mem[M_FREE]
     for i in range(x.shape[0]):
         if free[i] != 0:
             for c in range(3):

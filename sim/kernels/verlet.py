@@ -19,6 +19,11 @@ from .jit import kernel
 from .layout import (
     CONSTRAINT_MAX_ITER,
     CONSTRAINT_TOL,
+    D_BAD_BOOM,
+    D_BAD_PARTICLE,
+    D_FAIL_BOOM,
+    D_FAIL_ITEM,
+    D_POWER,
     DIVERGED_CONSTRAINT,
     DIVERGED_ENERGY,
     DIVERGED_MEMBRANE,
@@ -38,6 +43,16 @@ from .layout import (
     F_HUB_FREE,
     F_MEMBRANE,
     F_TIP_FORCE,
+    H_ACCEL,
+    H_ANGLE,
+    H_DISSIPATED,
+    H_EXTERNAL,
+    H_INERTIA,
+    H_RATE,
+    H_TORQUE,
+    MD_BAD,
+    MD_EXTERNAL_POWER,
+    MD_POWER,
     N_ENERGY,
     OK,
     P_ENERGY_LIMIT,
@@ -128,11 +143,11 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     friction = flags[F_FRICTION] != 0
     tau_f = params[P_TAU_FRICTION]
     inv_m = 1.0 / mass
-    theta = hub[0]
-    omega = hub[1]
-    inertia = hub[2]
-    w_diss = hub[3]
-    w_ext = hub[4]
+    theta = hub[H_ANGLE]
+    omega = hub[H_RATE]
+    inertia = hub[H_INERTIA]
+    w_diss = hub[H_DISSIPATED]
+    w_ext = hub[H_EXTERNAL]
     h = 0.5 * dt
     nb = pos.shape[0]
     energies = np.zeros(N_ENERGY)
@@ -144,10 +159,10 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
         if membrane:
             tau += membrane_forces(mem, pos, vel, free_start, F, params, mdiag)
     else:
-        tau = hub[6]
+        tau = hub[H_TORQUE]
     n_samples = 0
     status = OK
-    accel = hub[5]
+    accel = hub[H_ACCEL]
     done = 0
     for s in range(n_steps):
         omega_old = omega
@@ -174,8 +189,8 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                                                     CONSTRAINT_MAX_ITER)
             if iters < 0:
                 status = DIVERGED_CONSTRAINT
-                diag[4] = 0
-                diag[5] = 0
+                diag[D_FAIL_BOOM] = 0
+                diag[D_FAIL_ITEM] = 0
                 done = s
                 break
             if hub_free:
@@ -188,12 +203,12 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                 place_membrane(mem, ct, st, omega)
         tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
                           tip_force, ct, st, omega, F, u, ln, diag)
-        w_diss += dt * diag[3]
+        w_diss += dt * diag[D_POWER]
         w_ext += dt * _external_power(vel, free_start, mass, params, flags, tip_force)
         if membrane:
             tau += membrane_forces(mem, pos, vel, free_start, F, params, mdiag)
-            w_diss += dt * mdiag[2]
-            w_ext += dt * mdiag[3]
+            w_diss += dt * mdiag[MD_POWER]
+            w_ext += dt * mdiag[MD_EXTERNAL_POWER]
             membrane_kick(mem, h, 0.0)
         for b in range(nb):
             for i in range(free_start[b], n):
@@ -206,23 +221,23 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
         if hub_free:
             accel = (omega - omega_old) / dt
         done = s + 1
-        if diag[2] >= 0:
+        if diag[D_BAD_PARTICLE] >= 0:
             status = DIVERGED_STRAIN
-            diag[4] = diag[1]
-            diag[5] = diag[2]
+            diag[D_FAIL_BOOM] = diag[D_BAD_BOOM]
+            diag[D_FAIL_ITEM] = diag[D_BAD_PARTICLE]
             break
-        if membrane and mdiag[1] >= 0:
+        if membrane and mdiag[MD_BAD] >= 0:
             status = DIVERGED_MEMBRANE
-            diag[4] = -1
-            diag[5] = mdiag[1]
+            diag[D_FAIL_BOOM] = -1
+            diag[D_FAIL_ITEM] = mdiag[MD_BAD]
             break
         if (k0 + done) % stride == 0:
             bb, ii = _first_nonfinite(pos, vel, free_start)
             node = first_nonfinite_node(mem) if membrane else -1
             if bb >= 0 or node >= 0 or not np.isfinite(omega):
                 status = DIVERGED_NONFINITE
-                diag[4] = max(bb, 0) if node < 0 else -1
-                diag[5] = max(ii, 0) if node < 0 else node
+                diag[D_FAIL_BOOM] = max(bb, 0) if node < 0 else -1
+                diag[D_FAIL_ITEM] = max(ii, 0) if node < 0 else node
                 break
             place_fixed(pos, vel, stow, free_start, ct, st, omega, False)
             boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
@@ -245,8 +260,8 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                         v2 = vel[b, i, 0] ** 2 + vel[b, i, 1] ** 2
                         if v2 > vmax:
                             vmax = v2
-                            diag[4] = b
-                            diag[5] = i
+                            diag[D_FAIL_BOOM] = b
+                            diag[D_FAIL_ITEM] = i
                 break
             out_t[n_samples] = (k0 + done) * dt
             out_hub[n_samples, 0] = theta
@@ -258,10 +273,10 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             for k in range(N_ENERGY):
                 out_e[n_samples, k] = energies[k]
             n_samples += 1
-    hub[0] = theta
-    hub[1] = omega
-    hub[3] = w_diss
-    hub[4] = w_ext
-    hub[5] = accel
-    hub[6] = tau
+    hub[H_ANGLE] = theta
+    hub[H_RATE] = omega
+    hub[H_DISSIPATED] = w_diss
+    hub[H_EXTERNAL] = w_ext
+    hub[H_ACCEL] = accel
+    hub[H_TORQUE] = tau
     return status, done, n_samples
