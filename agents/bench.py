@@ -9,6 +9,7 @@ from pathlib import Path
 
 from sim.cliutil import Parser
 from sim.config.scene import load_scene
+from sim.tables import markdown, write_atomic
 
 from .sweep import evaluate_items, schedule_set, sweep, work_items
 
@@ -57,18 +58,15 @@ def main(argv: list[str] | None = None) -> int:
              "instance; the overhead compares the time after start-up with the same evaluations in one process. It is "
              "mostly each worker's one-time start (importing sim, gymnasium and numba and loading the cached kernels, "
              "about 1-2 s per worker), so it shrinks as a sweep grows.", "",
-             "| mode | CPUs | wall [s] | Ray start [s] | evaluations / min | schedules / min | "
-             "evaluations / min after start | overhead vs one process |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['mode']} | {r['cpus']} | {r['wall_s']:.1f} | {r['ray_start_s']:.1f} | "
-                     f"{r['evals_per_min']:.1f} | {r['schedules_per_min']:.1f} | "
-                     f"{r['evals_per_min_after_start']:.1f} | "
-                     f"{r['overhead_vs_one_process']:+.1%} |")
+             markdown(["mode", "CPUs", "wall [s]", "Ray start [s]", "evaluations / min", "schedules / min",
+                       "evaluations / min after start", "overhead vs one process"],
+                      [[r["mode"], r["cpus"], f"{r['wall_s']:.1f}", f"{r['ray_start_s']:.1f}",
+                        f"{r['evals_per_min']:.1f}", f"{r['schedules_per_min']:.1f}",
+                        f"{r['evals_per_min_after_start']:.1f}", f"{r['overhead_vs_one_process']:+.1%}"]
+                       for r in rows])]
     text = "\n".join(lines) + "\n"
     print(text)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    write_atomic(args.out, text)
     return 0
 
 

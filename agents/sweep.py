@@ -28,6 +28,7 @@ import numpy as np
 
 from sim.config.schedule import Schedule, load_schedule_file, parse_schedule, releases_from
 from sim.errors import SceneError
+from sim.tables import markdown, write_atomic, write_csv
 
 from .config import EVAL_ENV, RANDOMIZE_20
 from .parallel import start_ray
@@ -289,17 +290,14 @@ def write_summary(table: ResultTable, out: Path) -> list[dict]:
                      "return_worst": min(rets, default=math.nan),
                      "return_mean": float(np.mean(rets)) if ok else math.nan})
     rows.sort(key=lambda r: (r["diverged"] > 0, r["peak_worst"]))
-    with (out / "summary.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["schedule"])
-        w.writeheader()
-        w.writerows(rows)
+    cols = list(rows[0]) if rows else ["schedule"]
+    write_csv(out / "summary.csv", cols, [[r[c] for c in cols] for r in rows])
+    table_md = markdown(["schedule", "draws", "diverged", "peak worst", "peak mean", "return worst", "return mean"],
+                        [[r["schedule"], r["draws"], r["diverged"], f"{r['peak_worst']:.3f}", f"{r['peak_mean']:.3f}",
+                          f"{r['return_worst']:.3f}", f"{r['return_mean']:.3f}"] for r in rows[:50]])
     lines = ["# Sweep summary", "", f"{len(table.rows)} evaluations of {len(rows)} schedules, ranked by the worst "
-             "peak |hub rate| (rad/s) over the parameter draws.", "",
-             "| schedule | draws | diverged | peak worst | peak mean | return worst | return mean |",
-             "|---|---|---|---|---|---|---|"]
-    lines += [f"| {r['schedule']} | {r['draws']} | {r['diverged']} | {r['peak_worst']:.3f} | {r['peak_mean']:.3f} | "
-              f"{r['return_worst']:.3f} | {r['return_mean']:.3f} |" for r in rows[:50]]
-    (out / "summary.md").write_text("\n".join(lines) + "\n")
+             "peak |hub rate| (rad/s) over the parameter draws.", "", table_md]
+    write_atomic(out / "summary.md", "\n".join(lines) + "\n")
     try:
         import pyarrow as pa
         import pyarrow.csv as pacsv

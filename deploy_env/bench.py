@@ -9,6 +9,7 @@ from tqdm import tqdm
 
 from sim.cliutil import Parser
 from sim.steppers import NAMES as STEPPERS
+from sim.tables import markdown
 
 from .env import StepwiseDeploymentEnv
 
@@ -47,11 +48,9 @@ def build_parser() -> Parser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     rows = [bench(scene, args.episodes, args.stepper) for scene in tqdm(args.scenes.split(","), leave=False)]
-    print("| scene | stepper | decisions | wall [s] | decisions / s | sim s / wall s |")
-    print("|---|---|---|---|---|---|")
-    for r in rows:
-        print(f"| {r['scene']} | {r['stepper']} | {r['decisions']} | {r['wall_s']:.2f} | "
-              f"{r['decisions_per_s']:.2f} | {r['sim_s_per_wall_s']:.2f} |")
+    print(markdown(["scene", "stepper", "decisions", "wall [s]", "decisions / s", "sim s / wall s"],
+                   [[r["scene"], r["stepper"], r["decisions"], f"{r['wall_s']:.2f}", f"{r['decisions_per_s']:.2f}",
+                     f"{r['sim_s_per_wall_s']:.2f}"] for r in rows]))
     print(f"goal: >= {GOAL_DECISIONS_PER_S} decisions per second per core on booms_rotatable_hub")
     return 0
 

@@ -72,14 +72,14 @@ early in the deployment than at the end.
 def speed(out: Path | None = None) -> list[dict]:
     """Time every speed case once (kernels compiled beforehand); print and optionally write a table."""
     rows = [_time_run(*case) for case in tqdm(SPEED_CASES, desc="speed", leave=False)]
-    lines = ["| case | stepper | particles | dt [s] | steps | wall [s] | wall s / sim s | us / step | vs prototype |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        proto = PROTOTYPE_MEMBRANE_US_PER_STEP if r["case"].startswith("membrane") else PROTOTYPE_US_PER_STEP
-        ratio = r["us_per_step"] / proto
-        lines.append(f"| {r['case']} | {r['stepper']} | {r['particles']} | {r['dt']:.3e} | {r['steps']} | "
-                     f"{r['wall_s']:.2f} | {r['wall_per_sim_s']:.3f} | {r['us_per_step']:.2f} | {ratio:.2f}x |")
-    text = "\n".join(lines)
+    def proto(r):
+        return PROTOTYPE_MEMBRANE_US_PER_STEP if r["case"].startswith("membrane") else PROTOTYPE_US_PER_STEP
+
+    text = markdown(["case", "stepper", "particles", "dt [s]", "steps", "wall [s]", "wall s / sim s", "us / step",
+                     "vs prototype"],
+                    [[r["case"], r["stepper"], r["particles"], f"{r['dt']:.3e}", r["steps"], f"{r['wall_s']:.2f}",
+                      f"{r['wall_per_sim_s']:.3f}", f"{r['us_per_step']:.2f}", f"{r['us_per_step'] / proto(r):.2f}x"]
+                     for r in rows])
     scaling = ensemble_scaling()
     ens_text = markdown(["workers", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],
                         [[r["workers"], r["replicas"], f"{r['wall_s']:.2f}", f"{r['replicas_per_s']:.3f}",

@@ -3,7 +3,6 @@ with figures and a GIF, the patch test of eq. 5, and error against run time of t
 
 from __future__ import annotations
 
-import csv
 import json
 import time
 from pathlib import Path
@@ -13,6 +12,7 @@ import numpy as np
 from ..model.membrane_mesh import rectangle, spring_constants
 from ..results import Results
 from ..simulator import simulate
+from ..tables import markdown, write_atomic, write_csv
 from .workprecision import compare
 
 TABLE3 = {"particles": 1386, "springs": 4008, "triangles": 2622}
@@ -100,10 +100,7 @@ def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
         rows.append({"cfl": cfl, "dt": res.dt, "wall_s": wall, "kernel_s": res.wall_time, "err_0_0.1s": short,
                      "err_first_step": first, "err_whole": whole, "err_peaks": peaks, "err_final_angle": angle,
                      "err_final_radius": radius})
-    with (out_dir / "membrane.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(out_dir / "membrane.csv", list(rows[0]), [list(r.values()) for r in rows])
 
     info = mem.summary()["membrane"]
     text = [
@@ -149,14 +146,12 @@ def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
         f"Reference: the same stepper at a quarter of its stable step (cfl {WP_REF_CFL}). Relative L2 errors of "
         "hub rate and tip radii (max of the two) and of what the reward uses (peak hub rate per release step).",
         "",
-        "| cfl | dt [s] | wall [s] | 0-0.1 s | first step | whole run | step peaks | final radius |",
-        "|---|---|---|---|---|---|---|---|",
+        markdown(["cfl", "dt [s]", "wall [s]", "0-0.1 s", "first step", "whole run", "step peaks", "final radius"],
+                 [[r["cfl"], f"{r['dt']:.3e}", f"{r['wall_s']:.1f}", f"{r['err_0_0.1s']:.2e}",
+                   f"{r['err_first_step']:.2e}", f"{r['err_whole']:.2e}", f"{r['err_peaks']:.2e}",
+                   f"{r['err_final_radius']:.2e}"] for r in rows]),
     ]
-    for r in rows:
-        text.append(f"| {r['cfl']} | {r['dt']:.3e} | {r['wall_s']:.1f} | {r['err_0_0.1s']:.2e} | "
-                    f"{r['err_first_step']:.2e} | {r['err_whole']:.2e} | {r['err_peaks']:.2e} | "
-                    f"{r['err_final_radius']:.2e} |")
     text += ["", "As for the boom scenes (docs/work_precision.md), the measured bending law makes trajectories "
              "sensitive beyond the first tens of milliseconds; the statistics converge, the wiggles do not.", ""]
-    (out_dir / "membrane.md").write_text("\n".join(text))
+    write_atomic(out_dir / "membrane.md", "\n".join(text))
     return {"youngs": youngs, "poisson": poisson, "rows": rows, "info": info}

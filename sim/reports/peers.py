@@ -12,7 +12,6 @@ inextensible (edge equality constraints), as its 1D elasticity has no stretching
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from pathlib import Path
@@ -20,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.assemble import BETA1
+from ..tables import markdown, write_atomic, write_csv
 
 LENGTH, EI, RHO_A = 0.826, 0.0879, 3178.0 * 7.52e-6  # Table 1: m, N m^2, kg/m
 ELEMENTS, T_END, V_TIP = 32, 2.0, 0.01
@@ -177,11 +177,10 @@ def peers(out: Path | None = Path("docs"), mujoco_dts=(1e-3, 2e-4), pyelastica_d
              f"Table 1 boom, constant EI {EI} N m^2, {ELEMENTS} elements, no damping, first-mode velocity field "
              f"(tip {V_TIP * 1e3:.0f} mm/s), {T_END:g} s. Exact first mode {F_EXACT:.4f} Hz (Euler-Bernoulli). "
              "`python -m sim.bench peers` (install the `bench` extra for the peers).", "",
-             "| model | dt [s] | frequency [Hz] | error | amplitude kept after 2 s | wall s / simulated s |",
-             "|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['model']} | {r['dt']:.2e} | {r['frequency_hz']:.4f} | {r['frequency_error']:+.2%} | "
-                     f"{r['amplitude_kept']:.4f} | {r['wall_per_sim_s']:.3f} |")
+             markdown(["model", "dt [s]", "frequency [Hz]", "error", "amplitude kept after 2 s",
+                       "wall s / simulated s"],
+                      [[r["model"], f"{r['dt']:.2e}", f"{r['frequency_hz']:.4f}", f"{r['frequency_error']:+.2%}",
+                        f"{r['amplitude_kept']:.4f}", f"{r['wall_per_sim_s']:.3f}"] for r in rows])]
     if missing:
         lines += ["", f"Not installed, skipped: {', '.join(missing)} (`pip install -e '.[bench]'`)."]
     lines += ["", "Why the errors differ: both peers clamp the whole first element, which shortens the cantilever by "
@@ -193,9 +192,6 @@ def peers(out: Path | None = Path("docs"), mujoco_dts=(1e-3, 2e-4), pyelastica_d
     print(text)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "peers.md").write_text(text)
-        with (out / "peers.csv").open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
+        write_atomic(out / "peers.md", text)
+        write_csv(out / "peers.csv", list(rows[0]), [list(r.values()) for r in rows])
     return rows

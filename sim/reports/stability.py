@@ -18,6 +18,7 @@ from ..errors import SceneError, SimulationDiverged
 from ..kernels import layout as L
 from ..simulator import Simulator
 from ..steppers import REGISTRY
+from ..tables import markdown, write_atomic, write_csv
 
 BASE_SCENE = "booms_rotatable_hub"
 MEMBRANE_SCENE = "membrane_rotatable_hub"
@@ -142,19 +143,14 @@ def stability(out_dir: Path = Path("docs"), steppers=STEPPERS, cases=CASES) -> l
         "at 256 particles per boom the paper law's softening localizes at the grid scale and the explicit "
         "steppers' energy balance drifts beyond 25 % within milliseconds, which the balance guard stops.",
         "",
-        "| case | stepper | outcome | max E / E(0) | max strain | wall [s] | message |",
-        "|---|---|---|---|---|---|---|",
+        markdown(["case", "stepper", "outcome", "max E / E(0)", "max strain", "wall [s]", "message"],
+                 [[r.case, r.stepper, r.status, f"{r.max_energy_ratio:.3g}", f"{r.max_strain:.2e}", f"{r.wall_s:.2f}",
+                   r.message.replace("|", "/")[:160]] for r in rows]),
     ]
-    for r in rows:
-        msg = r.message.replace("|", "/")[:160]
-        lines.append(f"| {r.case} | {r.stepper} | {r.status} | {r.max_energy_ratio:.3g} | {r.max_strain:.2e} | "
-                     f"{r.wall_s:.2f} | {msg} |")
     counts = {s: sum(r.status == s for r in rows) for s in ("stable", "diverged", "refused")}
     lines += ["", f"{len(cases)} cases x {len(steppers)} steppers: " + ", ".join(f"{v} {k}" for k, v in counts.items()),
               ""]
-    (out_dir / "stability.md").write_text("\n".join(lines))
-    with (out_dir / "stability.csv").open("w") as fh:
-        fh.write("case,stepper,status,max_energy_ratio,max_strain,wall_s\n")
-        for r in rows:
-            fh.write(f"\"{r.case}\",{r.stepper},{r.status},{r.max_energy_ratio},{r.max_strain},{r.wall_s}\n")
+    write_atomic(out_dir / "stability.md", "\n".join(lines))
+    write_csv(out_dir / "stability.csv", ["case", "stepper", "status", "max_energy_ratio", "max_strain", "wall_s"],
+              [[r.case, r.stepper, r.status, r.max_energy_ratio, r.max_strain, r.wall_s] for r in rows])
     return rows

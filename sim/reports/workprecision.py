@@ -14,7 +14,6 @@ the integrators' own convergence. The report says so next to the numbers.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from ..config.scene import load_scene
 from ..errors import SimulationDiverged
 from ..results import Results
 from ..simulator import simulate
+from ..tables import markdown, write_atomic, write_csv
 
 REFERENCE = ("verlet_cyclic", 0.225)  # explicit stepper at a quarter of its stable step (cfl 0.9 / 4)
 SWEEP = {  # stepper -> cfl values
@@ -152,12 +152,9 @@ def _style(ax, ylabel: str, title: str) -> None:
 
 def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -> None:
     fields = list(Point.__dataclass_fields__)
-    with (out_dir / "work_precision.csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["sweep", *fields])
-        for kind, pts in (("dt", points), ("particles", space)):
-            for p in pts:
-                w.writerow([kind, *[getattr(p, f) for f in fields]])
+    write_csv(out_dir / "work_precision.csv", ["sweep", *fields],
+              [[kind, *[getattr(p, f) for f in fields]] for kind, pts in (("dt", points), ("particles", space))
+               for p in pts])
     laws = sorted({p.law for p in points})
     fig, axes = plt.subplots(2, len(laws), figsize=(4.5 * len(laws), 7.5), squeeze=False)
     for k, law in enumerate(laws):
@@ -212,20 +209,18 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
         "",
         MEMBRANE_LINE,
         "",
-        f"| law | stepper | cfl | dt [s] | wall [s] | 0-{SHORT:g} s | first step | all | peaks | final angle | "
-        "final radius | status |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        markdown(["law", "stepper", "cfl", "dt [s]", "wall [s]", f"0-{SHORT:g} s", "first step", "all", "peaks",
+                  "final angle", "final radius", "status"],
+                 [[p.law, p.stepper, p.cfl, f"{p.dt:.3g}", f"{p.wall_s:.3f}", f"{p.err_short:.2e}",
+                   f"{p.err_first:.2e}", f"{p.err_all:.2e}", f"{p.err_peaks:.2e}", f"{p.err_angle:.2e}",
+                   f"{p.err_radius:.2e}", p.status]
+                  for p in points]),
     ]
-    for p in points:
-        lines.append(f"| {p.law} | {p.stepper} | {p.cfl} | {p.dt:.3g} | {p.wall_s:.3f} | {p.err_short:.2e} | "
-                     f"{p.err_first:.2e} | {p.err_all:.2e} | {p.err_peaks:.2e} | {p.err_angle:.2e} | "
-                     f"{p.err_radius:.2e} | {p.status} |")
     lines += ["", f"## Over particles per boom (against {particles_ref} particles)", "",
-              f"| law | stepper | particles | dt [s] | wall [s] | 0-{SHORT:g} s | peaks | final angle | final radius |",
-              "|---|---|---|---|---|---|---|---|---|"]
-    for p in space:
-        lines.append(f"| {p.law} | {p.stepper} | {p.particles} | {p.dt:.3g} | {p.wall_s:.3f} | "
-                     f"{p.err_short:.2e} | {p.err_peaks:.2e} | {p.err_angle:.2e} | {p.err_radius:.2e} |")
+              markdown(["law", "stepper", "particles", "dt [s]", "wall [s]", f"0-{SHORT:g} s", "peaks",
+                        "final angle", "final radius"],
+                       [[p.law, p.stepper, p.particles, f"{p.dt:.3g}", f"{p.wall_s:.3f}", f"{p.err_short:.2e}",
+                         f"{p.err_peaks:.2e}", f"{p.err_angle:.2e}", f"{p.err_radius:.2e}"] for p in space])]
     lines += ["", "![error against wall time](work_precision.png)", "",
               "![error over particles per boom](work_precision_particles.png)", ""]
-    (out_dir / "work_precision.md").write_text("\n".join(lines))
+    write_atomic(out_dir / "work_precision.md", "\n".join(lines))
