@@ -8,6 +8,7 @@ schedule file in physical units (times and lengths as the simulator applied them
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import cma
@@ -16,6 +17,7 @@ from tqdm import tqdm
 
 from deploy_env import StepwiseDeploymentEnv, action_for
 from sim.config.schedule import Schedule
+from sim.errors import SceneError
 
 from .base import EnvFacts
 from .registry import register
@@ -53,6 +55,10 @@ def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 
     env = StepwiseDeploymentEnv(**env_kwargs)
     n = env.max_releases
     x0 = np.zeros(2 * n) if start is None else schedule_actions(start, env).ravel()
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 2:
+        raise SceneError("--budget", budget, "an integer >= 2 (episode evaluations)")
+    if not (isinstance(sigma0, int | float) and math.isfinite(sigma0) and 0.0 < sigma0 <= 2.0):
+        raise SceneError("--sigma", sigma0, "a step size in (0, 2] action units")
     es = cma.CMAEvolutionStrategy(x0, sigma0, {"seed": seed + 1, "bounds": [-1.0, 1.0], "maxfevals": budget,
                                                "verbose": -9, "popsize": max(6, 4 + int(3 * np.log(2 * n)))})
     best = (-np.inf, None)

@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from sim.config.schedule import NAMED, Schedule, load_schedule_file
+from sim.errors import SceneError
+from sim.tables import write_atomic
 
 from .base import Agent, EnvFacts
 from .registry import register
@@ -19,9 +21,12 @@ class ScheduleAgent(Agent):
 
     def __init__(self, facts: EnvFacts, schedule: Schedule, name: str | None = None):
         super().__init__(facts)
+        if not schedule.releases:
+            raise SceneError(f"schedule {schedule.name!r}: releases", [], "at least one [time_s, length_m] pair")
+        schedule.validate(facts.boom_length, facts.boom_length / facts.releasable)
         if len(schedule.releases) > facts.max_releases:
-            raise ValueError(f"schedule {schedule.name!r} has {len(schedule.releases)} releases; the environment "
-                             f"allows {facts.max_releases}")
+            raise SceneError(f"schedule {schedule.name!r}: releases", len(schedule.releases),
+                             f"at most {facts.max_releases} (the environment's max_releases; set --max-releases)")
         self.schedule = schedule
         self.name = name or schedule.name
 
@@ -76,8 +81,7 @@ def write_schedule_file(path: Path, schedule: Schedule, comment: str = "") -> Pa
     """Write a schedule as TOML that from_file and ``python -m sim run --schedule`` read."""
     lines = [f"# {line}" for line in comment.splitlines()] + [f'name = "{schedule.name}"', "releases = ["]
     lines += [f"  [{t:.6f}, {s:.6f}]," for t, s in schedule.releases] + ["]", ""]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines))
+    write_atomic(path, "\n".join(lines))
     return path
 
 

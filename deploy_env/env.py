@@ -111,6 +111,10 @@ class StepwiseDeploymentEnv(gym.Env):
             raise ValueError(f"delay range [{delay_min}, {delay_max}]: need 0 <= delay_min <= delay_max < inf")
         if settle_time < 0 or not math.isfinite(settle_time):
             raise ValueError(f"settle_time = {settle_time}: finite and >= 0 s")
+        for name, value in (("vibration_weight", vibration_weight), ("time_penalty", time_penalty),
+                            ("divergence_penalty", divergence_penalty)):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+                raise ValueError(f"{name} = {value!r}: a finite number >= 0")
         if cost not in COSTS:
             raise ValueError(f"cost = {cost!r}: one of {COSTS}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -161,6 +165,7 @@ class StepwiseDeploymentEnv(gym.Env):
         self.scene = self._draw_scene()
         self.sim = sim.Simulator(self.scene)
         self._decisions = 0
+        self._ended = False
         self._peak = 0.0
         self._last_action = np.zeros(2)
         self._n_releasable = self.sim.model.n_particles - 1
@@ -195,7 +200,7 @@ class StepwiseDeploymentEnv(gym.Env):
     def step(self, action):
         if self.sim is None:
             raise RuntimeError("call reset() before step()")
-        if self._decisions >= self.max_releases or self.sim.free_particles >= self._n_releasable:
+        if self._ended or self._decisions >= self.max_releases or self.sim.free_particles >= self._n_releasable:
             raise RuntimeError("the episode has ended; call reset()")
         decision = map_action(action, self.delay_min, self.delay_max)
         self._last_action = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
@@ -233,6 +238,7 @@ class StepwiseDeploymentEnv(gym.Env):
         info.update({"dt": interval, "sim_time": self.sim.t, "peak_hub_rate": peak})
         info.setdefault("released_length", 0.0)
         info.setdefault("release_rounding", 0.0)
+        self._ended = terminated or truncated
         obs = self._observation() if not truncated else self._safe_observation()
         if self.render_mode == "human":
             self.render()

@@ -23,9 +23,12 @@ def map_action(action, delay_min: float, delay_max: float) -> Decision:
     a[0] in [-1, 1] -> fraction of the remaining length in [0, 1] (at least one particle is released);
     a[1] in [-1, 1] -> delay in [delay_min, delay_max] s, linearly.
     """
-    a = np.asarray(action, dtype=np.float64).reshape(-1)
-    if a.shape != (2,):
-        raise ValueError(f"action must have shape (2,), got {np.shape(action)}")
+    raw = np.asarray(action)
+    if raw.shape != (2,):
+        raise ValueError(f"action must have shape (2,), got {raw.shape}")
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"action must hold two real numbers, got dtype {raw.dtype}")
+    a = raw.astype(np.float64)
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action must be finite, got {a.tolist()}")
     a = np.clip(a, -1.0, 1.0)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from .cliutil import Parser
+from .cliutil import Parser, output_dir
 from .config.scene import bundled_scenes, load_scene
 from .config.schedule import NAMED, parse_schedule
 from .errors import SceneError, SimulationDiverged
@@ -81,10 +81,9 @@ def _scene_from_args(args):
     return scene
 
 
-def _cmd_ensemble(args, scene) -> int:
+def _cmd_ensemble(args, scene, out: Path) -> int:
     from .ensembles import ensemble
 
-    out = Path(args.out)
     ens = ensemble(scene, args.schedule, replicas=args.replicas, seed=args.seed, workers=args.workers,
                    progress=not args.quiet)
     paths = ens.save(out)
@@ -111,8 +110,9 @@ def _cmd_compare(args) -> int:
     scene = _scene_from_args(args)
     sep = ";" if ";" in args.schedules else ","
     names = [x.strip() for x in args.schedules.split(sep) if x.strip()]
+    out = output_dir(args.out, "compare", args.force)
     cmp = compare(scene, names, args.baseline, args.replicas, args.seed, args.workers, progress=not args.quiet)
-    paths = cmp.save(Path(args.out))
+    paths = cmp.save(out)
     print(Path(paths[0]).read_text().split("\n\n![compare]")[0].splitlines()[0])
     for r in cmp.rows():
         d = r["diff"]
@@ -126,9 +126,9 @@ def _cmd_run(args) -> int:
     from .viz.plots import plot_all
 
     scene = _scene_from_args(args)
+    out = output_dir(args.out, scene.name, args.force)
     if args.replicas is not None:
-        return _cmd_ensemble(args, scene)
-    out = Path(args.out)
+        return _cmd_ensemble(args, scene, out)
     frame_dt = args.speed / args.fps if args.animate else None
     try:
         sim, res = run_with_progress(scene, args.schedule, scene.run.t_end, not args.quiet, frame_dt)
@@ -162,7 +162,7 @@ def demo(out: Path) -> int:
     """The paper's two boom experiments (Tables 1-2, fixed and rotatable hub) and its membrane deployment
     (Sec. 5.2, fixed hub), figures into out/."""
     for name in ("booms_fixed_hub", "booms_rotatable_hub", "membrane_fixed_hub"):
-        rc = main(["run", name, "--out", str(out / name)])
+        rc = main(["run", name, "--out", str(out / name), "--force"])
         if rc:
             return rc
     return 0
@@ -188,7 +188,8 @@ def build_parser() -> Parser:
                    help="run an ensemble of K imperfection draws: ensemble.csv, summary.json, hub_rate_band.png")
     r.add_argument("--seed", type=int, default=0, help="seed of the ensemble's draws")
     r.add_argument("--workers", type=int, help="processes for the ensemble (default: one per core)")
-    r.add_argument("--out", default="out/run", help="output folder")
+    r.add_argument("--out", help="output folder, new or empty (default: a new out/SCENE-<time> folder)")
+    r.add_argument("--force", action="store_true", help="write into a non-empty --out, replacing its result files")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--animate", action="store_true", help="also write deployment.gif (top view)")
     r.add_argument("--fps", type=int, default=20, help="frames per second of the GIF")
@@ -205,7 +206,8 @@ def build_parser() -> Parser:
     c.add_argument("--t-end", type=float, help="simulated time, s (default: the scene's)")
     c.add_argument("--set", action="append", metavar="SECTION.FIELD=VALUE", help="override any scene field")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
-    c.add_argument("--out", default="out/compare", help="output folder")
+    c.add_argument("--out", help="output folder, new or empty (default: a new out/compare-<time> folder)")
+    c.add_argument("--force", action="store_true", help="write into a non-empty --out, replacing its result files")
     sub.add_parser("scenes", help="list the bundled scenes")
     d = sub.add_parser("demo", help="run the paper's boom and membrane scenes with its schedule into a folder")
     d.add_argument("--out", default="out", help="output folder")

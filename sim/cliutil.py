@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
+from pathlib import Path
 
 
 class DefaultsHelp(argparse.HelpFormatter):
@@ -39,3 +41,30 @@ def iter_actions(parser: argparse.ArgumentParser):
                 yield from iter_actions(sub)
         else:
             yield parser, action
+
+
+RESULT_FILES = ("history.csv", "summary.json", "tip_radius.png", "hub.png", "snapshots.png", "deployment.gif",
+                "ensemble.csv", "hub_rate_band.png", "compare.md", "compare.csv", "compare.png")
+
+
+def output_dir(path: str | None, stem: str, force: bool = False) -> Path:
+    """The folder a run writes into, checked before any work: without a path a new ``out/STEM-<time>`` folder
+    (two runs never mix); an existing folder must be empty, or ``force`` removes the result files a run writes
+    there (nothing else). A file in the way is refused. Raises SceneError naming ``--out``."""
+    from .errors import SceneError
+
+    if path is None:
+        base = Path("out") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+        out, k = base, 1
+        while out.exists():
+            out, k = base.with_name(f"{base.name}-{k}"), k + 1
+        return out
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise SceneError("--out", str(out), "a folder (this is a file)")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise SceneError("--out", str(out), "an empty or new folder, or --force to replace the result files in it")
+        for name in RESULT_FILES:
+            (out / name).unlink(missing_ok=True)
+    return out

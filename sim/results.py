@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,6 +10,8 @@ import numpy as np
 
 from .config.schedule import ReleaseReport
 from .kernels import layout as L
+from .tables import write_atomic
+from .tables import write_csv as write_table
 
 
 @dataclass
@@ -109,14 +110,11 @@ class Results:
         for i in range(nb):
             cols += [self.tip[:, i, 0], self.tip[:, i, 1], radius[:, i]]
         data = np.column_stack(cols)
-        with Path(path).open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            w.writerows(np.round(data, 10).tolist())
+        write_table(Path(path), header, np.round(data, 10).tolist())
 
     def save(self, out_dir: Path) -> None:
         """Write history.csv and summary.json into out_dir."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         self.write_csv(out / "history.csv")
-        (out / "summary.json").write_text(json.dumps(self.summary(), indent=2))
+        write_atomic(out / "summary.json", json.dumps(self.summary(), indent=2))

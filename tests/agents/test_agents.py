@@ -142,3 +142,23 @@ def test_registry_knows_every_default_agent_and_refuses_unknown_ones(tmp_path):
         make_agent("nope", env, EnvFacts.of(env), tmp_path)
     with pytest.raises(ValueError, match="takes no"):
         make_agent("equal:3", env, EnvFacts.of(env), tmp_path)
+
+
+@pytest.mark.parametrize("releases", ["[[-0.5, 0.2]]", "[[0.0, 2.0]]", "[]", "[[0.0]]"])
+def test_bad_schedule_files_are_one_line_errors(tmp_path, capsys, releases):
+    from agents.cli import main
+
+    path = tmp_path / "bad.toml"
+    path.write_text(f"releases = {releases}\n")
+    assert main(["evaluate", "--agents", f"file:{path}", "--out", str(tmp_path / "rep")]) == 2
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if line.startswith("error:")]
+    assert "Traceback" not in err and len(errors) == 1 and "releases" in errors[0]
+
+
+@pytest.mark.parametrize("argv", [["--budget", "0"], ["--sigma", "0"], ["--sigma", "nan"]])
+def test_bad_optimizer_settings_are_one_line_errors(tmp_path, capsys, argv):
+    from agents.cli import main
+
+    assert main(["optimize", *argv, "--out", str(tmp_path / "s.toml")]) == 2
+    assert argv[0] in capsys.readouterr().err

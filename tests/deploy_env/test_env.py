@@ -212,3 +212,30 @@ def test_observation_table_and_reward_terms_follow_their_spec_lists():
     assert obs.shape == (len(OBSERVATION),)
     _, reward, *_, info = env.step(np.array([0.0, -1.0], dtype=np.float32))
     assert reward == pytest.approx(sum(info[f"reward_{n}"] for n in REWARD_TERMS), rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("bad", [np.zeros((2, 1)), np.array([1j, 0]), np.array(["0", "0"]), np.zeros(3), [0.1]])
+def test_actions_must_be_two_real_numbers(bad):
+    env = StepwiseDeploymentEnv(max_releases=2, settle_time=0.1)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must"):
+        env.step(bad)
+
+
+@pytest.mark.parametrize("kw", [{"vibration_weight": float("nan")}, {"time_penalty": -1.0},
+                                {"divergence_penalty": float("inf")}, {"vibration_weight": True}])
+def test_reward_weights_are_validated(kw):
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        StepwiseDeploymentEnv(**kw)
+
+
+def test_no_step_after_the_episode_ended_and_a_step_longer_than_the_samples_is_refused():
+    env = StepwiseDeploymentEnv(max_releases=1, settle_time=0.05, delay_max=0.1)
+    env.reset(seed=0)
+    *_, terminated, truncated, _ = env.step(np.array([1.0, -1.0], dtype=np.float32))
+    assert terminated or truncated
+    with pytest.raises(RuntimeError, match="ended"):
+        env.step(np.array([0.0, 0.0], dtype=np.float32))
+    env = StepwiseDeploymentEnv(scene=sim.load_scene("booms_rotatable_hub").replace(**{"run.dt": 1.0}))
+    with pytest.raises(sim.SceneError, match="run.dt"):
+        env.reset(seed=0)

@@ -86,3 +86,22 @@ def test_set_values_are_toml_and_typed(tmp_path, capsys):
                         ("hub.rotatable=1", "hub.rotatable")):
         assert main(["run", "booms_rotatable_hub", "--set", item, "--out", str(tmp_path), "--quiet"]) == 2
         assert field in capsys.readouterr().err
+
+
+def test_run_folders_never_mix(tmp_path, capsys):
+    """A second run into a non-empty --out is refused (naming --out and --force) before any work; --force
+    replaces the result files; without --out every run gets a new folder; a file in the way is refused."""
+    out = tmp_path / "run"
+    args = ["run", "booms_rotatable_hub", "--t-end", "0.02", "--particles", "8", "--quiet"]
+    assert main([*args, "--out", str(out)]) == 0
+    (out / "notes.txt").write_text("mine")
+    assert main([*args, "--out", str(out)]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert main([*args, "--out", str(out), "--force"]) == 0
+    assert (out / "notes.txt").read_text() == "mine" and (out / "summary.json").exists()
+    (tmp_path / "afile").write_text("x")
+    assert main([*args, "--out", str(tmp_path / "afile")]) == 2
+    from sim.cliutil import output_dir
+
+    a, b = output_dir(None, "s"), output_dir(None, "s")
+    assert a.parent == b.parent and not a.exists()
