@@ -11,6 +11,7 @@ from sim.errors import SceneError
 from .config import env_kwargs
 from .evaluate import DEFAULT_AGENTS, evaluate
 from .parallel import RayUnavailable
+from .ppo import TrainingError
 from .registry import AgentSpecError
 
 
@@ -92,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return _run(args)
-    except (SceneError, AgentSpecError, RayUnavailable) as exc:
+    except (SceneError, AgentSpecError, RayUnavailable, TrainingError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -12,12 +12,14 @@ import hashlib
 import json
 import os
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from deploy_env import MAKE_ID
+from sim.tables import write_atomic
 
 from .base import Agent, EnvFacts
 from .registry import register
@@ -54,17 +56,33 @@ def _sha(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+class TrainingError(RuntimeError):
+    """A training run that cannot start or resume as asked; the message says why and what to do."""
+
+
 def _manifest(out: Path) -> dict:
     p = out / "manifest.json"
-    return json.loads(p.read_text()) if p.exists() else {"files": {}}
+    if not p.exists():
+        return {"files": {}}
+    try:
+        m = json.loads(p.read_text())
+        if not isinstance(m.get("files"), dict):
+            raise ValueError("no 'files' table")
+        return m
+    except (ValueError, AttributeError) as exc:
+        raise TrainingError(f"{p} is unreadable ({exc}): the trainer writes it atomically, so it was changed by "
+                            "hand; remove the run folder or train into a new --out") from exc
 
 
-def _record(out: Path, *paths: Path) -> None:
+def _record(out: Path, *paths: Path, **facts) -> None:
+    """Add files this module has just written (with their sha256) and facts (e.g. final_steps) to the manifest,
+    atomically."""
     m = _manifest(out)
     for p in paths:
         if Path(p).exists():
             m["files"][str(Path(p).relative_to(out))] = _sha(p)
-    (out / "manifest.json").write_text(json.dumps(m, indent=1))
+    m.update(facts)
+    write_atomic(out / "manifest.json", json.dumps(m, indent=1))
 
 
 def _trusted(out: Path, path: Path) -> bool:
@@ -72,15 +90,43 @@ def _trusted(out: Path, path: Path) -> bool:
     return _manifest(out)["files"].get(rel) == _sha(path)
 
 
+def _checkpoint_files(out: Path, steps: int) -> tuple[Path, Path]:
+    d = out / "checkpoints"
+    return d / f"rl_model_{steps}_steps.zip", d / f"rl_model_vecnormalize_{steps}_steps.pkl"
+
+
 def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
-    """(model zip, vecnormalize pkl) of the newest checkpoint in out/checkpoints, if any."""
+    """(model zip, vecnormalize pkl) of the newest checkpoint the trainer wrote (listed in the manifest with its
+    sha256); other files in out/checkpoints are ignored with a warning."""
+    listed = _manifest(out)["files"]
     best, steps = None, -1
     for z in (out / "checkpoints").glob("rl_model_*_steps.zip"):
-        n = int(re.findall(r"_(\d+)_steps", z.name)[0])
-        pkl = z.with_name(f"rl_model_vecnormalize_{n}_steps.pkl")
-        if n > steps and pkl.exists():
-            best, steps = (z, pkl), n
+        found = re.findall(r"rl_model_(\d+)_steps", z.name)
+        if not found:
+            continue
+        n = int(found[0])
+        zp, pkl = _checkpoint_files(out, n)
+        if not all(str(f.relative_to(out)) in listed and f.exists() and _trusted(out, f) for f in (zp, pkl)):
+            warnings.warn(f"ignoring {z}: not written by this trainer (not in {out / 'manifest.json'} with its "
+                          "sha256)", stacklevel=2)
+            continue
+        if n > steps:
+            best, steps = (zp, pkl), n
     return best
+
+
+def resume_point(out: Path) -> tuple[Path, Path, int, str] | None:
+    """The newest state the trainer saved: (model zip, vecnormalize pkl, steps, what) from the final model or
+    the newest trusted checkpoint, whichever has more steps; None when there is none."""
+    m = _manifest(out)
+    options = []
+    ck = latest_checkpoint(out)
+    if ck is not None:
+        options.append((*ck, int(re.findall(r"_(\d+)_steps", ck[0].name)[0]), "checkpoint"))
+    final = (out / "final" / "model.zip", out / "final" / "vecnormalize.pkl")
+    if "final_steps" in m and all(f.exists() and _trusted(out, f) for f in final):
+        options.append((*final, int(m["final_steps"]), "final model"))
+    return max(options, key=lambda o: o[2]) if options else None
 
 
 def load_sb3(out: Path, zip_path: Path, pkl_path: Path, venv, trust_foreign: bool = False):
@@ -120,9 +166,18 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
                         vec_env_cls=SubprocVecEnv if n_envs > 1 else DummyVecEnv)
     eval_env = VecNormalize(make_vec_env(MAKE_ID, n_envs=1, seed=seed + 1000, env_kwargs=env_kwargs),
                             training=False, norm_reward=False, gamma=hp["gamma"])
-    ckpt = latest_checkpoint(out) if resume else None
-    if resume and ckpt is None:
-        raise FileNotFoundError(f"--resume: no checkpoint in {out / 'checkpoints'}")
+    if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
+        raise TrainingError(f"--timesteps = {timesteps!r}: an integer >= 1 (decisions to train on)")
+    start = resume_point(out) if resume else None
+    if resume and start is None:
+        raise TrainingError(f"--resume: {out} holds no model this trainer saved (final/ or checkpoints/ listed in "
+                            "manifest.json); train without --resume first")
+    if start is not None and start[2] >= timesteps:
+        raise TrainingError(f"--resume: the {start[3]} in {out} has {start[2]} steps already; ask for more "
+                            f"--timesteps than that (got {timesteps})")
+    ckpt = start[:2] if start is not None else None
+    if start is not None:
+        print(f"resuming from the {start[3]} at {start[2]} steps ({start[0]})")
     try:
         import tensorboard  # noqa: F401
 
@@ -146,8 +201,13 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
             return True
 
     class RecordCheckpoints(BaseCallback):
+        """Lists the checkpoint the CheckpointCallback just wrote (it runs right after it), and nothing else."""
+
         def _on_step(self) -> bool:
-            _record(out, *(out / "checkpoints").glob("*"))
+            files = [f for f in _checkpoint_files(out, self.num_timesteps) if f.exists()]
+            listed = _manifest(out)["files"]
+            if files and any(str(f.relative_to(out)) not in listed for f in files):
+                _record(out, *files)
             return True
 
     callbacks = [
@@ -161,10 +221,11 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     try:
         model.learn(total_timesteps=max(0, timesteps - done), callback=callbacks, progress_bar=progress,
                     reset_num_timesteps=ckpt is None)
+        (out / "final").mkdir(parents=True, exist_ok=True)
         model.save(str(out / "final" / "model"))
         venv.save(str(out / "final" / "vecnormalize.pkl"))
         _record(out, out / "final" / "model.zip", out / "final" / "vecnormalize.pkl",
-                *(out / "checkpoints").glob("*"))
+                final_steps=int(model.num_timesteps))
         best_zip = out / "best" / "best_model.zip"
         if best_zip.exists() and (out / "best" / "vecnormalize.pkl").exists():
             best_model, best_norm = load_sb3(out, best_zip, out / "best" / "vecnormalize.pkl", venv)
@@ -193,10 +254,12 @@ def export_policy(model, vecnorm, path: Path, env_kwargs: dict) -> Path:
     arrays["epsilon"] = np.array(vecnorm.epsilon, dtype=np.float64)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, **arrays)
+    tmp = path.with_name(f".{path.stem}.tmp.npz")
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)  # an interruption leaves the old policy or the new one
     meta = {"format": "stepwise-deploy policy v1", "hidden_layers": len(layers), "activation": "tanh",
             "env_kwargs": env_kwargs, "num_timesteps": int(model.num_timesteps)}
-    path.with_suffix(".json").write_text(json.dumps(meta, indent=1))
+    write_atomic(path.with_suffix(".json"), json.dumps(meta, indent=1))
     return path
 
 

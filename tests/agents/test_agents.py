@@ -12,7 +12,16 @@ from agents.base import EnvFacts
 from agents.config import env_kwargs
 from agents.evaluate import columns, evaluate, make_agent, run_episode
 from agents.optimize import optimize
-from agents.ppo import PolicyAgent, latest_checkpoint, load_hyperparams, load_sb3, shipped_policy, train
+from agents.ppo import (
+    PolicyAgent,
+    TrainingError,
+    latest_checkpoint,
+    load_hyperparams,
+    load_sb3,
+    resume_point,
+    shipped_policy,
+    train,
+)
 from deploy_env import StepwiseDeploymentEnv
 from sim.config.schedule import Schedule
 
@@ -76,8 +85,21 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
     out = tmp_path / "ppo"
     train(FAST_ENV, 64, out, hyper=hp, progress=False)
     first = latest_checkpoint(out)
-    train(FAST_ENV, 128, out, hyper=hp, resume=True, progress=False)
-    assert latest_checkpoint(out)[0] != first[0]
+    # a file the trainer did not write, dropped among the checkpoints, is never hashed nor resumed from
+    foreign_zip, foreign_pkl = (out / "checkpoints" / "rl_model_999_steps.zip",
+                                out / "checkpoints" / "rl_model_vecnormalize_999_steps.pkl")
+    foreign_zip.write_bytes(first[0].read_bytes())
+    foreign_pkl.write_bytes(first[1].read_bytes())
+    with pytest.warns(UserWarning, match="not written by this trainer"):
+        point = resume_point(out)
+    assert point[2] >= 64 and "999" not in point[0].name
+    with pytest.warns(UserWarning, match="not written by this trainer"):
+        train(FAST_ENV, 128, out, hyper=hp, resume=True, progress=False)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert "checkpoints/rl_model_999_steps.zip" not in manifest["files"] and manifest["final_steps"] >= 128
+    with pytest.warns(UserWarning):
+        assert latest_checkpoint(out)[0] != first[0]
+    assert json.loads((out / "policy.json").read_text())["num_timesteps"] >= 64
     with np.load(out / "policy.npz", allow_pickle=False) as z:
         assert {"w0", "b0", "w_out", "obs_mean", "obs_var"} <= set(z.files)
     assert json.loads((out / "policy.json").read_text())["format"].startswith("stepwise-deploy policy")
@@ -91,6 +113,28 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
 
     with pytest.raises(PermissionError, match="refusing to unpickle"):
         load_sb3(out, zip_path, pkl_path, make_vec_env("deploy_env:StepwiseDeployment-v0", 1, env_kwargs=FAST_ENV))
+    (out / "manifest.json").write_text('{"files": {"final/model.zip": "ab')  # half-written by hand
+    with pytest.raises(TrainingError, match="unreadable"):
+        resume_point(out)
+
+
+@pytest.mark.slow
+def test_resume_from_a_run_that_saved_only_its_final_model(tmp_path):
+    """A run shorter than the checkpoint interval leaves only final/: --resume continues from it (its step
+    count from the manifest); asking for no more steps than it has, or for zero steps, is a clear error."""
+    hp = load_hyperparams()
+    hp.update(n_steps=16, batch_size=16, eval_freq=10_000, checkpoint_freq=10_000)
+    out = tmp_path / "ppo"
+    with pytest.raises(TrainingError, match="timesteps"):
+        train(FAST_ENV, 0, out, hyper=hp, progress=False)
+    with pytest.raises(TrainingError, match="holds no model"):
+        train(FAST_ENV, 32, out, hyper=hp, resume=True, progress=False)
+    train(FAST_ENV, 32, out, hyper=hp, progress=False)
+    assert latest_checkpoint(out) is None and resume_point(out)[3] == "final model"
+    with pytest.raises(TrainingError, match="steps already"):
+        train(FAST_ENV, 16, out, hyper=hp, resume=True, progress=False)
+    train(FAST_ENV, 64, out, hyper=hp, resume=True, progress=False)
+    assert json.loads((out / "manifest.json").read_text())["final_steps"] >= 64
 
 
 def test_shipped_policy_loads_without_pickle():
