@@ -14,12 +14,14 @@ and hub inertia (agents.config.RANDOMIZE_20); N = 0 evaluates the nominal scene 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import itertools
 import json
 import math
 import os
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -106,10 +108,34 @@ class Item:
     randomized: bool
 
 
-def work_items(schedules: list[Schedule], draws: int) -> list[Item]:
-    """Every schedule x draw (draws = 0: the nominal scene once)."""
+def configuration_digest(scene) -> str:
+    """A hash of everything besides the schedule and draw that determines a row: the scene as loaded (after
+    overrides), the evaluation environment and its randomization, the stepper, the package version and the
+    kernel sources. Rows carry it in their key, so a table can never mix two configurations."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from sim.config.scene import load_scene
+    from sim.kernels.jit import kernel_source_digest
+
+    try:
+        pkg = version("stepwise-deploy")
+    except PackageNotFoundError:
+        pkg = "unknown"
+    text = json.dumps({"scene": repr(load_scene(scene)), "env": EVAL_ENV, "randomize": RANDOMIZE_20,
+                       "version": pkg, "kernels": kernel_source_digest()}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def work_items(schedules: list[Schedule], draws: int, digest: str = "") -> list[Item]:
+    """Every schedule x draw (draws = 0: the nominal scene once); keys are ``name#draw@<hash>``, the hash over
+    the configuration digest, the schedule's releases and whether the draw is randomized."""
     ds = range(draws) if draws > 0 else range(1)
-    return [Item(f"{s.name}#{d}", s, d, draws > 0) for s in schedules for d in ds]
+    items = []
+    for s in schedules:
+        for d in ds:
+            h = hashlib.sha256(json.dumps([digest, s.releases, d, draws > 0]).encode()).hexdigest()[:12]
+            items.append(Item(f"{s.name}#{d}@{h}", s, d, draws > 0))
+    return items
 
 
 def env_for(scene, schedule: Schedule, randomized: bool) -> dict:
@@ -172,16 +198,31 @@ class ResultTable:
 
     def _load(self) -> None:
         text = self.path.read_text()
-        kept, dirty = [], not text.endswith("\n")
-        for row in csv.DictReader(io.StringIO(text)):
-            ok = (set(COLUMNS) <= set(row) and None not in row.values() and row["key"]
-                  and row["status"] in STATUSES and row["key"] not in self.rows)
+        lines = text.splitlines()
+        header = ",".join(COLUMNS)
+        body = lines[1:] if lines and lines[0] == header else lines  # a deleted header loses no rows
+        kept, bad = [], []
+        for k, line in enumerate(body):
+            row = next(csv.DictReader(io.StringIO(line), fieldnames=COLUMNS), None)
+            complete = line.strip() and (k < len(body) - 1 or text.endswith("\n"))
+            ok = (row is not None and complete and None not in row.values() and None not in row
+                  and row["key"] and row["status"] in STATUSES and row["key"] not in self.rows)
+            if ok and row["status"] == "ok":
+                try:
+                    ok = all(math.isfinite(float(row[c])) for c in ("return", "peak"))
+                except ValueError:
+                    ok = False
             if ok:
                 self.rows[row["key"]] = row
                 kept.append(row)
-            else:
-                dirty = True  # a line cut by an interruption, or a duplicate: rewrite without it
-        if dirty:
+            elif line.strip():
+                bad.append(line)
+        if bad:  # cut by an interruption, a duplicate, or garbage: kept aside, never silently used or lost
+            side = self.path.with_name(self.path.stem + ".quarantine.csv")
+            with side.open("a") as fh:
+                fh.write("\n".join(bad) + "\n")
+            warnings.warn(f"{len(bad)} malformed row(s) of {self.path} moved to {side}", stacklevel=2)
+        if bad or body is lines:
             self._write_all(kept)
 
     def _write_all(self, rows: list[dict]) -> None:
@@ -232,8 +273,15 @@ def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None
     t_start = time.perf_counter()
     out = Path(out)
     booms = load_scene(scene).booms
-    items = work_items(schedule_set(schedules, booms.length, booms.element_length), draws)
+    digest = configuration_digest(scene)
+    items = work_items(schedule_set(schedules, booms.length, booms.element_length), draws, digest)
     table = ResultTable(out / "results.csv")
+    mine = {it.key for it in items}
+    foreign = [k for k in table.rows if k not in mine]
+    if foreign:
+        raise SceneError("--out", str(out), f"a new folder: its results.csv holds {len(foreign)} row(s) of another "
+                         f"scene, randomization, schedule set or code version (e.g. {foreign[0]}); a sweep "
+                         "resumes only the same configuration")
     todo = [it for it in items if it.key not in table.rows]
     evaluated, ray_start = 0, 0.0
     if todo:

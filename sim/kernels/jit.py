@@ -22,7 +22,8 @@ from numba import njit
 FASTMATH = {"contract", "arcp", "reassoc", "nsz"}
 
 
-def _source_keyed_cache_dir() -> Path:
+def kernel_source_digest() -> str:
+    """A hash of the kernel sources (this folder, and any module elsewhere that uses the decorator)."""
     here = Path(__file__).parent
     digest = hashlib.sha256()
     for path in sorted(here.parent.rglob("*.py")):
@@ -31,7 +32,12 @@ def _source_keyed_cache_dir() -> Path:
             continue
         digest.update(str(path.relative_to(here.parent)).encode())
         digest.update(path.read_bytes())
-    key = f"numba-{digest.hexdigest()[:16]}"
+    return digest.hexdigest()[:16]
+
+
+def _source_keyed_cache_dir() -> Path:
+    here = Path(__file__).parent
+    key = f"numba-{kernel_source_digest()}"
     for base in (here.parent / "__pycache__", Path(tempfile.gettempdir()) / "stepwise-deploy"):
         try:
             base.mkdir(parents=True, exist_ok=True)

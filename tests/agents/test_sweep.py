@@ -11,7 +11,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import sim
-from agents.sweep import COLUMNS, ResultTable, grid_schedules, schedule_set, sweep, work_items
+from agents.sweep import (
+    COLUMNS,
+    ResultTable,
+    configuration_digest,
+    grid_schedules,
+    schedule_set,
+    sweep,
+    work_items,
+)
 
 ray = pytest.importorskip("ray")
 L_BOOM = 0.826
@@ -61,9 +69,36 @@ def test_result_table_drops_a_cut_line_and_duplicates(tmp_path):
     assert t.append([row]) == []  # already there
     with path.open("a") as fh:
         fh.write("c#0,c,0,ok,-1.0")  # an interrupted write
-    again = ResultTable(path)
+    with pytest.warns(UserWarning, match="malformed"):
+        again = ResultTable(path)
     assert set(again.rows) == {"a#0", "b#0"}
     assert path.read_text().count("\n") == 3
+    assert "c#0,c,0,ok,-1.0" in (tmp_path / "results.quarantine.csv").read_text()
+
+
+def test_result_table_quarantines_garbage_and_survives_a_deleted_header(tmp_path):
+    path = tmp_path / "results.csv"
+    t = ResultTable(path)
+    row = {c: "1" for c in COLUMNS} | {"key": "a#0", "status": "ok"}
+    t.append([row, row | {"key": "b#0", "return": "garbage"}])  # complete-looking, but not a number
+    with pytest.warns(UserWarning, match="1 malformed"):
+        assert set(ResultTable(path).rows) == {"a#0"}
+    path.write_text("\n".join(path.read_text().splitlines()[1:]) + "\n")  # header deleted by hand
+    assert set(ResultTable(path).rows) == {"a#0"}
+    assert path.read_text().splitlines()[0] == ",".join(COLUMNS)
+
+
+def test_sweep_refuses_to_resume_another_configuration(tmp_path):
+    """Rows are keyed by a hash of everything that determines them: rerunning into the same folder with another
+    scene (or randomization, schedules, code) is refused before any work, naming --out."""
+    assert configuration_digest("booms_rotatable_hub") != configuration_digest("booms_fixed_hub")
+    a = work_items(schedule_set(SCHEDULES, L_BOOM, L_BOOM / 31), 2, configuration_digest("booms_rotatable_hub"))
+    b = work_items(schedule_set(SCHEDULES, L_BOOM, L_BOOM / 31), 2, configuration_digest("booms_fixed_hub"))
+    assert not {i.key for i in a} & {i.key for i in b}
+    t = ResultTable(tmp_path / "results.csv")
+    t.append([{c: "1" for c in COLUMNS} | {"key": a[0].key, "status": "ok"}])
+    with pytest.raises(sim.SceneError, match="--out"):
+        sweep("booms_fixed_hub", SCHEDULES, 2, tmp_path, progress=False)
 
 
 def _keys(out):
@@ -82,7 +117,8 @@ def test_sweep_survives_a_killed_worker(local_ray, tmp_path):
 
     res = sweep("booms_rotatable_hub", SCHEDULES, 2, tmp_path, progress=False, on_rows=kill_first_worker)
     rows, keys = _keys(tmp_path)
-    expected = {it.key for it in work_items(schedule_set(SCHEDULES, L_BOOM, L_BOOM / 31), 2)}
+    expected = {it.key for it in work_items(schedule_set(SCHEDULES, L_BOOM, L_BOOM / 31), 2,
+                                            configuration_digest("booms_rotatable_hub"))}
     assert killed and set(keys) == expected and len(keys) == len(expected) == 6
     assert res.evaluated == 6
     assert all(r["status"] == "ok" for r in rows.values())
@@ -107,7 +143,7 @@ def test_interrupted_sweep_resumes_without_loss_or_repeats(local_ray, tmp_path):
     assert len(keys) == len(set(keys)) == 6 and res.evaluated == 6 - len(first)
     for k, r in first.items():  # finished work was kept, not redone
         assert rows[k] == r
-    ref = {r["key"]: float(r["peak"]) for r in rows.values()}
+    ref = {r["key"].split("@")[0]: float(r["peak"]) for r in rows.values()}
     assert ref["paper#0"] != ref["paper#1"]  # the draws differ
 
 
@@ -144,5 +180,5 @@ def test_sweep_joins_a_running_cluster(local_ray, tmp_path):
                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     rows, keys = _keys(tmp_path)
-    assert keys == ["case_c#0"] and rows["case_c#0"]["status"] == "ok"
+    assert [k.split("@")[0] for k in keys] == ["case_c#0"] and rows[keys[0]]["status"] == "ok"
     assert "1 evaluated now" in out.stdout
