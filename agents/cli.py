@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -98,7 +99,23 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def _check_out(path: Path, is_file: bool = False) -> None:
+    """Refuse an --out that cannot take the result before any work is done (SceneError naming --out)."""
+    path = Path(path)
+    if is_file and path.is_dir():
+        raise SceneError("--out", str(path), "a file path (this is a folder)")
+    if not is_file and path.exists() and not path.is_dir():
+        raise SceneError("--out", str(path), "a folder (this is a file)")
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise SceneError("--out", str(path), f"a path under a writable folder ({parent} is not)")
+
+
 def _run(args) -> int:
+    if hasattr(args, "out"):
+        _check_out(args.out, is_file=args.cmd == "optimize")
     if args.cmd == "evaluate":
         kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
         evaluate(kw, [a.strip() for a in args.agents.split(",") if a.strip()], args.episodes, args.out,

@@ -3,6 +3,7 @@ refused, a tiny PPO run trains/saves/resumes/evaluates, and reports carry their 
 
 import csv
 import json
+import os
 
 import numpy as np
 import pytest
@@ -206,3 +207,41 @@ def test_bad_optimizer_settings_are_one_line_errors(tmp_path, capsys, argv):
 
     assert main(["optimize", *argv, "--out", str(tmp_path / "s.toml")]) == 2
     assert argv[0] in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_training_killed_mid_run_resumes_from_its_last_checkpoint(tmp_path):
+    """SIGKILL a training process once it has listed a checkpoint; --resume continues from that checkpoint (and
+    says so), and the run ends with the asked-for steps."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import yaml
+
+    hp = load_hyperparams() | {"n_steps": 16, "batch_size": 16, "checkpoint_freq": 32, "eval_freq": 100_000}
+    (tmp_path / "hp.yaml").write_text(yaml.safe_dump(hp))
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "agents", "train", "--hyperparams", str(tmp_path / "hp.yaml"), "--out", str(out)]
+    proc = subprocess.Popen([*cmd, "--timesteps", "100000"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline:
+            manifest = out / "manifest.json"
+            if manifest.exists() and any("checkpoints/" in k for k in json.loads(manifest.read_text())["files"]):
+                break
+            time.sleep(0.5)
+        else:
+            raise AssertionError("no checkpoint within 240 s")
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    point = resume_point(out)
+    assert point is not None and point[3] == "checkpoint"
+    done = subprocess.run([*cmd, "--timesteps", str(point[2] + 32), "--resume"], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert f"resuming from the checkpoint at {point[2]} steps" in done.stdout
+    assert json.loads((out / "manifest.json").read_text())["final_steps"] >= point[2] + 32

@@ -155,3 +155,11 @@ def test_membrane_non_positive_sizes_rejected(field, value):
 def test_membrane_poisson_ratio_range(nu):
     with pytest.raises(sim.SceneError, match="membrane.poisson_ratio"):
         sim.load_scene("membrane_fixed_hub").replace(**{"membrane.poisson_ratio": nu})
+
+
+def test_a_folder_or_a_malformed_file_as_a_scene_is_a_scene_error(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[hub\nradius = ")
+    for path in (tmp_path, bad):
+        with pytest.raises(sim.SceneError, match="scene"):
+            sim.load_scene(path)
