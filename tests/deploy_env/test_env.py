@@ -7,6 +7,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import deploy_env
@@ -239,3 +242,25 @@ def test_no_step_after_the_episode_ended_and_a_step_longer_than_the_samples_is_r
     env = StepwiseDeploymentEnv(scene=sim.load_scene("booms_rotatable_hub").replace(**{"run.dt": 1.0}))
     with pytest.raises(sim.SceneError, match="run.dt"):
         env.reset(seed=0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(action=st.one_of(
+    hnp.arrays(dtype=st.sampled_from([np.float32, np.float64, np.int64, np.complex128, np.bool_]),
+               shape=st.sampled_from([(2,), (1,), (3,), (2, 1), ()]),
+               elements=None),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=3),
+    st.text(max_size=3)))
+def test_any_action_is_a_documented_error_or_a_finite_step(action):
+    env = _PROPERTY_ENV
+    env.reset(seed=0)
+    try:
+        obs, reward, *_ = env.step(action)
+    except ValueError as exc:
+        assert "action must" in str(exc)
+    else:
+        assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+
+
+_PROPERTY_ENV = StepwiseDeploymentEnv(scene=sim.load_scene("booms_rotatable_hub").replace(**{"booms.particles": 8}),
+                                      max_releases=2, delay_min=0.0, delay_max=0.05, settle_time=0.05)
