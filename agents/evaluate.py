@@ -125,29 +125,21 @@ def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, ou
 
 
 def plot_report(reports: list[AgentReport], out: Path) -> None:
-    """Hub rate of every agent on one plot (like Fig. 21), mean tip radius, and the schedules themselves."""
-    import matplotlib
+    """Hub rate (cf. Fig. 21), mean tip radius and the schedule of every agent's first episode, one small panel
+    per agent (sim.viz.plots.small_multiples)."""
+    from sim.viz.plots import small_multiples
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    res = [(r.name, r.episodes[0].results) for r in reports]
+    marks = [[rep.time for rep in x.releases] for _, x in res]
+    small_multiples([(n, x.t, x.hub_rate) for n, x in res], "hub rate [rad/s]",
+                    "hub angular rate by agent, first episode (cf. Fig. 21)", out / "hub_rate.png", marks=marks)
+    small_multiples([(n, x.t, x.tip_radius.mean(axis=1)) for n, x in res], "mean tip radius [m]",
+                    "mean tip radius by agent, first episode", out / "tip_radius.png", marks=marks)
 
-    def figure(name: str, ylabel: str, title: str, draw) -> None:
-        fig, ax = plt.subplots(figsize=(8, 4))
-        for r in reports:
-            draw(ax, r.episodes[0].results, r.name)
-        ax.set(xlabel="time [s]", ylabel=ylabel, title=title)
-        ax.legend(fontsize=7, ncol=2)
-        fig.tight_layout()
-        fig.savefig(out / name, dpi=120)
-        plt.close(fig)
+    def staircase(x):
+        t = np.array([0.0] + [rep.time for rep in x.releases] + [float(x.t[-1])])
+        cum = np.concatenate([[0.0], np.cumsum([rep.applied_length for rep in x.releases])])
+        return t, np.append(cum, cum[-1])
 
-    def schedule(ax, res, label):
-        t = [0.0] + [rep.time for rep in res.releases] + [float(res.t[-1])]
-        cum = np.concatenate([[0.0], np.cumsum([rep.applied_length for rep in res.releases])])
-        ax.step(t, np.append(cum, cum[-1]), where="post", lw=1.0, label=label)
-
-    figure("hub_rate.png", "hub angular velocity [rad/s]", "hub rate by agent (cf. Fig. 21)",
-           lambda ax, res, label: ax.plot(res.t, res.hub_rate, lw=0.7, label=label))
-    figure("tip_radius.png", "mean tip radius [m]", "tip radius by agent",
-           lambda ax, res, label: ax.plot(res.t, res.tip_radius.mean(axis=1), lw=0.8, label=label))
-    figure("schedules.png", "released length per boom [m]", "schedules", schedule)
+    small_multiples([(n, *staircase(x)) for n, x in res], "released length [m]", "schedules as applied",
+                    out / "schedules.png", step=True)

@@ -59,10 +59,13 @@ def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 
         raise SceneError("--budget", budget, "an integer >= 2 (episode evaluations)")
     if not (isinstance(sigma0, int | float) and math.isfinite(sigma0) and 0.0 < sigma0 <= 2.0):
         raise SceneError("--sigma", sigma0, "a step size in (0, 2] action units")
+    popsize = max(6, 4 + int(3 * np.log(2 * n)))
     es = cma.CMAEvolutionStrategy(x0, sigma0, {"seed": seed + 1, "bounds": [-1.0, 1.0], "maxfevals": budget,
-                                               "verbose": -9, "popsize": max(6, 4 + int(3 * np.log(2 * n)))})
+                                               "verbose": -9, "popsize": popsize})
     best = (-np.inf, None)
-    with tqdm(total=budget, desc="cma-es", disable=not progress, leave=False) as bar:
+    total = -(-budget // popsize) * popsize  # whole generations: the budget rounded up to the population
+    with tqdm(total=total * episodes, desc=f"cma-es ({popsize} per generation)", unit="episode",
+              disable=not progress, leave=False) as bar:
         while not es.stop() and es.countevals < budget:
             xs = es.ask()
             losses = []
@@ -73,7 +76,7 @@ def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 
                 losses.append(-ret)
                 if ret > best[0]:
                     best = (ret, acts.copy())
-                bar.update()
+                bar.update(episodes)
                 bar.set_postfix(best=f"{best[0]:.3f}")
             es.tell(xs, losses)
     ret, sched = play_actions(env, best[1], seed)
@@ -94,5 +97,6 @@ def _cmaes(ctx, arg):
     if not path.exists():
         if not ctx.env_kwargs:
             raise ValueError("cmaes needs the environment's arguments to optimize on")
-        optimize(ctx.env_kwargs, budget=ctx.cmaes_budget, seed=ctx.seed, out=path)
+        print(f"cmaes: optimizing a schedule ({ctx.cmaes_budget} episodes) into {path}", flush=True)
+        optimize(ctx.env_kwargs, budget=ctx.cmaes_budget, seed=ctx.seed, out=path, progress=False)
     return cmaes_agent(ctx.facts, load_schedule_file(path))

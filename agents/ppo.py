@@ -153,6 +153,9 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
 
     hp = dict(load_hyperparams() if hyper is None else hyper)
     out = Path(out)
+    if progress:
+        print(f"training PPO on {env_kwargs.get('scene')} for {timesteps} decisions into {out} "
+              f"({hp.get('n_envs')} worker processes; compiling or loading the kernels first)", flush=True)
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)
     warm_kernels(env_kwargs)
     n_envs = int(hp.pop("n_envs"))
@@ -210,7 +213,23 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
                 _record(out, *files)
             return True
 
-    callbacks = [
+    class ProgressBar(BaseCallback):
+        """Decisions trained so far, never beyond the total (SB3's own bar counts whole rollouts past it)."""
+
+        def _on_training_start(self) -> None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=timesteps, initial=min(done, timesteps), unit="decision", desc="ppo")
+
+        def _on_step(self) -> bool:
+            self.bar.n = min(self.num_timesteps, timesteps)
+            self.bar.refresh()
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    callbacks = [*([ProgressBar()] if progress else []),
         CheckpointCallback(max(1, ckpt_freq // n_envs), str(out / "checkpoints"), name_prefix="rl_model",
                            save_vecnormalize=True),
         RecordCheckpoints(),
@@ -219,7 +238,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
                      callback_on_new_best=SaveNormalization(), verbose=0),
     ]
     try:
-        model.learn(total_timesteps=max(0, timesteps - done), callback=callbacks, progress_bar=progress,
+        model.learn(total_timesteps=max(0, timesteps - done), callback=callbacks, progress_bar=False,
                     reset_num_timesteps=ckpt is None)
         (out / "final").mkdir(parents=True, exist_ok=True)
         model.save(str(out / "final" / "model"))

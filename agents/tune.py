@@ -82,6 +82,8 @@ def tune_ppo(env_kwargs: dict, trials: int, timesteps: int, out: Path, address: 
     from .parallel import ray_session
     from .ppo import one_thread_per_worker, warm_kernels
 
+    print(f"tuning PPO: {trials} trials of {timesteps} decisions each into {out} (compiling the kernels, then "
+          "starting Ray; each trial reports when it ends)", flush=True)
     one_thread_per_worker()
     warm_kernels(env_kwargs)
     out = Path(out).resolve()

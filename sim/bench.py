@@ -111,9 +111,11 @@ file): wall time of `sim.ensemble(...)` including the worker processes' start, b
 """
 
 
-def _report_out(parser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("out/bench"),
-                        help="report folder (--out docs regenerates the committed report)")
+def _report_out(parser, quick: str | None = None) -> None:
+    parser.add_argument("--out", type=Path, default=Path("out/bench"), help="report folder")
+    parser.add_argument("--docs", action="store_true", help="write into docs/: regenerate the committed report")
+    if quick:
+        parser.add_argument("--quick", action="store_true", help=quick)
 
 
 def build_parser() -> Parser:
@@ -125,7 +127,7 @@ def build_parser() -> Parser:
     wp.add_argument("--scene", default="booms_rotatable_hub",
                     help="scene; a membrane scene runs the membrane report's section")
     wp.add_argument("--laws", default="constant,paper,smooth", help="EI laws, comma-separated")
-    _report_out(wp)
+    _report_out(wp, "the constant law, two steppers, 8 and 16 particles: minutes, not an hour")
     mb = sub.add_parser("membrane", help="membrane scene, patch test, error vs run time (docs/membrane.md)")
     _report_out(mb)
     mb.add_argument("--no-gif", action="store_true", help="skip the animation")
@@ -133,24 +135,24 @@ def build_parser() -> Parser:
     _report_out(pr)
     se = sub.add_parser("sensitivity", help="spread of the peaks against perturbation size, growth rate of "
                         "neighbouring trajectories, mechanisms (sensitivity.md)")
-    _report_out(se)
+    _report_out(se, "a small version (one law, two sizes, 1.2 s): a smoke test")
     se.add_argument("--replicas", type=int, default=8, help="replicas per row")
     se.add_argument("--pairs", type=int, default=4, help="trajectory pairs per mechanism")
     se.add_argument("--workers", type=int, help="processes (default: one per core)")
-    se.add_argument("--quick", action="store_true", help="a small version (one law, two sizes, 1.2 s): a smoke test")
     bi = sub.add_parser("bias", help="ensemble bias of steppers, steps and meshes against the fine-step reference "
                         "(ensemble_bias.md)")
-    _report_out(bi)
+    _report_out(bi, "only auto and the cyclic stepper, 8 replicas")
     bi.add_argument("--replicas", type=int, default=16, help="replicas per ensemble")
     bi.add_argument("--seed", type=int, default=0, help="seed of the draws")
-    bi.add_argument("--quick", action="store_true", help="only auto and the cyclic stepper, 8 replicas")
     stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
-    _report_out(stb)
+    _report_out(stb, "eight cases for 0.2 s with the two explicit steppers")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if getattr(args, "docs", False):
+        args.out = Path("docs")
     if args.cmd == "sensitivity":
         from .reports.sensitivity import QUICK, Settings, sensitivity
 
@@ -164,9 +166,9 @@ def main(argv: list[str] | None = None) -> int:
                            configs=QUICK if args.quick else CONFIGS)
         print(f"wrote {path}, ensemble_bias.csv and ensemble_bias.png")
     if args.cmd == "stability":
-        from .reports.stability import stability
+        from .reports.stability import QUICK_CASES, stability
 
-        rows = stability(args.out)
+        rows = stability(args.out, *(((("verlet", "verlet_cyclic")), QUICK_CASES) if args.quick else ()))
         print(f"wrote {args.out / 'stability.md'} ({len(rows)} runs)")
     if args.cmd == "peers":
         from .reports.peers import peers
@@ -185,9 +187,12 @@ def main(argv: list[str] | None = None) -> int:
         membrane_report(args.out, gif=False)  # its error-against-run-time section covers the membrane scene
         print(f"membrane scene: wrote {args.out / 'membrane.md'} (section 'Error against run time') and membrane.csv")
     elif args.cmd == "work-precision":
-        from .reports.workprecision import work_precision
+        from .reports.workprecision import QUICK_SWEEP, work_precision
 
-        work_precision(args.scene, tuple(args.laws.split(",")), args.out)
+        if args.quick:
+            work_precision(args.scene, ("constant",), args.out, (8, 16), 32, QUICK_SWEEP)
+        else:
+            work_precision(args.scene, tuple(args.laws.split(",")), args.out)
         print(f"wrote {args.out / 'work_precision.md'}, work_precision.csv, work_precision.png, "
               "work_precision_particles.png")
     return 0

@@ -99,6 +99,7 @@ def _figure(rows: list[dict], baseline: str, path: Path) -> Path:
         ax.errorbar(e.mean, yi, xerr=[[e.mean - e.lo], [e.hi - e.mean]], fmt="o", color=color, capsize=3)
     ax.set_yticks(y, [r["name"] for r in rows], fontsize=8)
     ax.set_xlabel("worst-step peak |hub rate| [rad/s], mean and 95 % CI")
+    ax.set_title(f"{rows[0]['worst'].n} draws each, the same for every schedule; grey: the baseline", fontsize=9)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)

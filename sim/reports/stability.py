@@ -6,6 +6,7 @@ clear SimulationDiverged (or SceneError when a stepper does not apply); never a 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -125,6 +126,9 @@ def run_case(case: Case, stepper: str) -> Outcome:
     ratio = float(np.max(mech) / max(mech[0], 1e-12))
     strain = float(np.max(res.energy[:, L.E_MAX_STRAIN]))
     return Outcome(case.name, stepper, status, ratio, strain, time.perf_counter() - t0, message)
+
+
+QUICK_CASES = tuple(dataclasses.replace(c, t_end=min(c.t_end, 0.2)) for c in CASES[:8])
 
 
 def stability(out_dir: Path = Path("docs"), steppers=STEPPERS, cases=CASES) -> list[Outcome]:

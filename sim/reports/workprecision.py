@@ -27,6 +27,7 @@ from ..simulator import simulate
 from ..tables import markdown, write_atomic, write_csv
 
 REFERENCE = ("verlet_cyclic", 0.225)  # explicit stepper at a quarter of its stable step (cfl 0.9 / 4)
+QUICK_SWEEP = {"verlet_cyclic": (0.9,), "rattle_cyclic": (0.4,)}
 SWEEP = {  # stepper -> cfl values
     "verlet": (0.9, 0.45),
     "verlet_cyclic": (0.9, 0.45),
@@ -106,7 +107,7 @@ def run_point(scene: str, law: str, stepper: str, cfl: float, particles: int, re
 
 def work_precision(scene: str = "booms_rotatable_hub", laws=("constant", "paper", "smooth"),
                    out_dir: Path = Path("docs"),
-                   particles_sweep=(8, 16, 32, 64), particles_ref: int = 128) -> list[Point]:
+                   particles_sweep=(8, 16, 32, 64), particles_ref: int = 128, sweep: dict | None = None) -> list[Point]:
     """Run the sweeps, write docs/work_precision.md, work_precision.csv and two figures; returns points."""
     import matplotlib
 
@@ -117,7 +118,7 @@ def work_precision(scene: str = "booms_rotatable_hub", laws=("constant", "paper"
     name = scene
     scene = load_scene(scene).ideal()  # trajectory error: the ideal geometry, where the cyclic reduction is exact
     points: list[Point] = []
-    jobs = [(law, st, cfl) for law in laws for st, cfls in SWEEP.items() for cfl in cfls]
+    jobs = [(law, st, cfl) for law in laws for st, cfls in (sweep or SWEEP).items() for cfl in cfls]
     refs = {}
     bar = tqdm(total=len(jobs) + len(laws) * (len(particles_sweep) + 1), desc="work-precision", leave=False)
     for law in laws:

@@ -187,3 +187,31 @@ def plot_ensemble(ens, path: Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+def small_multiples(panels: list[tuple[str, np.ndarray, np.ndarray]], ylabel: str, title: str, path: Path,
+                    xlabel: str = "time [s]", step: bool = False, marks: list[list[float]] | None = None) -> Path:
+    """One small panel per curve (label, x, y) on shared axes, instead of many overlaid lines; ``marks``: vertical
+    lines per panel (e.g. release times), ``step``: draw as a staircase."""
+    k = len(panels)
+    cols = min(4, k)
+    rows = -(-k // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.6 * cols + 0.6, 1.9 * rows + 0.7), sharex=True, sharey=True,
+                             squeeze=False)
+    for j, (ax, (label, x, y)) in enumerate(zip(axes.flat, panels, strict=False)):
+        for t in (marks[j] if marks else []):
+            ax.axvline(t, color="0.8", lw=0.6, zorder=0)
+        (ax.step if step else ax.plot)(x, y, lw=0.8, color="C0", **({"where": "post"} if step else {}))
+        ax.set_title(label, fontsize=8)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[k:]:
+        ax.axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel(xlabel, fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel(ylabel, fontsize=8)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
