@@ -6,46 +6,12 @@ import sys
 import tomllib
 from pathlib import Path
 
-import numpy as np
-from tqdm import tqdm
-
 from .cliutil import Parser, output_dir
 from .config.scene import bundled_scenes, load_scene
-from .config.schedule import NAMED, parse_schedule
+from .config.schedule import NAMED
 from .errors import SceneError, SimulationDiverged
-from .simulator import Simulator
+from .simulator import run_with_progress
 from .steppers import NAMES as STEPPERS
-
-
-def run_with_progress(scene, schedule, t_end: float, progress: bool = True, frame_dt: float | None = None):
-    """Run a schedule with a progress bar over simulated time; returns (Simulator, Results). With frame_dt (s)
-    the top-view state is also kept every frame_dt in ``sim.frames`` (for animations)."""
-    sim = Simulator(scene)
-    sim.frames = []
-    sched = parse_schedule(schedule, sim.scene.schedule)
-    sched.validate(sim.scene.booms.length, sim.model.element_length)
-    events = [(t, s) for t, s in sched.releases if t <= t_end]
-    chunk = max(frame_dt or max(t_end / 100.0, 1e-3), sim.dt)
-
-    def keep_frame():
-        if frame_dt:
-            nodes = sim.membrane_pos.copy() if sim.model.membrane is not None else None
-            sim.frames.append((sim.t, sim.hub_angle, sim.positions(), nodes))
-
-    keep_frame()
-    with tqdm(total=round(t_end, 6), unit="sim s", disable=not progress, leave=False) as bar:
-        def go(target):
-            while sim.t < target - 0.5 * sim.dt:
-                sim.advance(min(target, sim.t + chunk))
-                if sim.t >= len(sim.frames) * (frame_dt or np.inf) - 0.5 * sim.dt:
-                    keep_frame()
-                bar.n = round(sim.t, 6)
-                bar.refresh()
-        for t, s in events:
-            go(t)
-            sim.release(s)
-        go(t_end)
-    return sim, sim.results()
 
 
 def parse_value(text: str):

@@ -61,9 +61,9 @@ def _compare_figure(mem: Results, bare: Results, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(6, 3.5))
     for rep in mem.releases:
         ax.axvline(rep.time, color="0.8", lw=0.8, zorder=0)
-    ax.plot(bare.t, bare.tip_radius.mean(axis=1) * 1e3, lw=1.0, color="0.5", label="booms only")
-    ax.plot(mem.t, mem.tip_radius.mean(axis=1) * 1e3, lw=1.0, color="C0", label="with membrane")
-    ax.set(xlabel="time [s]", ylabel="mean tip radius [mm]", title="fixed hub, paper schedule (Figs. 13 and 20)")
+    ax.plot(bare.t, bare.tip_radius.mean(axis=1), lw=1.0, color="0.5", label="booms only")
+    ax.plot(mem.t, mem.tip_radius.mean(axis=1), lw=1.0, color="C0", label="with membrane")
+    ax.set(xlabel="time [s]", ylabel="mean tip radius [m]", title="fixed hub, paper schedule (Figs. 13 and 20)")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -73,7 +73,7 @@ def _compare_figure(mem: Results, bare: Results, path: Path) -> Path:
 
 def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
     """Run the scenes, write docs/membrane.md, membrane.csv and docs/membrane/ figures; returns the numbers."""
-    from ..cli import run_with_progress
+    from ..simulator import run_with_progress
     from ..viz.plots import animate, plot_all
 
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -77,3 +77,5 @@ def test_layers():
                 assert dep.split(".")[1] in ("config", "steppers", "errors"), (name, dep)
             if layer in ("config", "steppers", "kernels", "model") or name in ("sim.simulator", "sim.results"):
                 assert not dep.startswith(("sim.reports", "sim.cli", "sim.bench", "sim.viz")), (name, dep)
+            if layer in ("reports", "viz"):
+                assert not dep.startswith(("sim.cli", "sim.bench")), (name, dep)
