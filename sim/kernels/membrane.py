@@ -15,10 +15,6 @@ import math
 
 from .jit import kernel
 from .layout import (
-    D_BAD_BOOM,
-    D_BAD_PARTICLE,
-    D_MAX_STRAIN,
-    D_POWER,
     M_C,
     M_EDGES,
     M_F,
@@ -33,6 +29,10 @@ from .layout import (
     M_TIES,
     M_V,
     M_X,
+    MD_BAD,
+    MD_EXTERNAL_POWER,
+    MD_POWER,
+    MD_WORST,
     P_GX,
     P_GY,
     P_GZ,
@@ -157,10 +157,10 @@ def membrane_forces(mem, pos, vel, free_start, F, params, diag):
             fm[i, 1] += m * gy
             fm[i, 2] += m * gz
             gpower += m * (gx * v[i, 0] + gy * v[i, 1] + gz * v[i, 2])
-    diag[D_MAX_STRAIN] = worst
-    diag[D_BAD_BOOM] = bad
-    diag[D_BAD_PARTICLE] = power
-    diag[D_POWER] = gpower
+    diag[MD_WORST] = worst
+    diag[MD_BAD] = bad
+    diag[MD_POWER] = power
+    diag[MD_EXTERNAL_POWER] = gpower
     return tau
 
 
