@@ -108,7 +108,8 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
     ep = run_episode(env, PolicyAgent(EnvFacts.of(env), out), 0)
     assert np.isfinite(ep.ret)
     # a checkpoint not listed in the manifest (or altered) is refused
-    zip_path, pkl_path = latest_checkpoint(out)
+    with pytest.warns(UserWarning, match="not written by this trainer"):
+        zip_path, pkl_path = latest_checkpoint(out)
     pkl_path.write_bytes(pkl_path.read_bytes() + b"\0")
     from stable_baselines3.common.env_util import make_vec_env
 
