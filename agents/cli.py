@@ -158,8 +158,8 @@ def _run(args) -> int:
         cmp = compare("booms_rotatable_hub", list(DEMO_SCHEDULES), "case_c", DEMO_REPLICAS, progress=True)
         cmp.save(out / "compare")
         print((out / "compare" / "compare.md").read_text().split("![compare](compare.png)")[1].strip())
-        print("\n2/2: every agent (heuristics, CMA-ES, PPO) on one realisation each (single runs: compare them "
-              "on ensembles with the table above's command)")
+        print("\n2/2: every agent (heuristics, CMA-ES, PPO) on one realisation each: single runs that show the "
+              "agents, not a ranking (rank schedules with `python -m sim compare`)")
         evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), 1, out, cmaes_budget=40)
         _print_table(out)
         print(f"wrote {out / 'compare'}/compare.md (ensembles, CIs) and {out}/report.md")
