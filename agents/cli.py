@@ -38,7 +38,9 @@ def build_parser() -> Parser:
     e.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
     e.add_argument("--agents", default=DEFAULT_AGENTS, help="comma-separated agents; also "
                    "one_shot, random, ppo:DIR, file:SCHEDULE.toml")
-    e.add_argument("--episodes", type=int, default=1, help="episodes per agent")
+    e.add_argument("--episodes", "--replicas", type=int, default=8, dest="episodes",
+                   help="episodes per agent, each one imperfection draw (the same draws for every agent)")
+    e.add_argument("--baseline", default="case_c", help="agent the others are compared with, paired")
     e.add_argument("--randomize", action="store_true", help="+-20 %% damping, friction, EI and hub inertia")
     e.add_argument("--cmaes-budget", type=int, default=40, help="evaluations if cmaes must optimize first")
     e.add_argument("--out", type=Path, default=Path("out/eval"), help="folder for report.md, report.csv and figures")
@@ -118,8 +120,10 @@ def _run(args) -> int:
         _check_out(args.out, is_file=args.cmd == "optimize")
     if args.cmd == "evaluate":
         kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
+        if isinstance(args.episodes, int) and args.episodes < 1:
+            raise SceneError("--episodes", args.episodes, "an integer >= 1")
         evaluate(kw, [a.strip() for a in args.agents.split(",") if a.strip()], args.episodes, args.out,
-                 cmaes_budget=args.cmaes_budget)
+                 cmaes_budget=args.cmaes_budget, baseline=args.baseline)
         _print_table(args.out)
     elif args.cmd == "optimize":
         from .optimize import optimize

@@ -10,6 +10,7 @@ from tqdm import tqdm
 
 from deploy_env import StepwiseDeploymentEnv
 from sim.results import Results
+from sim.stats import cvar, estimate, paired_difference
 from sim.tables import markdown, write_atomic, write_csv
 
 from .base import Agent, EnvFacts
@@ -65,8 +66,11 @@ def run_episode(env, agent: Agent, seed: int) -> Episode:
 
 
 def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: Path = Path("out/eval"),
-             seed: int = 0, progress: bool = True, cmaes_budget: int = 40) -> list[AgentReport]:
-    """Every agent on the same episodes (seeds seed..seed+episodes-1); writes report.md, report.csv, figures."""
+             seed: int = 0, progress: bool = True, cmaes_budget: int = 40,
+             baseline: str = "case_c") -> list[AgentReport]:
+    """Every agent on the same episodes (seeds seed..seed+episodes-1: each episode is one imperfection draw of the
+    scene, the same draws for every agent); writes report.md (with CIs and paired differences to ``baseline``
+    when there are two episodes or more), report.csv, statistics.csv and figures."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = StepwiseDeploymentEnv(**env_kwargs)
@@ -78,9 +82,24 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
         for k in range(episodes):
             rep.episodes.append(run_episode(env, agent, seed + k))
         reports.append(rep)
-    write_report(reports, env_kwargs, episodes, out)
+    write_report(reports, env_kwargs, episodes, out, baseline)
     plot_report(reports, out)
     return reports
+
+
+def statistics(reports: list[AgentReport], baseline: str) -> list[dict]:
+    """Per agent: the worst-step peak's mean, sd, 95 % CI and CVaR 20 % over the episodes, and its paired
+    difference to the baseline agent (None when the baseline is absent or is this agent)."""
+    base = next((r for r in reports if r.name == baseline), None)
+    rows = []
+    for r in reports:
+        worst = np.array([e.peak for e in r.episodes])
+        diff = None
+        if base is not None and r is not base and len(base.episodes) == len(r.episodes):
+            diff = paired_difference(worst, np.array([e.peak for e in base.episodes]))
+        rows.append({"agent": r.name, "worst": estimate(worst), "cvar20": cvar(worst, 0.2), "diff": diff,
+                     "base_mean": float(np.mean([e.peak for e in base.episodes])) if base else float("nan")})
+    return sorted(rows, key=lambda x: x["worst"].mean)
 
 
 BASE_COLUMNS = ("agent", "episodes", "return_mean", "return_worst", "peak_mean", "peak_worst")
@@ -103,7 +122,30 @@ def _row(rep: AgentReport, n_steps: int) -> dict:
             "final_hub_angle_rad": rep.stat("final_angle", "mean")}
 
 
-def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, out: Path) -> None:
+def _statistics_section(reports: list[AgentReport], baseline: str, out: Path) -> list[str]:
+    stats = statistics(reports, baseline)
+    write_csv(out / "statistics.csv", ["agent", "episodes", "worst_mean", "worst_sd", "worst_ci_lo", "worst_ci_hi",
+                                       "worst_cvar20", "diff_mean", "diff_ci_lo", "diff_ci_hi"],
+              [[x["agent"], x["worst"].n, x["worst"].mean, x["worst"].sd, x["worst"].lo, x["worst"].hi, x["cvar20"],
+                *((x["diff"].mean, x["diff"].lo, x["diff"].hi) if x["diff"] else (0.0, 0.0, 0.0))] for x in stats])
+
+    def diff_text(x):
+        d = x["diff"]
+        if d is None:
+            return "baseline" if x["agent"] == baseline else ""
+        sig = "significant" if d.hi < 0 or d.lo > 0 else "not significant"
+        return f"{d.mean:+.2f} [{d.lo:+.2f}, {d.hi:+.2f}] ({100 * d.mean / x['base_mean']:+.1f} %), {sig}"
+
+    table = markdown(["agent", "worst-step peak [rad/s] mean +- sd [95 % CI]", "CVaR 20 % [rad/s]",
+                      f"paired difference to {baseline} [rad/s]"],
+                     [[x["agent"], x["worst"].text(".2f"), f"{x['cvar20']:.2f}", diff_text(x)] for x in stats])
+    return ["", f"## Statistics over the {len(reports[0].episodes)} episodes", "",
+            "Each episode is one imperfection draw of the scene (its reset seed), the same draws for every agent, so "
+            "the differences are paired. A difference is significant when its 95 % CI excludes zero.", "", table]
+
+
+def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, out: Path,
+                 baseline: str = "case_c") -> None:
     n = max(len(e.step_peaks) for r in reports for e in r.episodes)
     rows = [_row(r, n) for r in reports]
     cols = columns(n)
@@ -119,6 +161,8 @@ def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, ou
              f"{episodes} episode(s) per agent" + (" with parameter randomization" if "randomize" in env_kwargs
                                                    else "") + ". Peaks are |hub rate| in rad/s.", "",
              markdown(head, table)]
+    if episodes >= 2:
+        lines += _statistics_section(reports, baseline, out)
     lines += ["", "![hub rate](hub_rate.png)", "", "![tip radius](tip_radius.png)", "", "![schedules](schedules.png)",
               ""]
     write_atomic(out / "report.md", "\n".join(lines))

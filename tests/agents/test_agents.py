@@ -246,3 +246,21 @@ def test_training_killed_mid_run_resumes_from_its_last_checkpoint(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     assert f"resuming from the checkpoint at {point[2]} steps" in done.stdout
     assert json.loads((out / "manifest.json").read_text())["final_steps"] >= point[2] + 32
+
+
+def test_evaluation_over_draws_reports_cis_and_paired_differences(tmp_path):
+    """Two agents on the same three draws: the report has each agent's CI and the paired difference to the
+    baseline; the same schedule twice differs by exactly zero (common random numbers)."""
+    sched = tmp_path / "c.toml"
+    sched.write_text("releases = [[0.0, 0.342], [1.0, 0.326], [2.0, 0.158]]\n")  # case C, as a file
+    reps = evaluate(FAST_ENV, ["case_c", f"file:{sched}"], episodes=3, out=tmp_path / "rep", progress=False)
+    text = (tmp_path / "rep" / "report.md").read_text()
+    assert "## Statistics over the 3 episodes" in text and "paired difference to case_c" in text
+    from agents.evaluate import statistics
+
+    rows = {r["agent"]: r for r in statistics(reps, "case_c")}
+    d = rows[f"file:{sched}"]["diff"]
+    assert d.mean == 0.0 and d.sd == 0.0
+    assert len({e.peak for e in reps[0].episodes}) == 3  # three different draws
+    header = (tmp_path / "rep" / "statistics.csv").read_text().splitlines()[0]
+    assert header.startswith("agent,episodes,worst_mean")
