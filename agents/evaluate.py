@@ -130,11 +130,9 @@ def _statistics_section(reports: list[AgentReport], baseline: str, out: Path) ->
                 *((x["diff"].mean, x["diff"].lo, x["diff"].hi) if x["diff"] else (0.0, 0.0, 0.0))] for x in stats])
 
     def diff_text(x):
-        d = x["diff"]
-        if d is None:
+        if x["diff"] is None:
             return "baseline" if x["agent"] == baseline else ""
-        sig = "significant" if d.hi < 0 or d.lo > 0 else "not significant"
-        return f"{d.mean:+.2f} [{d.lo:+.2f}, {d.hi:+.2f}] ({100 * d.mean / x['base_mean']:+.1f} %), {sig}"
+        return x["diff"].difference_text(x["base_mean"])
 
     table = markdown(["agent", "worst-step peak [rad/s] mean +- sd [95 % CI]", "CVaR 20 % [rad/s]",
                       f"paired difference to {baseline} [rad/s]"],

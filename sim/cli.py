@@ -25,11 +25,11 @@ def parse_value(text: str):
 
 def _scene_from_args(args):
     overrides = {}
-    if args.particles is not None:
+    if getattr(args, "particles", None) is not None:
         overrides["booms.particles"] = args.particles
-    if args.stepper is not None:
+    if getattr(args, "stepper", None) is not None:
         overrides["run.stepper"] = args.stepper
-    if args.ei_law is not None:
+    if getattr(args, "ei_law", None) is not None:
         overrides["booms.ei_law"] = args.ei_law
     for item in args.set or []:
         key, sep, value = item.partition("=")
@@ -42,7 +42,7 @@ def _scene_from_args(args):
         scene = scene.replace(**overrides)
     if args.t_end is not None:
         scene = scene.replace(**{"run.t_end": args.t_end})
-    if args.ideal:
+    if getattr(args, "ideal", False):
         scene = scene.ideal()
     return scene
 
@@ -71,8 +71,6 @@ def _cmd_ensemble(args, scene, out: Path) -> int:
 def _cmd_compare(args) -> int:
     from .compare import compare
 
-    args.particles = args.stepper = args.ei_law = None
-    args.ideal = False
     scene = _scene_from_args(args)
     sep = ";" if ";" in args.schedules else ","
     names = [x.strip() for x in args.schedules.split(sep) if x.strip()]

@@ -16,7 +16,7 @@ from .config.scene import Scene, load_scene
 from .config.schedule import parse_schedule
 from .ensembles import Ensemble, ensemble
 from .errors import SceneError
-from .stats import Estimate, cvar, estimate, paired_difference
+from .stats import cvar, estimate, paired_difference
 from .tables import markdown, write_atomic, write_csv
 
 
@@ -32,11 +32,13 @@ class Comparison:
     def rows(self) -> list[dict]:
         """One dict per schedule, ranked by mean worst-step peak: estimates in rad/s, difference to the baseline
         (paired over replicas that finished in both)."""
-        base = self.ensembles[self.names.index(self.baseline)]
+        def worst_peaks(ens: Ensemble) -> np.ndarray:  # NaN for a diverged replica, so replicas stay paired
+            return np.array([r.worst_peak if r.status == "ok" else np.nan for r in ens.runs])
+
+        ref = worst_peaks(self.ensembles[self.names.index(self.baseline)])
         out = []
         for name, ens in zip(self.names, self.ensembles, strict=True):
-            worst = np.array([r.worst_peak if r.status == "ok" else np.nan for r in ens.runs])
-            ref = np.array([r.worst_peak if r.status == "ok" else np.nan for r in base.runs])
+            worst = worst_peaks(ens)
             ok = np.isfinite(worst) & np.isfinite(ref)
             diff = paired_difference(worst[ok], ref[ok]) if name != self.baseline else None
             last = max((t for t, _ in ens.schedule.releases if t <= ens.t_end), default=0.0)
@@ -53,13 +55,7 @@ class Comparison:
         k = len(self.ensembles[0].runs)
 
         def diff_text(r):
-            d: Estimate | None = r["diff"]
-            if d is None:
-                return "baseline"
-            sig = "significant" if d.hi < 0 or d.lo > 0 else "not significant"
-            pct = 100 * d.mean / r["ref_mean"]
-            return (f"{d.mean:+.2f} [{d.lo:+.2f}, {d.hi:+.2f}] ({pct:+.1f} %, "
-                    f"CI {100 * d.lo / r['ref_mean']:+.1f}..{100 * d.hi / r['ref_mean']:+.1f} %), {sig}")
+            return "baseline" if r["diff"] is None else r["diff"].difference_text(r["ref_mean"])
 
         head = ["schedule", "releases", "last release [s]", "worst-step peak [rad/s] mean +- sd [95 % CI]",
                 "CVaR 20 % [rad/s]", "rms hub rate [rad/s]", f"paired difference to {_label(self.baseline)} [rad/s]"]

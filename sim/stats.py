@@ -70,6 +70,19 @@ class Estimate:
         """'mean +- sd [lo, hi]' for tables."""
         return f"{self.mean:{fmt}} +- {self.sd:{fmt}} [{self.lo:{fmt}}, {self.hi:{fmt}}]"
 
+    @property
+    def significant(self) -> bool:
+        """For a difference: its CI excludes zero."""
+        return self.hi < 0 or self.lo > 0
+
+    def difference_text(self, reference: float) -> str:
+        """A difference for tables: 'mean [lo, hi] (mean %, CI lo..hi %), significant or not', percentages of
+        the reference mean."""
+        pct = [100 * v / reference for v in (self.mean, self.lo, self.hi)]
+        sig = "significant" if self.significant else "not significant"
+        return (f"{self.mean:+.2f} [{self.lo:+.2f}, {self.hi:+.2f}] ({pct[0]:+.1f} %, "
+                f"CI {pct[1]:+.1f}..{pct[2]:+.1f} %), {sig}")
+
 
 def estimate(samples, confidence: float = 0.95) -> Estimate:
     """Mean, sd (ddof 1) and the CI of the mean of finite samples; one sample has an infinite CI."""

@@ -61,6 +61,12 @@ class ReleaseDelays:
         return self.scale * np.abs(_normals(self._rng, self.n_booms))
 
 
+def symmetric_ei_scales(sd: float, replicas: int, seed: int = 0) -> np.ndarray:
+    """One EI scale 1 + sd z per replica (z standard normal, clipped at 3 sd), the same for every boom: the only
+    perturbation a cyclic (one-boom-for-all) stepper can carry, for ensembles of it."""
+    return 1.0 + sd * _normals(np.random.default_rng(seed), replicas)
+
+
 def replica_seed(seed: int, replica: int) -> int:
     """The imperfection seed of replica ``replica`` of an ensemble seeded with ``seed``: a function of the two
     only, so an ensemble is the same whatever the number of workers, and one replica reruns alone with it."""

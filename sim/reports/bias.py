@@ -20,6 +20,7 @@ import numpy as np
 from ..config.scene import load_scene
 from ..config.schedule import parse_schedule
 from ..ensembles import default_workers, ensemble, parallel_map, run_replica
+from ..model.imperfections import symmetric_ei_scales
 from ..stats import Estimate, estimate, paired_difference, welch_difference
 from ..tables import markdown, write_atomic, write_csv
 
@@ -61,10 +62,9 @@ def _peaks_cyclic(cfg: Config, case: str, replicas: int, seed: int, t_end: float
     sd = base.imperfections.ei_sd
     ideal = base.ideal().replace(**{"run.stepper": cfg.stepper, "run.cfl": cfg.cfl,
                                     "booms.particles": cfg.particles})
-    z = np.clip(np.random.default_rng(seed).standard_normal(replicas), -3, 3)
     sched = parse_schedule(case)
-    tasks = [(ideal.replace(**{"booms.ei_scale": 1.0 + sd * float(x)}), sched, t_end, r, 0)
-             for r, x in enumerate(z)]
+    tasks = [(ideal.replace(**{"booms.ei_scale": float(x)}), sched, t_end, r, 0)
+             for r, x in enumerate(symmetric_ei_scales(sd, replicas, seed))]
     runs = parallel_map(run_replica, tasks, default_workers(replicas), f"{cfg.label} {case}" if progress else None)
     return np.array([r.step_peaks if r.status == "ok" else np.full(3, np.nan) for r in runs])
 

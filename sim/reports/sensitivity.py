@@ -20,6 +20,7 @@ import numpy as np
 from ..config.scene import Scene, load_scene
 from ..config.schedule import parse_schedule
 from ..ensembles import default_workers, parallel_map, run_replica
+from ..model.imperfections import symmetric_ei_scales
 from ..simulator import simulate
 from ..stats import estimate
 from ..tables import markdown, write_atomic, write_csv
@@ -57,8 +58,7 @@ def perturbed_scenes(base: Scene, stepper: str, eps: float, replicas: int, seed:
     """Scenes that differ from the ideal ``base`` by relative EI perturbations of size eps (module docstring)."""
     ideal = base.ideal().replace(**{"run.stepper": stepper})
     if stepper.endswith("_cyclic"):
-        z = np.random.default_rng(seed).standard_normal(replicas)
-        return [ideal.replace(**{"booms.ei_scale": 1.0 + eps * float(x)}) for x in z]
+        return [ideal.replace(**{"booms.ei_scale": float(x)}) for x in symmetric_ei_scales(eps, replicas, seed)]
     return [ideal.replace(**{"imperfections.ei_sd": eps, "imperfections.seed": seed * 1000 + r})
             for r in range(replicas)]
 
