@@ -144,6 +144,11 @@ def build_parser() -> Parser:
     _report_out(bi, "only auto and the cyclic stepper, 8 replicas")
     bi.add_argument("--replicas", type=int, default=16, help="replicas per ensemble")
     bi.add_argument("--seed", type=int, default=0, help="seed of the draws")
+    co = sub.add_parser("contact", help="boom-boom and membrane-hub contact on ensembles (docs/contact.md)")
+    _report_out(co, "3 draws for 2.8 s: a smoke test")
+    co.add_argument("--replicas", type=int, default=8, help="draws per case")
+    co.add_argument("--seed", type=int, default=0, help="seed of the draws")
+    co.add_argument("--workers", type=int, help="processes (default: one per core)")
     stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
     _report_out(stb, "eight cases for 0.2 s with the two explicit steppers")
     return p
@@ -165,6 +170,12 @@ def main(argv: list[str] | None = None) -> int:
         path = bias_report(args.out, 8 if args.quick else args.replicas, args.seed,
                            configs=QUICK if args.quick else CONFIGS)
         print(f"wrote {path}, ensemble_bias.csv and ensemble_bias.png")
+    if args.cmd == "contact":
+        from .reports.contact import contact_report
+
+        path = contact_report(args.out, 3 if args.quick else args.replicas, args.seed, 2.8 if args.quick else 4.0,
+                              args.workers)
+        print(f"wrote {path} and contact.csv")
     if args.cmd == "stability":
         from .reports.stability import QUICK_CASES, stability
 

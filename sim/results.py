@@ -39,6 +39,7 @@ class Results:
     membrane_snapshots: list[tuple[float, np.ndarray]] = field(default_factory=list)  # (t, nodes (n, 3) m)
     membrane_triangles: np.ndarray | None = None  # (nt, 3) node indices; None without a membrane
     membrane_info: dict | None = None  # counts, mass and final radii of the membrane
+    contact_info: dict | None = None  # Simulator.contact_info() at the end of the run
     jump_events: list[tuple[float, float]] = field(default_factory=list)  # (time s, J) of every applied release
 
     @property

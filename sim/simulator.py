@@ -15,6 +15,7 @@ from .errors import SceneError, SimulationDiverged
 from .kernels import layout as L
 from .kernels.boom import boom_energy
 from .kernels.constraints import N_W
+from .kernels.contact import boom_contact_energy, contact_tuple, membrane_hub_energy, rebuild_pairs
 from .kernels.membrane import membrane_energy, place_membrane
 from .kernels.verlet import place_fixed, verlet_run
 from .model.assemble import Model, build_model
@@ -60,6 +61,7 @@ class Simulator:
         else:
             self._mem = empty_tuple(m.n_booms)
         self._mdiag = np.zeros(L.N_MDIAG)
+        self._con = contact_tuple(m.n_booms, m.n_particles, bool(m.flags[L.F_BOOM_CONTACT]))
         self.membrane_snapshots: list[tuple[float, np.ndarray]] = []
         self.hub = np.zeros(L.N_HUB)
         self._fresh = True
@@ -131,8 +133,13 @@ class Simulator:
         place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[L.H_RATE], False)
         boom_energy(self.pos, self.vel, self.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
                     m.ei_table, m.ei_boom, ct, st, self.hub[L.H_RATE], self.hub[L.H_INERTIA], out)
+        if m.flags[L.F_BOOM_CONTACT]:
+            rebuild_pairs(self.pos, self.free_start, m.params, self._con)
+            out[L.E_CONTACT] += boom_contact_energy(self.pos, m.params, self._con)
         if m.membrane is not None:
             place_membrane(self._mem, ct, st, self.hub[L.H_RATE])
+            if m.flags[L.F_MEMBRANE_HUB]:
+                out[L.E_CONTACT] += membrane_hub_energy(self._mem, m.params)
             me = membrane_energy(self._mem, self.pos, np.zeros(4))
             out[L.E_KINETIC] += me[0]
             out[L.E_MEMBRANE] = me[1]
@@ -334,7 +341,7 @@ class Simulator:
             self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
             m.flags, m.ei_table, m.ei_boom, m.tip_force, self.dt, n_steps, self.stride, self.steps, self._e_ref,
             self._fresh, self._F, self._u, self._ln, self._diag, self._W, self._bvec, self._mem, self._mdiag,
-            out_t, out_hub, out_tip, out_e)
+            self._con, out_t, out_hub, out_tip, out_e)
         self.wall_time += time.perf_counter() - t0
         self._fresh = False
         t_fail = (self.steps + done) * self.dt
@@ -427,7 +434,24 @@ class Simulator:
             active_terms=m.active_terms, conserves_angular_momentum=bool(conserves),
             hub_inertia=self.scene.hub.inertia, membrane_snapshots=list(self.membrane_snapshots),
             membrane_triangles=None if mm is None else mm.mesh.triangles, membrane_info=self.membrane_info(),
+            contact_info=self.contact_info(),
             jump_events=[(tj, j * m.copies) for tj, j in self.jump_events])
+
+    def contact_info(self) -> dict | None:
+        """Boom-boom and membrane-hub contact so far: largest penetrations (m, and as a fraction of the boom
+        thickness), contacts summed over steps, candidate-list rebuilds; None when the scene has neither."""
+        m = self.model
+        if not (m.flags[L.F_BOOM_CONTACT] or m.flags[L.F_MEMBRANE_HUB]):
+            return None
+        meta = self._con[L.C_META]
+        t = self.scene.booms.thickness
+        return {"boom_max_penetration_m": float(meta[L.CM_MAX_PEN]),
+                "boom_max_penetration_of_thickness": float(meta[L.CM_MAX_PEN]) / t,
+                "boom_contact_steps": int(meta[L.CM_CONTACTS]), "pair_list_rebuilds": int(meta[L.CM_REBUILDS]),
+                "membrane_hub_max_penetration_m": float(meta[L.CM_MEM_PEN]),
+                "membrane_hub_max_penetration_of_thickness": float(meta[L.CM_MEM_PEN]) / t,
+                "membrane_hub_contact_steps": int(meta[L.CM_MEM_CONTACTS]),
+                "boom_contacts_by_particle": [int(c) for c in self._con[L.C_WHERE]]}
 
     def membrane_info(self) -> dict | None:
         """Counts, mass (kg) and the current radii (m) of the membrane: corners (mean, min) and the farthest node."""

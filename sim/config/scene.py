@@ -170,6 +170,21 @@ class ImperfectionParams:
 
 
 @dataclass(frozen=True)
+class ContactParams:
+    """Contact beyond the paper's radial hub contact (sim/kernels/contact.py); off, a term costs nothing.
+    Stiffness N/m (None: derived so the stable step barely changes), damping ratio of a contact, skin m."""
+
+    booms: bool = False  # boom against boom, in the plane: chord segments as capsules of the boom thickness
+    membrane_hub: bool = False  # free membrane nodes kept outside the hub cylinder
+    boom_stiffness: float | None = _num(None, 0.0, 1e12, lo_open=True)  # None: EA / (8 l0)
+    damping_ratio: float = _num(0.1, 0.0, 1.0)  # of the two-particle contact oscillator (restitution ~0.73)
+    skin: float = _num(0.01, 0.0, 1.0, lo_open=True)  # candidate-pair margin: lists rebuilt after skin/2 motion
+
+    def __post_init__(self):
+        _validate(self, "contact")
+
+
+@dataclass(frozen=True)
 class RunParams:
     """Integration settings. Times s; dt None = derived from the stiffest active term."""
 
@@ -212,8 +227,11 @@ class Scene:
     schedule: Schedule = field(default_factory=Schedule)
     membrane: MembraneParams | None = None  # None: booms only, no membrane arrays or terms
     imperfections: ImperfectionParams = field(default_factory=ImperfectionParams)
+    contact: ContactParams = field(default_factory=ContactParams)
 
     def __post_init__(self):
+        if self.contact.membrane_hub and self.membrane is None:
+            raise SceneError("contact.membrane_hub", True, "false for a scene without a [membrane] section")
         t_stow = self.booms.thickness if self.booms.stowed_thickness is None else self.booms.stowed_thickness
         if 3.0 * self.imperfections.radius_sd >= 0.5 * t_stow:
             raise SceneError("imperfections.radius_sd", self.imperfections.radius_sd,
@@ -254,7 +272,7 @@ class Scene:
 
 
 SECTIONS = {"hub": HubParams, "booms": BoomParams, "loads": LoadParams, "run": RunParams,
-            "membrane": MembraneParams, "imperfections": ImperfectionParams}
+            "membrane": MembraneParams, "imperfections": ImperfectionParams, "contact": ContactParams}
 OPTIONAL_SECTIONS = ("membrane",)
 ALIASES = {
     "particles": "booms.particles",

@@ -19,7 +19,14 @@ P_STRAIN_LIMIT = 10  # guard: largest |axial strain| before the run is declared 
 P_ENERGY_LIMIT = 11  # guard: largest ratio of mechanical energy to its budget
 P_CONTACT_DELTA = 12  # penetration over which the contact force ramps up quadratically, m
 P_GZ = 13  # gravity along the hub axis, m/s^2 (acts on membrane particles; booms stay in their plane)
-N_PARAMS = 14
+P_K_BOOMS = 14  # boom-boom contact penalty stiffness, N/m
+P_C_BOOMS = 15  # boom-boom contact dashpot at full engagement, N s / m
+P_BOOM_GAP = 16  # boom-boom contact distance between chord centrelines (the boom thickness), m
+P_SKIN = 17  # margin of the boom-boom candidate pairs, m
+P_K_MEMBRANE_HUB = 18  # membrane-hub contact penalty stiffness, N/m
+P_ZETA_CONTACT = 19  # damping ratio of a membrane node's hub contact
+P_HUB_RADIUS = 20  # m
+N_PARAMS = 21
 
 # integer flags (0/1): a term whose flag is 0 is never evaluated
 F_HUB_FREE = 0
@@ -31,7 +38,9 @@ F_GRAVITY = 5
 F_TIP_FORCE = 6
 F_CONSTRAINED = 7  # inextensible chords (RATTLE)
 F_MEMBRANE = 8  # membrane springs, dampers and ties
-N_FLAGS = 9
+F_BOOM_CONTACT = 9  # boom against boom (kernels/contact.py)
+F_MEMBRANE_HUB = 10  # membrane nodes against the hub cylinder
+N_FLAGS = 11
 
 # energy/diagnostic columns recorded at every sample
 E_KINETIC = 0  # kinetic energy of free particles and of the hub with its riding particles, J
@@ -88,6 +97,14 @@ N_MDIAG = 4
 
 # slots of the membrane tuple the kernels take (model.membrane.MembraneModel.kernel_tuple)
 M_X, M_V, M_F, M_STOWED, M_MASS, M_FREE, M_EDGES, M_K, M_REST, M_LCR, M_C, M_TIES, M_TIE_K, M_TIE_REST = range(14)
+
+# contact state tuple (kernels/contact.py): candidate pairs (boom a, particle i, boom b, segment j), counters,
+# positions at the last rebuild, boom contacts per particle index (summed over steps)
+C_PAIRS, C_META, C_REF, C_WHERE = range(4)
+# C_META (float64) slots: boom pairs listed, list rebuilds, largest boom-boom penetration m, boom contacts summed
+# over steps, boom contact damper power W; largest membrane-hub penetration m, membrane-hub contacts over steps
+CM_N, CM_REBUILDS, CM_MAX_PEN, CM_CONTACTS, CM_POWER, CM_MEM_PEN, CM_MEM_CONTACTS = range(7)
+N_CMETA = 7
 
 # guard status codes
 OK = 0

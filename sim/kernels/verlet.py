@@ -15,8 +15,18 @@ import numpy as np
 
 from .boom import boom_energy, boom_forces
 from .constraints import rattle_velocities, save_old, shake_positions
+from .contact import (
+    boom_contact_energy,
+    boom_contact_forces,
+    membrane_hub_energy,
+    membrane_hub_forces,
+    pairs_stale,
+    rebuild_pairs,
+)
 from .jit import kernel
 from .layout import (
+    C_META,
+    CM_POWER,
     CONSTRAINT_MAX_ITER,
     CONSTRAINT_TOL,
     D_BAD_BOOM,
@@ -37,11 +47,13 @@ from .layout import (
     E_EXTERNAL,
     E_KINETIC,
     E_MEMBRANE,
+    F_BOOM_CONTACT,
     F_CONSTRAINED,
     F_FRICTION,
     F_GRAVITY,
     F_HUB_FREE,
     F_MEMBRANE,
+    F_MEMBRANE_HUB,
     F_TIP_FORCE,
     H_ACCEL,
     H_ANGLE,
@@ -119,7 +131,7 @@ def _first_nonfinite(pos, vel, free_start):
 
 @kernel
 def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table, ei_boom,
-               tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag, W, bvec, mem, mdiag,
+               tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag, W, bvec, mem, mdiag, con,
                out_t, out_hub, out_tip, out_e):
     """Advance n_steps of size dt (s) from global step k0, sampling when the global step is a multiple of
     ``stride`` (so samples do not depend on how a run is split into calls).
@@ -130,7 +142,8 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     recomputes them (first call, after a release). With the constrained flag the drift is followed by the
     SHAKE projection and the second kick by the RATTLE velocity projection (W, bvec: scratch).
     With the membrane flag the membrane nodes in ``mem`` (membrane_forces) are kicked and drifted with the
-    booms and their forces join the step (mdiag: scratch of 4).
+    booms and their forces join the step (mdiag: scratch of 4). ``con`` is the contact state
+    (kernels/contact.py): its candidate pairs are rebuilt on a fresh start and whenever they may be stale.
     Returns (status, steps done, samples written); on a non-OK status the state is the failing one and
     diag[4:6] name the boom and particle (boom -1: membrane node or spring). Samples are written only when finite.
     """
@@ -138,6 +151,8 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     hub_free = flags[F_HUB_FREE] != 0
     constrained = flags[F_CONSTRAINED] != 0
     membrane = flags[F_MEMBRANE] != 0
+    bcontact = flags[F_BOOM_CONTACT] != 0
+    mhub = flags[F_MEMBRANE_HUB] != 0
     m_energy = np.zeros(4)
     l0 = params[P_L0]
     friction = flags[F_FRICTION] != 0
@@ -156,8 +171,13 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     if fresh:
         tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
                           tip_force, ct, st, omega, F, u, ln, diag)
+        if bcontact:
+            rebuild_pairs(pos, free_start, params, con)
+            tau += boom_contact_forces(pos, vel, free_start, params, F, con)
         if membrane:
             tau += membrane_forces(mem, pos, vel, free_start, F, params, mdiag)
+            if mhub:
+                membrane_hub_forces(mem, params, con)
     else:
         tau = hub[H_TORQUE]
     n_samples = 0
@@ -205,9 +225,16 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                           tip_force, ct, st, omega, F, u, ln, diag)
         w_diss += dt * diag[D_POWER]
         w_ext += dt * _external_power(vel, free_start, mass, params, flags, tip_force)
+        if bcontact:
+            if pairs_stale(pos, free_start, params, con):
+                rebuild_pairs(pos, free_start, params, con)
+            tau += boom_contact_forces(pos, vel, free_start, params, F, con)
+            w_diss += dt * con[C_META][CM_POWER]
         if membrane:
             tau += membrane_forces(mem, pos, vel, free_start, F, params, mdiag)
             w_diss += dt * mdiag[MD_POWER]
+            if mhub:
+                w_diss += dt * membrane_hub_forces(mem, params, con)
             w_ext += dt * mdiag[MD_EXTERNAL_POWER]
             membrane_kick(mem, h, 0.0)
         for b in range(nb):
@@ -242,9 +269,13 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             place_fixed(pos, vel, stow, free_start, ct, st, omega, False)
             boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
                         ct, st, omega, inertia, energies)
+            if bcontact:
+                energies[E_CONTACT] += boom_contact_energy(pos, params, con)
             if membrane:
                 place_membrane(mem, ct, st, omega)
                 membrane_energy(mem, pos, m_energy)
+                if mhub:
+                    energies[E_CONTACT] += membrane_hub_energy(mem, params)
                 energies[E_KINETIC] += m_energy[0]
                 energies[E_MEMBRANE] = m_energy[1]
                 energies[E_ANGULAR_MOMENTUM] += m_energy[2]

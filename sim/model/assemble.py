@@ -23,6 +23,8 @@ from .membrane import MembraneModel, build_membrane
 BETA1 = 1.8751040687119611  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
 CONTACT_BENDING_FACTOR = 24.0  # contact penalty = 24 EI_max / l0^3, the bending stiffness scale of a particle:
 # it never limits the step of any stepper, and the ~3 N radial loads of the stowed booms sink ~25 um.
+BOOM_CONTACT_FRACTION = 8.0  # boom-boom penalty = EA / (8 l0): the stable step shrinks by < 11 %, and a 10 m/s
+# impact of two boom particles penetrates ~4 % of the boom thickness (v sqrt(m / 2k))
 CONTACT_RAMP = 0.1  # contact force ramps up quadratically over 10 % of the stowed thickness (C1 onset)
 
 
@@ -62,6 +64,16 @@ class Model:
 def first_bending_frequency(ei: float, rho_a: float, length: float) -> float:
     """Euler-Bernoulli clamped-free first mode, rad/s: beta1^2 sqrt(EI / (rho A L^4))."""
     return BETA1**2 * math.sqrt(ei / (rho_a * length**4))
+
+
+def boom_contact_gap(thickness: float, t_stow: float, l0: float, hub_radius: float, radius_sd: float) -> float:
+    """Centre-line distance (m) at which boom-boom contact starts: the boom thickness less the sagitta of a chord
+    on the innermost coil layer, l0^2 / (8 r), and the largest difference of two booms' stowage radius offsets
+    (6 sd: each clipped at 3 sd). The coil's layers lie t_stow apart on arcs, but the chain's chords cut inside
+    the arcs, so without this the discretized stowage would start in contact; it tends to the thickness as l0
+    goes to zero."""
+    sagitta = l0 * l0 / (8.0 * (hub_radius + 0.5 * t_stow))
+    return max(min(thickness, t_stow) - sagitta - 6.0 * radius_sd, 0.1 * thickness)
 
 
 def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) -> Model:
@@ -139,6 +151,16 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     params[L.P_ENERGY_LIMIT] = scene.run.energy_limit
     params[L.P_CONTACT_DELTA] = CONTACT_RAMP * t_stow
     params[L.P_GZ] = g[2] if membrane is not None else 0.0
+    con = scene.contact
+    k_booms = (con.boom_stiffness or k_ax / BOOM_CONTACT_FRACTION) if con.booms else 0.0
+    params[L.P_K_BOOMS] = k_booms
+    params[L.P_C_BOOMS] = 2.0 * con.damping_ratio * math.sqrt(k_booms * 0.5 * m_e)  # reduced mass m/2
+    params[L.P_BOOM_GAP] = boom_contact_gap(bm.thickness, t_stow, l0, hub.radius, scene.imperfections.radius_sd)
+    params[L.P_SKIN] = con.skin
+    params[L.P_HUB_RADIUS] = hub.radius
+    params[L.P_ZETA_CONTACT] = con.damping_ratio
+    if con.membrane_hub and membrane is not None:  # 1/16 of the stiffest membrane row: the step is unchanged
+        params[L.P_K_MEMBRANE_HUB] = float(membrane.mass.min()) * membrane.omega_max**2 / 16.0
 
     flags = np.zeros(L.N_FLAGS, dtype=np.int64)
     flags[L.F_HUB_FREE] = hub.rotatable
@@ -150,6 +172,8 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     flags[L.F_TIP_FORCE] = bool(np.any(tip != 0.0))
     flags[L.F_CONSTRAINED] = inextensible
     flags[L.F_MEMBRANE] = membrane is not None
+    flags[L.F_BOOM_CONTACT] = k_booms > 0.0
+    flags[L.F_MEMBRANE_HUB] = params[L.P_K_MEMBRANE_HUB] > 0.0
 
     names = [
         ("boom_axial_constraint" if inextensible else "boom_axial", True),
@@ -166,20 +190,24 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
         ("membrane_buckling", membrane is not None),
         ("membrane_damping", membrane is not None and scene.membrane.damping_ratio > 0.0),
         ("membrane_ties", membrane is not None),
+        ("boom_contact", flags[L.F_BOOM_CONTACT]),
+        ("membrane_hub_contact", flags[L.F_MEMBRANE_HUB]),
     ]
     active = tuple(name for name, on in names if on)
 
     # Gershgorin bound on omega^2 (rows of M^-1 K): axial 4k/m, bending stencil 16 (+8 at the root half-hinge)
-    # EI/l0^3, contact; the tip has half mass but fewer neighbours.
+    # EI/l0^3, contact; the tip has half mass but fewer neighbours. Boom-boom contact: a particle touching two
+    # chords at a joint and, as a chord end, touched by another particle: at most 4 k_booms on its row.
     # With inextensible booms (constrained steppers) the axial rows drop out and so does the dashpot.
     k_b = ei_max(table) * float(ei_boom.max()) / l0**3
     k_axial = 0.0 if inextensible else k_ax
-    interior = (4.0 * k_axial + 24.0 * k_b + k_c) / m_e
-    tip_row = (4.0 * k_axial + 8.0 * k_b + 2.0 * k_c) / m_e
+    interior = (4.0 * k_axial + 24.0 * k_b + k_c + 4.0 * k_booms) / m_e
+    tip_row = (4.0 * k_axial + 8.0 * k_b + 2.0 * k_c + 8.0 * k_booms) / m_e
     omega_max = math.sqrt(max(interior, tip_row))
     damping_rate = (0.0 if inextensible else 4.0 * c_ax / m_e) + alpha
     if membrane is not None:  # the ties add to the rows of the tied boom particles (the tip has half mass)
-        omega_max = max(omega_max, membrane.omega_max, math.sqrt(max(interior, tip_row) + 2.0 * membrane.tie_row))
+        m_omega = membrane.omega_max * (math.sqrt(17.0 / 16.0) if flags[L.F_MEMBRANE_HUB] else 1.0)
+        omega_max = max(omega_max, m_omega, math.sqrt(max(interior, tip_row) + 2.0 * membrane.tie_row))
         damping_rate = max(damping_rate, membrane.damping_rate_max)
     return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, ei_boom, tip, free0, active,
                  copies, omega_max, damping_rate, omega1, membrane)

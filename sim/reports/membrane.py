@@ -48,7 +48,7 @@ def patch_test(columns: int = 20, youngs: float = 3.1e9, poisson: float = 0.34, 
     return force / thickness / strain, -slope / strain
 
 
-def _shrink(res: Results, t_release: float = 2.3, window: float = 0.3) -> float:
+def shrink_after(res: Results, t_release: float = 2.3, window: float = 0.3) -> float:
     """Drop of the mean tip radius right after a release (m): Fig. 19 (n)."""
     r = res.tip_radius.mean(axis=1)
     before = r[np.searchsorted(res.t, t_release)]
@@ -131,8 +131,8 @@ def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
         f"({info['corner_radius_mean_m'] / info['outer_radius_m']:.1%} of the 844 mm outer radius; minimum "
         f"{info['corner_radius_min_m'] * 1e3:.1f} mm); mean tip radius {mem.tip_radius[-1].mean() * 1e3:.1f} mm "
         f"(booms only: {bare.tip_radius[-1].mean() * 1e3:.1f} mm).",
-        f"- The start of step 3 shrinks the mean tip radius by {_shrink(mem) * 1e3:.0f} mm with the membrane and "
-        f"{_shrink(bare) * 1e3:.0f} mm without (Fig. 19 n). The paper finds the drop severer with the membrane; "
+        f"- The start of step 3 shrinks the mean tip radius by {shrink_after(mem) * 1e3:.0f} mm with the membrane and "
+        f"{shrink_after(bare) * 1e3:.0f} mm without (Fig. 19 n). The paper finds the drop severer with the membrane; "
         "this model does not reproduce that.",
         "",
         "![snapshots](membrane/snapshots.png)",

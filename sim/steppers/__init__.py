@@ -25,6 +25,8 @@ def cyclic_obstacle(scene: Scene) -> str | None:
         return "the membrane couples neighbouring booms (the reduction simulates one bare boom)"
     if not scene.imperfections.ideal:
         return "imperfections differ from boom to boom (use the ideal scene, or a full stepper)"
+    if scene.contact.booms:
+        return "contact.booms couples neighbouring booms (the reduction simulates one boom alone)"
     g = scene.loads.gravity
     if g[0] != 0.0 or g[1] != 0.0:
         return f"in-plane gravity loads.gravity = {g} breaks the symmetry"

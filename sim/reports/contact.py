@@ -1,0 +1,176 @@
+"""docs/contact.md: how often and where booms meet, what contact does to the per-step peaks and to the
+step-3 shrink of the tip radius, with and without the membrane, and what it costs.
+
+Every configuration runs the same imperfection draws (common random numbers); effects are paired differences
+with 95 % CIs. Cost is the ratio of stepping-kernel time per simulated second, contact on to off, over the same
+draws (both runs of a pair in the same worker, one after the other).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..config.scene import load_scene
+from ..ensembles import default_workers, parallel_map
+from ..errors import SimulationDiverged
+from ..model.imperfections import replica_seed
+from ..simulator import simulate
+from ..stats import estimate, paired_difference, welch_difference
+from ..tables import markdown, write_atomic, write_csv
+from .membrane import shrink_after
+
+SHRINK_RELEASE = 2.3  # s: the paper schedule's third release
+
+
+@dataclass(frozen=True)
+class Case:
+    label: str
+    scene: str
+    contact: dict  # overrides of the contact-on run
+
+
+CASES = (
+    Case("booms, boom-boom contact", "booms_rotatable_hub", {"contact.booms": True}),
+    Case("membrane, membrane-hub contact", "membrane_rotatable_hub", {"contact.membrane_hub": True}),
+)
+
+
+def _run(scene_name: str, overrides: dict, seed: int, t_end: float) -> dict:
+    """One replica with and without contact: peaks, step-3 shrink, contact counters, kernel seconds."""
+    base = load_scene(scene_name).with_seed(seed)
+    out = {}
+    for key, ov in (("off", {}), ("on", overrides)):
+        try:
+            res = simulate(base.replace(**ov) if ov else base, t_end=t_end)
+        except SimulationDiverged as exc:
+            out[key] = {"error": str(exc)}
+            continue
+        out[key] = {"peaks": res.step_peaks(), "shrink": shrink_after(res, SHRINK_RELEASE), "wall": res.wall_time,
+                    "steps": res.steps, "contact": res.contact_info}
+    return out
+
+
+def contact_report(out: Path, replicas: int = 8, seed: int = 0, t_end: float = 4.0, workers: int | None = None,
+                   cases: tuple[Case, ...] = CASES) -> Path:
+    """Run every case on ``replicas`` draws, write contact.md and contact.csv into out."""
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = [replica_seed(seed, r) for r in range(replicas)]
+    csv_rows, sections, shrink_rows, cost_rows = [], [], [], []
+    shrinks: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for case in cases:
+        runs = parallel_map(_run, [(case.scene, case.contact, s, t_end) for s in seeds],
+                            workers or default_workers(replicas), f"contact: {case.label}")
+        ok = [r for r in runs if "peaks" in r["off"] and "peaks" in r["on"]]
+        failed = len(runs) - len(ok)
+        off = np.array([r["off"]["peaks"] for r in ok])
+        on = np.array([r["on"]["peaks"] for r in ok])
+        rows = []
+        for k in range(off.shape[1]):
+            d = paired_difference(on[:, k], off[:, k])
+            ref = estimate(off[:, k])
+            rows.append([f"step {k + 1}", estimate(off[:, k]).text(".2f"), estimate(on[:, k]).text(".2f"),
+                         d.difference_text(ref.mean)])
+            csv_rows.append([case.label, f"step {k + 1}", "peak_rad_s", ref.mean, ref.lo, ref.hi,
+                             estimate(on[:, k]).mean, d.mean, d.lo, d.hi])
+        s_off = np.array([r["off"]["shrink"] for r in ok]) * 1e3
+        s_on = np.array([r["on"]["shrink"] for r in ok]) * 1e3
+        ds = paired_difference(s_on, s_off)
+        shrink_rows.append([case.scene, estimate(s_off).text(".1f"), estimate(s_on).text(".1f"),
+                            ds.difference_text(float(np.mean(s_off)))])
+        csv_rows.append([case.label, "step 3", "shrink_mm", float(np.mean(s_off)), estimate(s_off).lo,
+                         estimate(s_off).hi, float(np.mean(s_on)), ds.mean, ds.lo, ds.hi])
+        info = [r["on"]["contact"] for r in ok]
+        steps_on = np.array([r["on"]["steps"] for r in ok])
+        boom_frac = np.array([i["boom_contact_steps"] for i in info]) / steps_on
+        pen = np.array([i["boom_max_penetration_of_thickness"] for i in info])
+        mpen = np.array([i["membrane_hub_max_penetration_of_thickness"] for i in info])
+        mem_frac = np.array([i["membrane_hub_contact_steps"] for i in info]) / steps_on
+        where = np.sum([i["boom_contacts_by_particle"] for i in info], axis=0)
+        n = len(where)
+        thirds = [where[: n // 3].sum(), where[n // 3: 2 * n // 3].sum(), where[2 * n // 3:].sum()]
+        total = max(sum(thirds), 1)
+        cost = np.array([r["on"]["wall"] / r["off"]["wall"] for r in ok])
+        shrinks[case.scene] = (s_off, s_on)
+        cost_rows.append([case.label, f"{np.mean(cost):.2f}x (range {cost.min():.2f}-{cost.max():.2f})",
+                          f"{ok[0]['off']['steps'] / t_end:.0f} -> {ok[0]['on']['steps'] / t_end:.0f}"])
+        sections.append(
+            f"### {case.label} (`{case.scene}`, {len(ok)} draws{f', {failed} diverged' if failed else ''})\n\n"
+            + markdown(["step", "peak, contact off [rad/s]", "peak, contact on [rad/s]", "on - off (paired)"], rows)
+            + "\n\n"
+            + (f"- Particle-chord contacts per 100 steps: {np.mean(boom_frac) * 100:.2f} (mean over draws; range "
+            f"{boom_frac.min() * 100:.2f}-{boom_frac.max() * 100:.2f}). Where, by the touching particle's place "
+            f"along its boom (root third / middle third / tip third): {100 * thirds[0] / total:.0f} / "
+            f"{100 * thirds[1] / total:.0f} / {100 * thirds[2] / total:.0f} %.\n"
+               if case.contact.get("contact.booms") else "")
+            + (f"- Largest boom-boom interpenetration {pen.max() * 100:.1f} % of the boom thickness (worst draw)"
+               + (": above 10 %, booms pressed hard together (mostly at the tips) overcome the penalty on some "
+                  "draws; treat this case's effects as provisional.\n" if pen.max() > 0.1 else ".\n")
+               if case.contact.get("contact.booms") else "")
+            + (f"- Largest membrane-hub interpenetration {mpen.max() * 100:.1f} % of the boom thickness (worst draw); "
+               f"node contacts per 100 steps {np.mean(mem_frac) * 100:.1f}.\n"
+               if case.contact.get("contact.membrane_hub") else ""))
+    write_csv(out / "contact.csv", ["case", "step", "measure", "off_mean", "off_lo", "off_hi", "on_mean", "diff",
+                                    "diff_lo", "diff_hi"], csv_rows)
+    membrane_vs_booms = []
+    if {"membrane_rotatable_hub", "booms_rotatable_hub"} <= set(shrinks):
+        for k, label in enumerate(("contact off", "contact on")):
+            d = welch_difference(shrinks["membrane_rotatable_hub"][k], shrinks["booms_rotatable_hub"][k])
+            membrane_vs_booms.append([label, d.difference_text(float(np.mean(shrinks["booms_rotatable_hub"][k])))])
+    text = _text(sections, shrink_rows, membrane_vs_booms, cost_rows, replicas, seed, t_end)
+    return write_atomic(out / "contact.md", text)
+
+
+def _text(sections, shrink_rows, membrane_vs_booms, cost_rows, replicas, seed, t_end) -> str:
+    shrink = markdown(["scene", "shrink, contact off [mm]", "shrink, contact on [mm]", "on - off (paired)"],
+                      shrink_rows)
+    versus = markdown(["", "membrane - booms only [mm] (Welch)"], membrane_vs_booms) if membrane_vs_booms else ""
+    cost = markdown(["case", "kernel time, on / off", "steps per simulated s, off -> on"], cost_rows)
+    return f"""# Contact: boom against boom, membrane against the hub
+
+`python -m sim.bench contact` ({replicas} imperfection draws from seed {seed}, paper schedule, {t_end:g} s; each
+draw run with contact off and on). Values are mean +- sd [95 % CI of the mean]; differences are paired over the
+same draws, with their CI and whether it excludes zero.
+
+## The model (`[contact]` in a scene file; all off by default)
+
+- `booms = true`: every chord from the clamp to the tip is a capsule; a particle of one boom nearer than the
+  contact gap to a chord of another is pushed out along the normal of the nearest point, with the C1 penalty of
+  the hub contact (stiffness EA / (8 l0) unless `boom_stiffness` is set) and a dashpot on the normal relative
+  velocity (`damping_ratio`, 0.1). The force is minus the gradient of the penalty energy and central through the
+  contact point: the energy ledger and angular momentum hold (tests/sim/test_contact.py). The gap is the boom
+  thickness less the sagitta of a chord on the innermost coil layer and the stowage-radius tolerance, so the
+  discretized coil starts out of contact. Candidate pairs come from a Verlet list (`skin`, 10 mm) rebuilt when a
+  particle has moved half the skin or a release frees new chords.
+- `membrane_hub = true`: a free membrane node inside the hub radius is pushed radially out (stiffness 1/16 of the
+  stiffest membrane row, so the step does not change); radial, so no torque on the hub.
+- Not built: membrane against booms and membrane against itself (the folds' self-contact would need a broad
+  phase over 4000 springs and is the expensive part of any cloth model).
+- Boom-boom contact in the membrane scene is not reported: on three draws it let booms interpenetrate by up to
+  57 % of the thickness (the membrane's ties and fold pull the booms' tips together harder than the penalty
+  holds); it needs a stiffer or gap-adaptive law there before its numbers mean anything.
+
+## Effect on the per-step peaks, and where booms meet
+
+{chr(10).join(sections)}
+## The step-3 shrink of the tip radius, with and without the membrane
+
+Drop of the mean tip radius in the 0.3 s after the third release ({SHRINK_RELEASE} s), Fig. 19 (n) of the paper:
+
+{shrink}
+
+The paper finds the drop severer with the membrane. Membrane scene against the bare booms, same draws:
+
+{versus}
+
+A positive difference whose CI excludes zero would agree with the paper.
+
+## Cost
+
+Stepping-kernel time of the contact-on run over the contact-off run of the same draw (the on-run also takes
+smaller steps: the contact stiffness enters the stable-step bound):
+
+{cost}
+"""
