@@ -1,16 +1,20 @@
 """Contact beyond the paper's radial hub contact: boom against boom, membrane against the hub.
 
-Booms (in the plane): every chord from the clamp to the tip is a capsule of diameter ``gap`` (the boom
-thickness); a particle of one boom closer than ``gap`` to a chord of another is pushed out along the normal of
-the nearest point. The energy of a pair is the C1 penalty of ``boom.contact_force`` on the penetration
-gap - dist(p, segment); its force on the particle is +f n and on the chord's ends -(1-t) f n and -t f n (t the
+Booms (in the plane): every chord is a capsule of diameter ``gap`` (about the boom thickness); a particle of one
+boom closer than ``gap`` to a chord of another is pushed out along the normal of the nearest point. Chords and
+particles still wound on the hub count too (a boom released early swings into its neighbours' coil): they ride
+with the hub (the stepping kernel keeps them placed when contact is on), so the force on them acts on the hub
+as a torque; pairs in which everything rides are internal to the rigid body and skipped.
+
+The energy of a pair is the C1 penalty of ``boom.contact_force`` on the penetration gap - dist(p, segment); its
+force on the particle is +f n and on the chord's ends -(1-t) f n and -t f n (t the
 nearest point's parameter): exactly minus the gradient (the nearest point is a minimum over t), central
 through the contact point, so it conserves angular momentum. In 2D the distance between two chords that do not
 cross is always attained at an end of one of them, so particle-chord pairs cover chord-chord contact. A dashpot
 on the normal relative velocity, ramped in with the penetration, dissipates (booked as damper power).
 
-Broad phase: candidate pairs within gap + skin of the chord's bounding circle, rebuilt when any particle of
-the chain has moved more than skin/2 since the last rebuild or a release changed the free parts (a Verlet
+Broad phase: candidate pairs within gap + skin of the chord's bounding circle, rebuilt when any particle has
+moved more than skin/2 since the last rebuild or a release changed the free parts (a Verlet
 list: no pair can come into contact between rebuilds). Pairs of booms whose bounding boxes do not meet are
 skipped in the rebuild.
 
@@ -65,7 +69,8 @@ def contact_tuple(n_booms: int, n_particles: int, on: bool) -> tuple:
 
 @kernel
 def rebuild_pairs(pos, free_start, params, con):
-    """Candidate particle-chord pairs of distinct booms within gap + skin (bounding circle of the chord)."""
+    """Candidate particle-chord pairs of distinct booms within gap + skin (bounding circle of the chord), not
+    all riding."""
     pairs = con[C_PAIRS]
     meta = con[C_META]
     ref = con[C_REF]
@@ -75,10 +80,9 @@ def rebuild_pairs(pos, free_start, params, con):
     lo = np.empty((nb, 2))
     hi = np.empty((nb, 2))
     for b in range(nb):
-        c = free_start[b] - 1
         lo[b, 0] = lo[b, 1] = math.inf
         hi[b, 0] = hi[b, 1] = -math.inf
-        for i in range(c, n):
+        for i in range(n):
             for d in range(2):
                 lo[b, d] = min(lo[b, d], pos[b, i, d])
                 hi[b, d] = max(hi[b, d], pos[b, i, d])
@@ -86,18 +90,19 @@ def rebuild_pairs(pos, free_start, params, con):
             ref[b, i, 1] = pos[b, i, 1]
     k = 0
     for a in range(nb):
-        ca = free_start[a] - 1
+        fa = free_start[a]
         for b in range(nb):
-            cb = free_start[b] - 1
-            if a == b or cb >= n - 1:
+            fb = free_start[b]
+            if a == b or (fa >= n and fb >= n):
                 continue
             if (lo[a, 0] > hi[b, 0] + reach or lo[b, 0] > hi[a, 0] + reach
                     or lo[a, 1] > hi[b, 1] + reach or lo[b, 1] > hi[a, 1] + reach):
                 continue
-            for i in range(ca, n):
+            for i in range(n):
                 px = pos[a, i, 0]
                 py = pos[a, i, 1]
-                for j in range(cb, n - 1):
+                # a riding particle meets only chords with a free end
+                for j in range(0 if i >= fa else max(fb - 1, 0), n - 1):
                     mx = 0.5 * (pos[b, j, 0] + pos[b, j + 1, 0]) - px
                     my = 0.5 * (pos[b, j, 1] + pos[b, j + 1, 1]) - py
                     r = half + reach
@@ -113,12 +118,12 @@ def rebuild_pairs(pos, free_start, params, con):
 
 @kernel
 def pairs_stale(pos, free_start, params, con):
-    """True when some particle of a chain moved more than skin/2 since the last rebuild."""
+    """True when some particle moved more than skin/2 since the last rebuild (riding ones turn with the hub)."""
     ref = con[C_REF]
     lim = 0.25 * params[P_SKIN] * params[P_SKIN]
     nb, n = pos.shape[0], pos.shape[1]
     for b in range(nb):
-        for i in range(free_start[b] - 1, n):
+        for i in range(n):
             dx = pos[b, i, 0] - ref[b, i, 0]
             dy = pos[b, i, 1] - ref[b, i, 1]
             if dx * dx + dy * dy > lim:
@@ -144,8 +149,8 @@ def _nearest(pos, a, i, b, j):
 
 @kernel
 def boom_contact_forces(pos, vel, free_start, params, F, con):
-    """Add boom-boom contact forces to F; returns the torque on the hub of the forces on clamp particles, N m.
-    Damper power and counters into con[C_META]."""
+    """Add boom-boom contact forces to F of free particles; returns the torque on the hub of the forces on
+    riding particles (clamps and the coil), N m. Damper power and counters into con[C_META]."""
     pairs = con[C_PAIRS]
     meta = con[C_META]
     gap = params[P_BOOM_GAP]
@@ -170,17 +175,18 @@ def boom_contact_forces(pos, vel, free_start, params, F, con):
         power += cd * ramp * vn * vn
         fx = f * nx
         fy = f * ny
-        F[a, i, 0] += fx
-        F[a, i, 1] += fy
-        F[b, j, 0] -= (1.0 - t) * fx
-        F[b, j, 1] -= (1.0 - t) * fy
-        F[b, j + 1, 0] -= t * fx
-        F[b, j + 1, 1] -= t * fy
-        # clamp particles ride with the hub: their share of the force acts on it
-        if i == free_start[a] - 1:
+        # riding particles move with the hub: their share of the force acts on it
+        if i >= free_start[a]:
+            F[a, i, 0] += fx
+            F[a, i, 1] += fy
+        else:
             tau += pos[a, i, 0] * fy - pos[a, i, 1] * fx
-        if j == free_start[b] - 1:
-            tau -= (1.0 - t) * (pos[b, j, 0] * fy - pos[b, j, 1] * fx)
+        for e, w in ((j, 1.0 - t), (j + 1, t)):
+            if e >= free_start[b]:
+                F[b, e, 0] -= w * fx
+                F[b, e, 1] -= w * fy
+            else:
+                tau -= w * (pos[b, e, 0] * fy - pos[b, e, 1] * fx)
         meta[CM_MAX_PEN] = max(meta[CM_MAX_PEN], pen)
         meta[CM_CONTACTS] += 1.0
         con[C_WHERE][i] += 1.0

@@ -218,7 +218,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                 ct = math.cos(theta)
                 st = math.sin(theta)
         if hub_free:
-            place_fixed(pos, vel, stow, free_start, ct, st, omega, True)
+            place_fixed(pos, vel, stow, free_start, ct, st, omega, not bcontact)  # contact sees the coil
             if membrane:
                 place_membrane(mem, ct, st, omega)
         tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,

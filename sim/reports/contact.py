@@ -34,8 +34,25 @@ class Case:
 
 CASES = (
     Case("booms, boom-boom contact", "booms_rotatable_hub", {"contact.booms": True}),
-    Case("membrane, membrane-hub contact", "membrane_rotatable_hub", {"contact.membrane_hub": True}),
+    Case("membrane, boom-boom and membrane-hub contact", "membrane_rotatable_hub",
+         {"contact.booms": True, "contact.membrane_hub": True}),
 )
+
+
+OTHER_SCENES = (  # bundled scenes outside CASES: interpenetration only (a fixed hub has no rate to compare)
+    ("booms_fixed_hub", {"contact.booms": True}),
+    ("membrane_fixed_hub", {"contact.booms": True, "contact.membrane_hub": True}),
+    ("cantilever", {"contact.booms": True}),
+)
+
+
+def _penetration(scene_name: str, overrides: dict, seed: int, t_end: float) -> tuple[float, float]:
+    """Largest boom-boom and membrane-hub interpenetration of one run, fractions of the boom thickness."""
+    scene = load_scene(scene_name).replace(**overrides)
+    if not scene.imperfections.ideal:
+        scene = scene.with_seed(seed)
+    info = simulate(scene, t_end=min(t_end, scene.run.t_end)).contact_info
+    return info["boom_max_penetration_of_thickness"], info["membrane_hub_max_penetration_of_thickness"]
 
 
 def _run(scene_name: str, overrides: dict, seed: int, t_end: float) -> dict:
@@ -114,16 +131,24 @@ def contact_report(out: Path, replicas: int = 8, seed: int = 0, t_end: float = 4
                if case.contact.get("contact.membrane_hub") else ""))
     write_csv(out / "contact.csv", ["case", "step", "measure", "off_mean", "off_lo", "off_hi", "on_mean", "diff",
                                     "diff_lo", "diff_hi"], csv_rows)
+    others = []
+    for name, ov in OTHER_SCENES:
+        draws = seeds[: min(3, len(seeds))]
+        pens = parallel_map(_penetration, [(name, ov, s_, t_end) for s_ in draws], workers or default_workers(
+            len(draws)), f"contact: {name}")
+        others.append([name, ", ".join(k.split(".")[1] for k in ov), len(draws),
+                       f"{max(p[0] for p in pens) * 100:.1f} %", f"{max(p[1] for p in pens) * 100:.1f} %"])
     membrane_vs_booms = []
     if {"membrane_rotatable_hub", "booms_rotatable_hub"} <= set(shrinks):
         for k, label in enumerate(("contact off", "contact on")):
             d = welch_difference(shrinks["membrane_rotatable_hub"][k], shrinks["booms_rotatable_hub"][k])
             membrane_vs_booms.append([label, d.difference_text(float(np.mean(shrinks["booms_rotatable_hub"][k])))])
-    text = _text(sections, shrink_rows, membrane_vs_booms, cost_rows, replicas, seed, t_end)
+    text = _text(sections, shrink_rows, membrane_vs_booms, cost_rows, others, replicas, seed, t_end)
     return write_atomic(out / "contact.md", text)
 
 
-def _text(sections, shrink_rows, membrane_vs_booms, cost_rows, replicas, seed, t_end) -> str:
+def _text(sections, shrink_rows, membrane_vs_booms, cost_rows, others, replicas, seed, t_end) -> str:
+    other = markdown(["scene", "contact on", "draws", "largest boom-boom", "largest membrane-hub"], others)
     shrink = markdown(["scene", "shrink, contact off [mm]", "shrink, contact on [mm]", "on - off (paired)"],
                       shrink_rows)
     versus = markdown(["", "membrane - booms only [mm] (Welch)"], membrane_vs_booms) if membrane_vs_booms else ""
@@ -136,25 +161,34 @@ same draws, with their CI and whether it excludes zero.
 
 ## The model (`[contact]` in a scene file; all off by default)
 
-- `booms = true`: every chord from the clamp to the tip is a capsule; a particle of one boom nearer than the
-  contact gap to a chord of another is pushed out along the normal of the nearest point, with the C1 penalty of
-  the hub contact (stiffness EA / (8 l0) unless `boom_stiffness` is set) and a dashpot on the normal relative
-  velocity (`damping_ratio`, 0.1). The force is minus the gradient of the penalty energy and central through the
+- `booms = true`: every chord is a capsule; a particle of one boom nearer than the contact gap to a chord of
+  another is pushed out along the normal of the nearest point, with the C1 penalty of the hub contact
+  (stiffness EA / (8 l0) unless `boom_stiffness` is set) and a dashpot on the normal relative velocity
+  (`damping_ratio`, 0.1). The force is minus the gradient of the penalty energy and central through the
   contact point: the energy ledger and angular momentum hold (tests/sim/test_contact.py). The gap is the boom
   thickness less the sagitta of a chord on the innermost coil layer and the stowage-radius tolerance, so the
   discretized coil starts out of contact. Candidate pairs come from a Verlet list (`skin`, 10 mm) rebuilt when a
-  particle has moved half the skin or a release frees new chords.
+  particle has moved half the skin or a release frees new chords. Chords and particles still wound on the hub
+  take part (a boom released a few ms before its neighbour swings into the neighbour's coil); their share of a
+  contact force turns the hub.
 - `membrane_hub = true`: a free membrane node inside the hub radius is pushed radially out (stiffness 1/16 of the
   stiffest membrane row, so the step does not change); radial, so no torque on the hub.
-- Not built: membrane against booms and membrane against itself (the folds' self-contact would need a broad
-  phase over 4000 springs and is the expensive part of any cloth model).
-- Boom-boom contact in the membrane scene is not reported: on three draws it let booms interpenetrate by up to
-  57 % of the thickness (the membrane's ties and fold pull the booms' tips together harder than the penalty
-  holds); it needs a stiffer or gap-adaptive law there before its numbers mean anything.
+- Not built: membrane against booms, and membrane against itself. The stowed fold lays the film on the booms'
+  centre lines in plan view (1321 of the 1386 nodes start within half a thickness of a boom chord and inside the
+  boom's 16 mm width), so a contact between film and boom ribbons would start everywhere in contact: it needs a
+  fold that places the film between the coil's layers first. Self-contact of the folds needs a broad phase over
+  ~4000 springs (the expensive part of any cloth model).
 
 ## Effect on the per-step peaks, and where booms meet
 
 {chr(10).join(sections)}
+## Interpenetration in the other bundled scenes
+
+Largest interpenetration over the draws, as a fraction of the boom thickness (the two rotatable scenes are
+above; the goal is at most 10 %):
+
+{other}
+
 ## The step-3 shrink of the tip radius, with and without the membrane
 
 Drop of the mean tip radius in the 0.3 s after the third release ({SHRINK_RELEASE} s), Fig. 19 (n) of the paper:

@@ -28,8 +28,7 @@ def model():
 
 
 def _two_chords(gap, offset):
-    """Boom 1's particle 1 at ``offset`` from the middle of boom 0's chord 0-1 (3 particles per boom, all free
-    but the clamps at index 0)."""
+    """Boom 1's particle 1 at ``offset`` from the middle of boom 0's chord 0-1 (3 particles per boom)."""
     pos = np.zeros((2, 3, 2))
     pos[0, :, 0] = [0.0, 0.02, 0.04]
     pos[1, :, 0] = [-0.05, 0.01, 0.05]
@@ -37,12 +36,13 @@ def _two_chords(gap, offset):
     return pos
 
 
-def _forces(pos, vel, params, con):
-    fs = np.ones(2, dtype=np.int64)
+def _forces(pos, vel, params, con, riding=0):
+    """Contact forces with the first ``riding`` particles of each boom on the hub; (F, torque on the hub)."""
+    fs = np.full(2, riding, dtype=np.int64)
     F = np.zeros_like(pos)
     rebuild_pairs(pos, fs, params, con)
-    boom_contact_forces(pos, vel, fs, params, F, con)
-    return F
+    tau = boom_contact_forces(pos, vel, fs, params, F, con)
+    return F, tau
 
 
 def test_boom_contact_force_is_minus_the_energy_gradient(model):
@@ -50,7 +50,7 @@ def test_boom_contact_force_is_minus_the_energy_gradient(model):
     gap = params[L.P_BOOM_GAP]
     pos = _two_chords(gap, 0.6 * gap)
     con = contact_tuple(2, 3, True)
-    F = _forces(pos, np.zeros_like(pos), params, con)
+    F, _ = _forces(pos, np.zeros_like(pos), params, con)
     assert con[L.C_META][L.CM_N] > 0
     h = 1e-8
     for b, i, d in [(1, 1, 0), (1, 1, 1), (0, 0, 1), (0, 1, 1), (0, 1, 0)]:
@@ -63,18 +63,24 @@ def test_boom_contact_force_is_minus_the_energy_gradient(model):
 
 
 def test_boom_contact_has_no_net_force_or_torque(model):
+    """All free: forces sum to zero and so do their torques. With the first particle of each boom riding on the
+    hub, the torque its share exerts on the hub closes the balance."""
     rng = np.random.default_rng(3)
     params = model.params.copy()
     gap = params[L.P_BOOM_GAP]
     for _ in range(20):
         pos = _two_chords(gap, rng.uniform(0.1, 0.8) * gap) + rng.normal(0, 0.05 * gap, (2, 3, 2))
         vel = rng.normal(0, 1.0, (2, 3, 2))
-        F = _forces(pos, vel, params, contact_tuple(2, 3, True))
+        F, tau = _forces(pos, vel, params, contact_tuple(2, 3, True))
         scale = np.abs(F).max()
-        assert scale > 0
+        assert scale > 0 and tau == 0.0
         assert np.abs(F.sum(axis=(0, 1))).max() < 1e-12 * scale
         torque = np.sum(pos[..., 0] * F[..., 1] - pos[..., 1] * F[..., 0])
         assert abs(torque) < 1e-12 * scale
+        F1, tau1 = _forces(pos, vel, params, contact_tuple(2, 3, True), riding=1)
+        assert np.all(F1[:, 0] == 0.0)
+        torque1 = np.sum(pos[..., 0] * F1[..., 1] - pos[..., 1] * F1[..., 0])
+        assert abs(torque1 + tau1) < 1e-12 * scale * 0.1
 
 
 def test_pressed_booms_stay_apart(model):
@@ -90,11 +96,11 @@ def test_pressed_booms_stay_apart(model):
     con = contact_tuple(2, 3, True)
     dt = 0.5 * model.stable_dt
     deepest = 0.0
-    F = _forces(pos, vel, params, con)
+    F, _ = _forces(pos, vel, params, con)
     for _ in range(4000):  # velocity Verlet of the moving particle against the fixed chord
         vel[1, 1] += 0.5 * dt * F[1, 1] / m
         pos[1, 1] += dt * vel[1, 1]
-        F = _forces(pos, vel, params, con)
+        F, _ = _forces(pos, vel, params, con)
         vel[1, 1] += 0.5 * dt * F[1, 1] / m
         deepest = max(deepest, con[L.C_META][L.CM_MAX_PEN])
         if vel[1, 1, 1] > 0 and pos[1, 1, 1] > gap * 1.05:
@@ -140,7 +146,7 @@ def test_stowed_coil_starts_out_of_contact():
     for seed in range(10):
         m = build_model(base.with_seed(seed))
         pos = m.stowed
-        fs = np.ones(m.n_booms, dtype=np.int64)
+        fs = np.zeros(m.n_booms, dtype=np.int64)  # every particle and chord taking part
         con = contact_tuple(m.n_booms, m.n_particles, True)
         rebuild_pairs(pos, fs, m.params, con)
         assert boom_contact_energy(pos, m.params, con) == 0.0
