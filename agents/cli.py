@@ -34,7 +34,8 @@ def build_parser() -> Parser:
     sub = p.add_subparsers(dest="cmd", required=True)
     e = sub.add_parser("evaluate", help="evaluate agents on one environment; writes report.md/csv and figures")
     e.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
-    e.add_argument("--max-releases", type=int, default=3, help="decisions per episode")
+    e.add_argument("--max-releases", type=int, default=None,
+                   help="decisions per episode (default: the most releases of any file: agent, at least 3)")
     e.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
     e.add_argument("--agents", default=DEFAULT_AGENTS, help="comma-separated agents; also "
                    "one_shot, random, ppo:DIR, file:SCHEDULE.toml")
@@ -50,7 +51,12 @@ def build_parser() -> Parser:
     o.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
     o.add_argument("--budget", type=int, default=200, help="episode evaluations")
     o.add_argument("--seed", type=int, default=0, help="seed of CMA-ES")
-    o.add_argument("--randomize", type=int, default=0, metavar="N", help="average over N randomized draws")
+    o.add_argument("--episodes", type=int, default=4, help="imperfection draws per generation, shared by its "
+                   "candidates and new in every generation")
+    o.add_argument("--objective", default="mean", choices=("mean", "cvar"),
+                   help="mean of the episode losses, or their CVaR (mean of the worst 20 %%)")
+    o.add_argument("--rescore", type=int, default=16, help="fresh draws the final schedule is re-scored on")
+    o.add_argument("--randomize", action="store_true", help="+-20 %% damping, friction, EI and hub inertia")
     o.add_argument("--out", type=Path, default=Path("out/cmaes_schedule.toml"), help="schedule file written")
     o.add_argument("--start", type=Path, help="schedule file to start the search from (warm start)")
     o.add_argument("--sigma", type=float, default=0.5, help="initial step size in action units")
@@ -119,21 +125,29 @@ def _run(args) -> int:
     if hasattr(args, "out"):
         _check_out(args.out, is_file=args.cmd == "optimize")
     if args.cmd == "evaluate":
-        kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
+        specs = [a.strip() for a in args.agents.split(",") if a.strip()]
+        n_rel = args.max_releases
+        if n_rel is None:
+            from sim.config.schedule import load_schedule_file
+
+            files = [load_schedule_file(Path(a[5:])) for a in specs if a.startswith("file:")]
+            n_rel = max([3, *(len(f.releases) for f in files)])
+        kw = env_kwargs(args.scene, args.randomize, max_releases=n_rel, delay_max=args.delay_max)
         if isinstance(args.episodes, int) and args.episodes < 1:
             raise SceneError("--episodes", args.episodes, "an integer >= 1")
-        evaluate(kw, [a.strip() for a in args.agents.split(",") if a.strip()], args.episodes, args.out,
+        evaluate(kw, specs, args.episodes, args.out,
                  cmaes_budget=args.cmaes_budget, baseline=args.baseline)
         _print_table(args.out)
     elif args.cmd == "optimize":
         from .optimize import optimize
 
-        kw = env_kwargs(args.scene, bool(args.randomize), max_releases=args.max_releases, delay_max=args.delay_max)
+        kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
         from sim.config.schedule import load_schedule_file
 
         start = load_schedule_file(args.start) if args.start else None
-        sched, ret = optimize(kw, args.budget, args.seed, max(1, args.randomize), args.sigma, args.out, start=start)
-        print(f"best return {ret:.4f}: releases {sched.releases}\nwrote {args.out}")
+        res = optimize(kw, args.budget, args.seed, args.episodes, args.sigma, args.out, start=start,
+                       kind=args.objective, rescore=args.rescore)
+        print(f"{res.text()}\nreleases {res.schedule.releases}\nwrote {args.out}")
     elif args.cmd == "train":
         from .ppo import load_hyperparams, train
 

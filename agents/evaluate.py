@@ -9,6 +9,7 @@ import numpy as np
 from tqdm import tqdm
 
 from deploy_env import StepwiseDeploymentEnv
+from sim.model.imperfections import replica_seed
 from sim.results import Results
 from sim.stats import cvar, estimate, paired_difference
 from sim.tables import markdown, write_atomic, write_csv
@@ -51,8 +52,10 @@ def make_agent(spec: str, env, facts: EnvFacts, work_dir: Path, seed: int = 0, c
     return make(spec, ctx)
 
 
-def run_episode(env, agent: Agent, seed: int) -> Episode:
-    obs, _ = env.reset(seed=seed)
+def run_episode(env, agent: Agent, seed: int, imperfection_seed: int | None = None) -> Episode:
+    """One episode from env seed ``seed`` (and imperfection draw ``imperfection_seed``, default: from the seed)."""
+    obs, _ = env.reset(seed=seed, options=None if imperfection_seed is None else
+                       {"imperfection_seed": int(imperfection_seed)})
     total, done = 0.0, False
     while not done:
         action, _ = agent.predict(obs, deterministic=True)
@@ -68,8 +71,9 @@ def run_episode(env, agent: Agent, seed: int) -> Episode:
 def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: Path = Path("out/eval"),
              seed: int = 0, progress: bool = True, cmaes_budget: int = 40,
              baseline: str = "case_c") -> list[AgentReport]:
-    """Every agent on the same episodes (seeds seed..seed+episodes-1: each episode is one imperfection draw of the
-    scene, the same draws for every agent); writes report.md (with CIs and paired differences to ``baseline``
+    """Every agent on the same episodes: episode k has env seed seed + k and imperfection draw
+    ``replica_seed(seed, k)``, the draw of replica k of ``sim run SCENE --replicas K --seed seed`` (the same
+    booms for every agent and in both tools); writes report.md (with CIs and paired differences to ``baseline``
     when there are two episodes or more), report.csv, statistics.csv and figures."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -80,9 +84,9 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
         agent = make_agent(spec, env, facts, out, seed, cmaes_budget, env_kwargs)
         rep = AgentReport(spec if spec.startswith("file:") else spec.split(":")[0])
         for k in range(episodes):
-            rep.episodes.append(run_episode(env, agent, seed + k))
+            rep.episodes.append(run_episode(env, agent, seed + k, replica_seed(seed, k)))
         reports.append(rep)
-    write_report(reports, env_kwargs, episodes, out, baseline)
+    write_report(reports, env_kwargs, episodes, out, baseline, seed)
     plot_report(reports, out)
     return reports
 
@@ -143,7 +147,7 @@ def _statistics_section(reports: list[AgentReport], baseline: str, out: Path) ->
 
 
 def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, out: Path,
-                 baseline: str = "case_c") -> None:
+                 baseline: str = "case_c", seed: int = 0) -> None:
     n = max(len(e.step_peaks) for r in reports for e in r.episodes)
     rows = [_row(r, n) for r in reports]
     cols = columns(n)
@@ -158,6 +162,11 @@ def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, ou
              f"Environment: {', '.join(f'{k}={v}' for k, v in env_kwargs.items() if k != 'scene')}; "
              f"{episodes} episode(s) per agent" + (" with parameter randomization" if "randomize" in env_kwargs
                                                    else "") + ". Peaks are |hub rate| in rad/s.", "",
+             f"Draws: episode k is imperfection draw `replica_seed({seed}, k)`, replica k of `python -m sim run "
+             f"{env_kwargs['scene']} --replicas {episodes} --seed {seed}`: the same booms in both tools, and the "
+             "same per-step peaks for the same schedule, except that an episode ends `settle_time` after the last "
+             "release where `sim run` ends at the scene's `run.t_end` (the last step's window differs when "
+             "they differ).", "",
              markdown(head, table)]
     if episodes >= 2:
         lines += _statistics_section(reports, baseline, out)

@@ -1,14 +1,19 @@
-"""Black-box optimization of open-loop schedules with CMA-ES (the ``cma`` package).
+"""Black-box optimization of open-loop schedules with CMA-ES (the ``cma`` package), on a noisy objective.
 
 The search space is the action sequence itself: max_releases x (length, delay) actions in [-1, 1], played
-open loop, so every point is a valid schedule. Objective: minus the mean episode return over ``episodes``
-draws (one without randomization: the environment is deterministic). The best schedule is saved as a
-schedule file in physical units (times and lengths as the simulator applied them).
+open loop, so every point is a valid schedule. Every episode is one imperfection draw, so the objective is
+noisy: the candidates of one generation are scored on the same ``episodes`` draws (common random numbers: their
+ranking is not decided by luck of the draw), the draws are new in every generation (no schedule is fitted to
+a few realisations), and the objective is the mean or the CVaR (mean of the worst 20 %) of the episodes'
+losses (minus returns). The result is the search distribution's final mean (not the luckiest candidate seen),
+re-scored on ``rescore`` fresh draws that the search never saw; both numbers are reported. Episodes of a
+generation run in worker processes (``sim.ensembles.parallel_map``).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import cma
@@ -17,11 +22,55 @@ from tqdm import tqdm
 
 from deploy_env import StepwiseDeploymentEnv, action_for
 from sim.config.schedule import Schedule
+from sim.ensembles import default_workers, parallel_map
 from sim.errors import SceneError
+from sim.model.imperfections import replica_seed
+from sim.stats import Estimate, cvar, estimate
 
 from .base import EnvFacts
 from .registry import register
 from .schedules import ScheduleAgent, load_schedule_file, write_schedule_file
+
+OBJECTIVES = ("mean", "cvar")
+FRESH = 1_000_000  # draw numbers from here on are the re-scoring draws, disjoint from any generation's
+
+
+def generation_seeds(seed: int, generation: int, episodes: int) -> list[int]:
+    """Environment seeds (imperfection draws) of one generation: shared by its candidates, new each generation."""
+    return [replica_seed(seed, generation * episodes + e) % 2**31 for e in range(episodes)]
+
+
+def fresh_seeds(seed: int, n: int) -> list[int]:
+    """Seeds of the re-scoring draws, never used by a generation."""
+    return [replica_seed(seed, FRESH + e) % 2**31 for e in range(n)]
+
+
+def objective(losses, kind: str) -> float:
+    """Mean, or CVaR (mean of the worst 20 %), of episode losses."""
+    return float(np.mean(losses)) if kind == "mean" else cvar(losses)
+
+
+@dataclass(frozen=True)
+class Optimized:
+    """What ``optimize`` found: the schedule (as applied on the first fresh draw), the objective of the final
+    search mean on the last generation's draws (what the search saw) and its returns on fresh draws."""
+
+    schedule: Schedule
+    objective: str
+    search_score: float  # objective of the losses on the last generation's draws
+    fresh_score: float  # the same objective on the fresh draws
+    fresh_return: Estimate  # mean return on the fresh draws, with its CI
+    evaluations: int
+    generations: int
+
+    def text(self) -> str:
+        return (f"{self.objective} loss {self.search_score:.4f} on the search's last draws, {self.fresh_score:.4f} "
+                f"on {self.fresh_return.n} fresh draws (mean return {self.fresh_return.text('.4f')}); "
+                f"{self.evaluations} episodes in {self.generations} generations")
+
+
+def _episode(env_kwargs: dict, actions: np.ndarray, seed: int) -> tuple[float, Schedule]:
+    return play_actions(StepwiseDeploymentEnv(**env_kwargs), actions, seed)
 
 
 def play_actions(env, actions: np.ndarray, seed: int) -> tuple[float, Schedule]:
@@ -49,41 +98,52 @@ def schedule_actions(schedule: Schedule, env) -> np.ndarray:
 
 
 def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 1, sigma0: float = 0.5,
-             out: Path | None = None, progress: bool = True, start: Schedule | None = None) -> tuple[Schedule, float]:
-    """CMA-ES over action sequences (from zero, or from the actions of ``start``); returns (best schedule as
-    applied, its mean return)."""
-    env = StepwiseDeploymentEnv(**env_kwargs)
-    n = env.max_releases
-    x0 = np.zeros(2 * n) if start is None else schedule_actions(start, env).ravel()
+             out: Path | None = None, progress: bool = True, start: Schedule | None = None, kind: str = "mean",
+             rescore: int = 8, workers: int | None = None) -> Optimized:
+    """CMA-ES over action sequences (from zero, or from the actions of ``start``) with ``budget`` episode
+    evaluations in generations of shared draws; the final mean re-scored on ``rescore`` fresh draws."""
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 2:
         raise SceneError("--budget", budget, "an integer >= 2 (episode evaluations)")
     if not (isinstance(sigma0, int | float) and math.isfinite(sigma0) and 0.0 < sigma0 <= 2.0):
         raise SceneError("--sigma", sigma0, "a step size in (0, 2] action units")
+    for name, v in (("--episodes", episodes), ("--rescore", rescore)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise SceneError(name, v, "an integer >= 1 (imperfection draws)")
+    if kind not in OBJECTIVES:
+        raise SceneError("--objective", kind, f"one of {list(OBJECTIVES)}")
+    env = StepwiseDeploymentEnv(**env_kwargs)
+    n = env.max_releases
+    x0 = np.zeros(2 * n) if start is None else schedule_actions(start, env).ravel()
     popsize = max(6, 4 + int(3 * np.log(2 * n)))
-    es = cma.CMAEvolutionStrategy(x0, sigma0, {"seed": seed + 1, "bounds": [-1.0, 1.0], "maxfevals": budget,
-                                               "verbose": -9, "popsize": popsize})
-    best = (-np.inf, None)
-    total = -(-budget // popsize) * popsize  # whole generations: the budget rounded up to the population
-    with tqdm(total=total * episodes, desc=f"cma-es ({popsize} per generation)", unit="episode",
-              disable=not progress, leave=False) as bar:
-        while not es.stop() and es.countevals < budget:
+    es = cma.CMAEvolutionStrategy(x0, sigma0, {"seed": seed + 1, "bounds": [-1.0, 1.0], "verbose": -9,
+                                               "popsize": popsize})
+    workers = workers or default_workers(popsize * episodes)
+    generations = max(1, -(-budget // (popsize * episodes)))  # whole generations
+    g = 0
+    with tqdm(total=generations * popsize * episodes + (episodes + rescore), unit="episode",
+              desc=f"cma-es ({popsize} x {episodes} draws per generation)", disable=not progress,
+              leave=False) as bar:
+        while g < generations and not es.stop():
             xs = es.ask()
-            losses = []
-            for x in xs:
-                acts = np.asarray(x).reshape(n, 2)
-                rets = [play_actions(env, acts, seed + e)[0] for e in range(episodes)]
-                ret = float(np.mean(rets))
-                losses.append(-ret)
-                if ret > best[0]:
-                    best = (ret, acts.copy())
-                bar.update(episodes)
-                bar.set_postfix(best=f"{best[0]:.3f}")
-            es.tell(xs, losses)
-    ret, sched = play_actions(env, best[1], seed)
+            seeds = generation_seeds(seed, g, episodes)
+            tasks = [(env_kwargs, np.asarray(x).reshape(n, 2), s) for x in xs for s in seeds]
+            rets = np.array([r for r, _ in parallel_map(_episode, tasks, workers)]).reshape(len(xs), episodes)
+            es.tell(xs, [objective(-r, kind) for r in rets])
+            bar.update(len(tasks))
+            bar.set_postfix(generation=g + 1, best=f"{-min(objective(-r, kind) for r in rets):.3f}")
+            g += 1
+        mean = np.clip(np.asarray(es.result.xfavorite), -1.0, 1.0).reshape(n, 2)
+        last = generation_seeds(seed, g - 1, episodes)
+        fresh = fresh_seeds(seed, rescore)
+        runs = parallel_map(_episode, [(env_kwargs, mean, s) for s in last + fresh], workers)
+        bar.update(len(runs))
+    search = np.array([r for r, _ in runs[:episodes]])
+    fresh_ret = np.array([r for r, _ in runs[episodes:]])
+    result = Optimized(runs[episodes][1], kind, objective(-search, kind), objective(-fresh_ret, kind),
+                       estimate(fresh_ret), g * popsize * episodes + len(runs), g)
     if out is not None:
-        write_schedule_file(Path(out), sched, f"CMA-ES best of {es.countevals} evaluations (seed {seed}); "
-                            f"episode return {best[0]:.4f}")
-    return sched, best[0]
+        write_schedule_file(Path(out), result.schedule, f"CMA-ES (seed {seed}): {result.text()}")
+    return result
 
 
 def cmaes_agent(facts: EnvFacts, schedule: Schedule) -> ScheduleAgent:
@@ -98,5 +158,5 @@ def _cmaes(ctx, arg):
         if not ctx.env_kwargs:
             raise ValueError("cmaes needs the environment's arguments to optimize on")
         print(f"cmaes: optimizing a schedule ({ctx.cmaes_budget} episodes) into {path}", flush=True)
-        optimize(ctx.env_kwargs, budget=ctx.cmaes_budget, seed=ctx.seed, out=path, progress=False)
+        optimize(ctx.env_kwargs, budget=ctx.cmaes_budget, seed=ctx.seed, out=path, progress=False, rescore=4)
     return cmaes_agent(ctx.facts, load_schedule_file(path))

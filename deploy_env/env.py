@@ -70,7 +70,9 @@ class StepwiseDeploymentEnv(gym.Env):
     ## Starting State
     All booms wound on the hub at rest (the stowed spiral), hub at angle 0. A scene with ``[imperfections]``
     (the bundled ones) gets a fresh imperfection seed from ``self.np_random`` at every reset: each episode is
-    another physical realisation (per-boom EI, stowage, release delays). With ``randomize`` the scene's
+    another physical realisation (per-boom EI, stowage, release delays); ``reset(options={"imperfection_seed":
+    s})`` takes draw s instead (``sim.ensemble``'s replica r of seed S is draw ``replica_seed(S, r)``, so an
+    evaluation can use the simulator's draws). With ``randomize`` the scene's
     damping ratio, bearing friction, bending stiffness scale and hub inertia are each multiplied by a factor
     drawn uniformly from the given ranges with ``self.np_random`` at every reset.
 
@@ -143,12 +145,13 @@ class StepwiseDeploymentEnv(gym.Env):
         self._window = None
 
     # ----- episode
-    def _draw_scene(self) -> sim.Scene:
-        """The episode's scene: its own imperfection draw (when the scene has tolerances) and the
-        randomized parameters, all from self.np_random."""
+    def _draw_scene(self, imperfection_seed: int | None = None) -> sim.Scene:
+        """The episode's scene: its own imperfection draw (when the scene has tolerances; ``imperfection_seed``,
+        or one from self.np_random) and the randomized parameters from self.np_random."""
         scene = self.base_scene
         if not scene.imperfections.ideal:
-            scene = scene.with_seed(int(self.np_random.integers(0, 2**63 - 1)))
+            draw = int(self.np_random.integers(0, 2**63 - 1))
+            scene = scene.with_seed(draw if imperfection_seed is None else imperfection_seed)
         if not self.randomize:
             return scene
         overrides = {}
@@ -162,7 +165,14 @@ class StepwiseDeploymentEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        self.scene = self._draw_scene()
+        options = dict(options or {})
+        draw = options.pop("imperfection_seed", None)
+        if options:
+            raise ValueError(f"reset options {sorted(options)}: the only option is 'imperfection_seed'")
+        if draw is not None and (isinstance(draw, bool) or not isinstance(draw, int | np.integer)
+                                 or not 0 <= draw < 2**63):
+            raise ValueError(f"imperfection_seed = {draw!r}: an integer in [0, 2^63)")
+        self.scene = self._draw_scene(None if draw is None else int(draw))
         self.sim = sim.Simulator(self.scene)
         self._decisions = 0
         self._ended = False

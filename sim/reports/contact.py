@@ -138,16 +138,26 @@ def contact_report(out: Path, replicas: int = 8, seed: int = 0, t_end: float = 4
             len(draws)), f"contact: {name}")
         others.append([name, ", ".join(k.split(".")[1] for k in ov), len(draws),
                        f"{max(p[0] for p in pens) * 100:.1f} %", f"{max(p[1] for p in pens) * 100:.1f} %"])
-    membrane_vs_booms = []
+    membrane_vs_booms, diffs = [], []
     if {"membrane_rotatable_hub", "booms_rotatable_hub"} <= set(shrinks):
         for k, label in enumerate(("contact off", "contact on")):
             d = welch_difference(shrinks["membrane_rotatable_hub"][k], shrinks["booms_rotatable_hub"][k])
+            diffs.append(d)
             membrane_vs_booms.append([label, d.difference_text(float(np.mean(shrinks["booms_rotatable_hub"][k])))])
-    text = _text(sections, shrink_rows, membrane_vs_booms, cost_rows, others, replicas, seed, t_end)
+    if diffs:
+        agrees = diffs[1].lo > 0
+        membrane_vs_booms_verdict = (
+            f"With contact the difference is {diffs[1].mean:+.1f} mm (without, {diffs[0].mean:+.1f} mm): the model "
+            + ("agrees with the paper's statement." if agrees else
+               "still shrinks less with the membrane, so contact is not what the model misses here."))
+    else:
+        membrane_vs_booms_verdict = ""
+    text = _text(sections, shrink_rows, membrane_vs_booms, membrane_vs_booms_verdict, cost_rows, others, replicas,
+                 seed, t_end)
     return write_atomic(out / "contact.md", text)
 
 
-def _text(sections, shrink_rows, membrane_vs_booms, cost_rows, others, replicas, seed, t_end) -> str:
+def _text(sections, shrink_rows, membrane_vs_booms, verdict, cost_rows, others, replicas, seed, t_end) -> str:
     other = markdown(["scene", "contact on", "draws", "largest boom-boom", "largest membrane-hub"], others)
     shrink = markdown(["scene", "shrink, contact off [mm]", "shrink, contact on [mm]", "on - off (paired)"],
                       shrink_rows)
@@ -199,7 +209,7 @@ The paper finds the drop severer with the membrane. Membrane scene against the b
 
 {versus}
 
-A positive difference whose CI excludes zero would agree with the paper.
+A positive difference whose CI excludes zero would agree with the paper. {verdict}
 
 ## Cost
 

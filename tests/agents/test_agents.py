@@ -12,7 +12,7 @@ from agents import heuristics, schedules
 from agents.base import EnvFacts
 from agents.config import env_kwargs
 from agents.evaluate import columns, evaluate, make_agent, run_episode
-from agents.optimize import optimize
+from agents.optimize import fresh_seeds, generation_seeds, optimize
 from agents.ppo import (
     PolicyAgent,
     TrainingError,
@@ -71,12 +71,20 @@ def test_agents_answer_like_sb3(env):
         assert batch.shape == (2, 2)
 
 
-def test_cmaes_saves_a_schedule_that_replays_to_its_best_return(tmp_path):
-    sched, ret = optimize(FAST_ENV, budget=12, seed=0, out=tmp_path / "best.toml", progress=False)
-    assert (tmp_path / "best.toml").exists() and len(sched.releases) >= 1
+def test_cmaes_saves_a_schedule_that_replays_to_its_fresh_score(tmp_path):
+    """The file holds the final search mean; replayed on the fresh draws it gives the re-scored returns, and
+    those draws are none of the generations' (the search never saw them)."""
+    res = optimize(FAST_ENV, budget=12, seed=0, out=tmp_path / "best.toml", progress=False, rescore=2, workers=1)
+    assert (tmp_path / "best.toml").exists() and len(res.schedule.releases) >= 1
+    assert res.generations == 2 and res.fresh_return.n == 2
     agent = schedules.from_file(EnvFacts.of(StepwiseDeploymentEnv(**FAST_ENV)), tmp_path / "best.toml")
     env = StepwiseDeploymentEnv(**FAST_ENV)
-    assert run_episode(env, agent, 0).ret == pytest.approx(ret, abs=1e-6)
+    fresh = fresh_seeds(0, 2)
+    replay = [run_episode(env, agent, s).ret for s in fresh]
+    assert np.mean(replay) == pytest.approx(res.fresh_return.mean, abs=1e-6)
+    seen = {s for g in range(res.generations) for s in generation_seeds(0, g, 1)}
+    assert not seen & set(fresh)
+    assert generation_seeds(0, 0, 1) != generation_seeds(0, 1, 1)  # new draws every generation
 
 
 @pytest.mark.slow
@@ -202,7 +210,8 @@ def test_bad_schedule_files_are_one_line_errors(tmp_path, capsys, releases):
     assert "Traceback" not in err and len(errors) == 1 and "releases" in errors[0]
 
 
-@pytest.mark.parametrize("argv", [["--budget", "0"], ["--sigma", "0"], ["--sigma", "nan"]])
+@pytest.mark.parametrize("argv", [["--budget", "0"], ["--sigma", "0"], ["--sigma", "nan"], ["--episodes", "0"],
+                                  ["--rescore", "0"]])
 def test_bad_optimizer_settings_are_one_line_errors(tmp_path, capsys, argv):
     from agents.cli import main
 
