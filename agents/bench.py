@@ -43,7 +43,7 @@ def build_parser() -> Parser:
     s = sub.add_parser("sweep", help="Ray sweep throughput on 1 and 2 CPUs against one process (docs/sweep.md)")
     s.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
     s.add_argument("--schedules", default=DEFAULT_GRID, help="as for agents sweep")
-    s.add_argument("--randomize", type=int, default=4, help="parameter draws per schedule")
+    s.add_argument("--replicas", type=int, default=4, help="imperfection draws per schedule")
     s.add_argument("--out", type=Path, default=Path("out/bench/sweep.md"),
                    help="report written (docs/sweep.md: the committed one)")
     return p
@@ -51,9 +51,9 @@ def build_parser() -> Parser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    rows, n_sched, n_items = bench_sweep(args.scene, args.schedules, args.randomize)
+    rows, n_sched, n_items = bench_sweep(args.scene, args.schedules, args.replicas)
     lines = ["# Sweep throughput (Ray)", "",
-             f"`python -m agents.bench sweep`: {n_sched} schedules x {args.randomize} parameter draws = {n_items} "
+             f"`python -m agents.bench sweep`: {n_sched} schedules x {args.replicas} imperfection draws = {n_items} "
              f"episode evaluations on `{args.scene}` (`{args.schedules}`). Wall time includes starting the local Ray "
              "instance; the overhead compares the time after start-up with the same evaluations in one process. It is "
              "mostly each worker's one-time start (importing sim, gymnasium and numba and loading the cached kernels, "

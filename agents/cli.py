@@ -76,8 +76,9 @@ def build_parser() -> Parser:
     sw.add_argument("--schedules", required=True, metavar="FILE_OR_GRID",
                     help="a schedule TOML (one, or many as [[schedules]]), a folder of them, names 'paper,case_c', "
                     "'t:len,...;t:len,...', or a grid 'grid:l1=0.1:0.4:4,l2=0.1:0.4:4,gap=0.4:1.6:4' (m, s)")
-    sw.add_argument("--randomize", type=int, default=0, metavar="N",
-                    help="parameter draws per schedule (+-20 %% damping, friction, EI, hub inertia); 0: nominal")
+    sw.add_argument("--replicas", type=int, default=8, help="imperfection draws per schedule (the same for all)")
+    sw.add_argument("--randomize", action="store_true", help="also +-20 %% damping, friction, EI, hub inertia")
+    sw.add_argument("--baseline", default="case_c", help="schedule the others are compared with, paired")
     sw.add_argument("--address", help="join this Ray cluster (default: start a local instance)")
     sw.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
     sw.add_argument("--chunk", type=int, default=1, help="evaluations per Ray task")
@@ -158,7 +159,10 @@ def _run(args) -> int:
     elif args.cmd == "sweep":
         from .sweep import sweep
 
-        r = sweep(args.scene, args.schedules, args.randomize, args.out, args.address, args.num_cpus, args.chunk)
+        if isinstance(args.replicas, int) and args.replicas < 1:
+            raise SceneError("--replicas", args.replicas, "an integer >= 1")
+        r = sweep(args.scene, args.schedules, args.replicas, args.out, args.address, args.num_cpus, args.chunk,
+                  randomized=args.randomize, baseline=args.baseline)
         print((args.out / "summary.md").read_text().rstrip())
         print(f"{r.evaluated} evaluated now, {r.items - r.evaluated} already in {args.out / 'results.csv'}; "
               f"{r.wall_s:.1f} s; wrote {args.out / 'summary.md'}, summary.csv")

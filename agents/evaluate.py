@@ -141,9 +141,22 @@ def _statistics_section(reports: list[AgentReport], baseline: str, out: Path) ->
     table = markdown(["agent", "worst-step peak [rad/s] mean +- sd [95 % CI]", "CVaR 20 % [rad/s]",
                       f"paired difference to {baseline} [rad/s]"],
                      [[x["agent"], x["worst"].text(".2f"), f"{x['cvar20']:.2f}", diff_text(x)] for x in stats])
+    n_steps = max(len(e.step_peaks) for r in reports for e in r.episodes)
+    per_step = markdown(["agent", *(f"step {k + 1}" for k in range(n_steps))],
+                        [[r.name, *(_step_estimate(r, k) for k in range(n_steps))] for r in reports])
     return ["", f"## Statistics over the {len(reports[0].episodes)} episodes", "",
-            "Each episode is one imperfection draw of the scene (its reset seed), the same draws for every agent, so "
-            "the differences are paired. A difference is significant when its 95 % CI excludes zero.", "", table]
+            "Each episode is one imperfection draw of the scene, the same draws for every agent, so the differences "
+            "are paired. A difference is significant when its 95 % CI excludes zero.", "", table, "",
+            "Peak |hub rate| of each step, mean [95 % CI] over the episodes that have that step (rad/s):", "",
+            per_step]
+
+
+def _step_estimate(rep: AgentReport, k: int) -> str:
+    vals = [e.step_peaks[k] for e in rep.episodes if k < len(e.step_peaks)]
+    if not vals:
+        return ""
+    e = estimate(vals)
+    return f"{e.mean:.2f} [{e.lo:.2f}, {e.hi:.2f}]"
 
 
 def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, out: Path,

@@ -1,14 +1,16 @@
-"""Sweeps: every schedule under N parameter draws, evaluated as Ray tasks, streamed into a results table.
+"""Sweeps: every schedule on K imperfection draws, evaluated as Ray tasks, streamed into a results table.
 
 Without an address a local Ray instance sized to the machine is started (the embedded default); with one, the
 sweep joins that cluster (the package must be installed on its nodes). Each finished task's rows are appended
 to ``results.csv`` at once (flushed and synced), keyed by ``schedule#draw``; a rerun into the same folder skips
 every key already there, so an interrupted sweep resumes with nothing lost or counted twice. Ray retries a task
 whose worker died; the driver writes a key only once. At the end ``summary.csv``/``summary.md`` rank the
-schedules by their worst peak over the draws, and ``results.parquet`` is written when pyarrow is present.
+schedules by the mean of their worst-step peak over the draws, with its 95 % CI, sd, CVaR 20 % and the paired
+difference to a baseline schedule, and ``results.parquet`` is written when pyarrow is present.
 
-Draw d of a schedule is the environment reset with seed d under +-20 % randomization of damping, friction, EI
-and hub inertia (agents.config.RANDOMIZE_20); N = 0 evaluates the nominal scene once.
+Draw d of every schedule is imperfection draw ``replica_seed(0, d)`` (replica d of ``sim run --replicas`` and
+episode d of ``agents evaluate``: common random numbers across schedules and tools), with env seed d; with
+``randomized`` also +-20 % of damping, friction, EI and hub inertia (agents.config.RANDOMIZE_20).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import numpy as np
 
 from sim.config.schedule import Schedule, load_schedule_file, parse_schedule, releases_from
 from sim.errors import SceneError
+from sim.stats import cvar, estimate, paired_difference
 from sim.tables import markdown, write_atomic, write_csv
 
 from .config import EVAL_ENV, RANDOMIZE_20
@@ -126,15 +129,14 @@ def configuration_digest(scene) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def work_items(schedules: list[Schedule], draws: int, digest: str = "") -> list[Item]:
-    """Every schedule x draw (draws = 0: the nominal scene once); keys are ``name#draw@<hash>``, the hash over
-    the configuration digest, the schedule's releases and whether the draw is randomized."""
-    ds = range(draws) if draws > 0 else range(1)
+def work_items(schedules: list[Schedule], draws: int, digest: str = "", randomized: bool = False) -> list[Item]:
+    """Every schedule x draw (at least one draw); keys are ``name#draw@<hash>``, the hash over the configuration
+    digest, the schedule's releases and whether the draw is randomized."""
     items = []
     for s in schedules:
-        for d in ds:
-            h = hashlib.sha256(json.dumps([digest, s.releases, d, draws > 0]).encode()).hexdigest()[:12]
-            items.append(Item(f"{s.name}#{d}@{h}", s, d, draws > 0))
+        for d in range(max(draws, 1)):
+            h = hashlib.sha256(json.dumps([digest, s.releases, d, randomized]).encode()).hexdigest()[:12]
+            items.append(Item(f"{s.name}#{d}@{h}", s, d, randomized))
     return items
 
 
@@ -153,6 +155,7 @@ def evaluate_items(scene, items: list[Item]) -> list[dict]:
     """Rows of COLUMNS for the items (runs in a Ray worker or in-process)."""
     from deploy_env import StepwiseDeploymentEnv
     from sim.errors import SimulationDiverged
+    from sim.model.imperfections import replica_seed
 
     from .base import EnvFacts
     from .evaluate import run_episode
@@ -168,7 +171,8 @@ def evaluate_items(scene, items: list[Item]) -> list[dict]:
         env = envs[key]
         row = {"key": it.key, "schedule": it.schedule.name, "draw": it.draw, "worker_pid": os.getpid()}
         try:
-            ep = run_episode(env, ScheduleAgent(EnvFacts.of(env), it.schedule), seed=it.draw)
+            ep = run_episode(env, ScheduleAgent(EnvFacts.of(env), it.schedule), seed=it.draw,
+                             imperfection_seed=replica_seed(0, it.draw))
             applied = [(round(r.time, 6), round(r.applied_length, 6)) for r in env.unwrapped.sim.releases]
             row |= {"status": "ok", "return": ep.ret, "peak": ep.peak,
                     "step_peaks": " ".join(f"{p:.4f}" for p in ep.step_peaks), "rms_hub_rate": ep.rms,
@@ -262,7 +266,8 @@ class SweepResult:
 
 def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None = None,
           num_cpus: int | None = None, chunk: int = 1, progress: bool = True,
-          on_rows: Callable[[list[dict]], None] | None = None) -> SweepResult:
+          on_rows: Callable[[list[dict]], None] | None = None, randomized: bool = False,
+          baseline: str = "case_c") -> SweepResult:
     """Evaluate every schedule x draw as Ray tasks of ``chunk`` items; resume from out/results.csv."""
     from tqdm import tqdm
 
@@ -274,7 +279,7 @@ def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None
     out = Path(out)
     booms = load_scene(scene).booms
     digest = configuration_digest(scene)
-    items = work_items(schedule_set(schedules, booms.length, booms.element_length), draws, digest)
+    items = work_items(schedule_set(schedules, booms.length, booms.element_length), draws, digest, randomized)
     table = ResultTable(out / "results.csv")
     mine = {it.key for it in items}
     foreign = [k for k in table.rows if k not in mine]
@@ -319,32 +324,46 @@ def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None
                 ray.cancel(ref, force=True)
             if started:
                 ray.shutdown()
-    write_summary(table, out)
+    write_summary(table, out, baseline)
     return SweepResult(out, len(items), evaluated, time.perf_counter() - t_start, ray_start)
 
 
-def write_summary(table: ResultTable, out: Path) -> list[dict]:
-    """Per schedule over its draws: worst and mean peak and return; summary.csv, summary.md, results.parquet."""
-    by: dict[str, list[dict]] = {}
+def write_summary(table: ResultTable, out: Path, baseline: str = "case_c") -> list[dict]:
+    """Per schedule over its draws: the worst-step peak's mean, sd, 95 % CI, CVaR 20 % and worst, the mean
+    return, and the paired difference to ``baseline`` (when it is in the table) over the draws both finished;
+    summary.csv, summary.md, results.parquet."""
+    by: dict[str, dict[int, dict]] = {}
     for r in table.rows.values():
-        by.setdefault(r["schedule"], []).append(r)
+        by.setdefault(r["schedule"], {})[int(r["draw"])] = r
+    base = {d: float(r["peak"]) for d, r in by.get(baseline, {}).items() if r["status"] == "ok"}
     rows = []
     for name, rs in by.items():
-        ok = [r for r in rs if r["status"] == "ok"]
-        peaks = [float(r["peak"]) for r in ok]
-        rets = [float(r["return"]) for r in ok]
-        rows.append({"schedule": name, "draws": len(rs), "diverged": len(rs) - len(ok),
-                     "peak_worst": max(peaks, default=math.nan), "peak_mean": float(np.mean(peaks)) if ok else math.nan,
-                     "return_worst": min(rets, default=math.nan),
-                     "return_mean": float(np.mean(rets)) if ok else math.nan})
-    rows.sort(key=lambda r: (r["diverged"] > 0, r["peak_worst"]))
+        ok = {d: r for d, r in rs.items() if r["status"] == "ok"}
+        peaks = np.array([float(r["peak"]) for r in ok.values()])
+        est = estimate(peaks)
+        row = {"schedule": name, "draws": len(rs), "diverged": len(rs) - len(ok), "peak_mean": est.mean,
+               "peak_sd": est.sd, "peak_lo": est.lo, "peak_hi": est.hi, "peak_cvar20": cvar(peaks),
+               "peak_worst": float(peaks.max()) if len(peaks) else math.nan,
+               "return_mean": float(np.mean([float(r["return"]) for r in ok.values()])) if ok else math.nan,
+               "diff_mean": math.nan, "diff_lo": math.nan, "diff_hi": math.nan, "diff_text": ""}
+        common = sorted(set(ok) & set(base))
+        if name != baseline and len(common) >= 2:
+            d = paired_difference([float(ok[k]["peak"]) for k in common], [base[k] for k in common])
+            row |= {"diff_mean": d.mean, "diff_lo": d.lo, "diff_hi": d.hi,
+                    "diff_text": d.difference_text(float(np.mean([base[k] for k in common])))}
+        rows.append(row)
+    rows.sort(key=lambda r: (r["diverged"] > 0, r["peak_mean"]))
     cols = list(rows[0]) if rows else ["schedule"]
     write_csv(out / "summary.csv", cols, [[r[c] for c in cols] for r in rows])
-    table_md = markdown(["schedule", "draws", "diverged", "peak worst", "peak mean", "return worst", "return mean"],
-                        [[r["schedule"], r["draws"], r["diverged"], f"{r['peak_worst']:.3f}", f"{r['peak_mean']:.3f}",
-                          f"{r['return_worst']:.3f}", f"{r['return_mean']:.3f}"] for r in rows[:50]])
-    lines = ["# Sweep summary", "", f"{len(table.rows)} evaluations of {len(rows)} schedules, ranked by the worst "
-             "peak |hub rate| (rad/s) over the parameter draws.", "", table_md]
+    table_md = markdown(["schedule", "draws", "diverged", "worst-step peak: mean +- sd [95 % CI]", "CVaR 20 %",
+                         "worst", "return mean", f"vs {baseline} (paired)"],
+                        [[r["schedule"], r["draws"], r["diverged"],
+                          f"{r['peak_mean']:.3f} +- {r['peak_sd']:.3f} [{r['peak_lo']:.3f}, {r['peak_hi']:.3f}]",
+                          f"{r['peak_cvar20']:.3f}", f"{r['peak_worst']:.3f}", f"{r['return_mean']:.3f}",
+                          r["diff_text"]] for r in rows[:50]])
+    lines = ["# Sweep summary", "", f"{len(table.rows)} evaluations of {len(rows)} schedules on the same imperfection "
+             "draws, ranked by the mean worst-step peak |hub rate| (rad/s); differences to the baseline are paired "
+             "over the draws, with their 95 % CI.", "", table_md]
     write_atomic(out / "summary.md", "\n".join(lines) + "\n")
     try:
         import pyarrow as pa

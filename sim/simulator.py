@@ -15,7 +15,13 @@ from .errors import SceneError, SimulationDiverged
 from .kernels import layout as L
 from .kernels.boom import boom_energy
 from .kernels.constraints import N_W
-from .kernels.contact import boom_contact_energy, contact_tuple, membrane_hub_energy, rebuild_pairs
+from .kernels.contact import (
+    boom_contact_energy,
+    contact_tuple,
+    membrane_boom_energy,
+    membrane_hub_energy,
+    rebuild_pairs,
+)
 from .kernels.membrane import membrane_energy, place_membrane
 from .kernels.verlet import place_fixed, verlet_run
 from .model.assemble import Model, build_model
@@ -61,7 +67,8 @@ class Simulator:
         else:
             self._mem = empty_tuple(m.n_booms)
         self._mdiag = np.zeros(L.N_MDIAG)
-        self._con = contact_tuple(m.n_booms, m.n_particles, bool(m.flags[L.F_BOOM_CONTACT]))
+        self._con = contact_tuple(m.n_booms, m.n_particles, bool(m.flags[L.F_BOOM_CONTACT]),
+                                  0 if mm is None else len(mm.mass), bool(m.flags[L.F_MEMBRANE_BOOMS]))
         self.membrane_snapshots: list[tuple[float, np.ndarray]] = []
         self.hub = np.zeros(L.N_HUB)
         self._fresh = True
@@ -140,6 +147,8 @@ class Simulator:
             place_membrane(self._mem, ct, st, self.hub[L.H_RATE])
             if m.flags[L.F_MEMBRANE_HUB]:
                 out[L.E_CONTACT] += membrane_hub_energy(self._mem, m.params)
+            if m.flags[L.F_MEMBRANE_BOOMS]:  # over every chord: the energy must not touch the candidate list
+                out[L.E_CONTACT] += membrane_boom_energy(self._mem, self.pos, m.params, self._con, True)
             me = membrane_energy(self._mem, self.pos, np.zeros(4))
             out[L.E_KINETIC] += me[0]
             out[L.E_MEMBRANE] = me[1]
@@ -438,10 +447,11 @@ class Simulator:
             jump_events=[(tj, j * m.copies) for tj, j in self.jump_events])
 
     def contact_info(self) -> dict | None:
-        """Boom-boom and membrane-hub contact so far: largest penetrations (m, and as a fraction of the boom
-        thickness), contacts summed over steps, candidate-list rebuilds; None when the scene has neither."""
+        """Boom-boom, membrane-hub and membrane-boom contact so far: largest penetrations (m, and as a fraction of
+        the boom thickness), contacts summed over steps, candidate-list rebuilds, armed membrane nodes; None when
+        the scene has none of them."""
         m = self.model
-        if not (m.flags[L.F_BOOM_CONTACT] or m.flags[L.F_MEMBRANE_HUB]):
+        if not (m.flags[L.F_BOOM_CONTACT] or m.flags[L.F_MEMBRANE_HUB] or m.flags[L.F_MEMBRANE_BOOMS]):
             return None
         meta = self._con[L.C_META]
         t = self.scene.booms.thickness
@@ -451,6 +461,10 @@ class Simulator:
                 "membrane_hub_max_penetration_m": float(meta[L.CM_MEM_PEN]),
                 "membrane_hub_max_penetration_of_thickness": float(meta[L.CM_MEM_PEN]) / t,
                 "membrane_hub_contact_steps": int(meta[L.CM_MEM_CONTACTS]),
+                "membrane_boom_max_penetration_m": float(meta[L.CM_MB_PEN]),
+                "membrane_boom_max_penetration_of_thickness": float(meta[L.CM_MB_PEN]) / t,
+                "membrane_boom_contact_steps": int(meta[L.CM_MB_CONTACTS]),
+                "membrane_nodes_armed": int(self._con[L.C_ARMED].sum()),
                 "boom_contacts_by_particle": [int(c) for c in self._con[L.C_WHERE]]}
 
     def membrane_info(self) -> dict | None:

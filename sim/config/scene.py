@@ -176,6 +176,7 @@ class ContactParams:
 
     booms: bool = False  # boom against boom, in the plane: chord segments as capsules of the boom thickness
     membrane_hub: bool = False  # free membrane nodes kept outside the hub cylinder
+    membrane_booms: bool = False  # free membrane nodes kept out of the boom ribbons (thickness x width)
     boom_stiffness: float | None = _num(None, 0.0, 1e12, lo_open=True)  # None: EA / (8 l0)
     damping_ratio: float = _num(0.1, 0.0, 1.0)  # of the two-particle contact oscillator (restitution ~0.73)
     skin: float = _num(0.01, 0.0, 1.0, lo_open=True)  # candidate-pair margin: lists rebuilt after skin/2 motion
@@ -230,8 +231,9 @@ class Scene:
     contact: ContactParams = field(default_factory=ContactParams)
 
     def __post_init__(self):
-        if self.contact.membrane_hub and self.membrane is None:
-            raise SceneError("contact.membrane_hub", True, "false for a scene without a [membrane] section")
+        for name in ("membrane_hub", "membrane_booms"):
+            if getattr(self.contact, name) and self.membrane is None:
+                raise SceneError(f"contact.{name}", True, "false for a scene without a [membrane] section")
         t_stow = self.booms.thickness if self.booms.stowed_thickness is None else self.booms.stowed_thickness
         if 3.0 * self.imperfections.radius_sd >= 0.5 * t_stow:
             raise SceneError("imperfections.radius_sd", self.imperfections.radius_sd,

@@ -20,6 +20,16 @@ skipped in the rebuild.
 
 Membrane-hub: a free node inside the hub radius is pushed radially out with the same penalty law and a
 radial dashpot; the force is radial, so it exerts no torque on the hub.
+
+Membrane-booms (stiffness per node: its mass times ``P_K_MEMBRANE_BOOMS``, 1/s^2, so every node's contact
+has the same frequency and the film's load, which grows with a node's area like its mass, meets a proportional
+stiffness): a boom is a ribbon, in-plane half thickness ``P_MB_RADIUS`` around its chords and half width
+``P_MB_HALF_WIDTH`` along the hub axis. A free node inside a ribbon is pushed out the shorter way: in the plane
+along the normal of the nearest chord point (the chord's ends take the reaction, as for boom-boom contact), or
+along the axis over the ribbon's edge (the reaction goes into the ribbon's out-of-plane stiffness, which the
+in-plane boom model holds rigid). The energy is the penalty of the smaller penetration. The stowed fold lays the
+film on the booms' centre lines, so a node takes part only once it has been seen clear of every ribbon at a
+rebuild of its candidate list (it is "armed"): the film wound with a boom is not shot off it at the release.
 """
 
 from __future__ import annotations
@@ -31,12 +41,21 @@ import numpy as np
 from .boom import contact_energy, contact_force
 from .jit import kernel
 from .layout import (
+    C_ARMED,
+    C_MBREF,
     C_META,
+    C_MPAIRS,
+    C_MREF,
     C_PAIRS,
     C_REF,
     C_WHERE,
     CM_CONTACTS,
     CM_MAX_PEN,
+    CM_MB_CONTACTS,
+    CM_MB_N,
+    CM_MB_PEN,
+    CM_MB_POWER,
+    CM_MB_REBUILDS,
     CM_MEM_CONTACTS,
     CM_MEM_PEN,
     CM_N,
@@ -53,18 +72,25 @@ from .layout import (
     P_CONTACT_DELTA,
     P_HUB_RADIUS,
     P_K_BOOMS,
+    P_K_MEMBRANE_BOOMS,
     P_K_MEMBRANE_HUB,
     P_L0,
+    P_MB_HALF_WIDTH,
+    P_MB_RADIUS,
     P_SKIN,
     P_ZETA_CONTACT,
 )
 
 
-def contact_tuple(n_booms: int, n_particles: int, on: bool) -> tuple:
-    """Contact state for the kernels: pair capacity for every particle-chord pair of distinct booms when on."""
+def contact_tuple(n_booms: int, n_particles: int, on: bool, n_nodes: int = 0, membrane_booms: bool = False) -> tuple:
+    """Contact state for the kernels: pair capacity for every particle-chord pair of distinct booms when on, and
+    for every node-chord pair with membrane-boom contact."""
     cap = n_booms * n_particles * (n_booms - 1) * n_particles if on else 0
+    nm = n_nodes if membrane_booms else 0
+    mcap = nm * n_booms * (n_particles - 1)
     return (np.zeros((cap, 4), dtype=np.int64), np.zeros(N_CMETA), np.zeros((n_booms, n_particles, 2)),
-            np.zeros(n_particles))
+            np.zeros(n_particles), np.zeros((mcap, 3), dtype=np.int64), np.zeros((nm, 3)),
+            np.zeros((n_booms if nm else 0, n_particles, 2)), np.zeros(nm, dtype=np.int64))
 
 
 @kernel
@@ -147,6 +173,20 @@ def _nearest(pos, a, i, b, j):
     return t, dx, dy, dx * dx + dy * dy
 
 
+@kernel(inline=True)
+def _react_on_chord(pos, F, free_start, b, j, t, fx, fy):
+    """Minus the force (fx, fy) on chord (b, j) at parameter t, shared by its ends; returns the torque on the hub
+    of the shares on riding ends (they move with the hub), N m."""
+    tau = 0.0
+    for e, w in ((j, 1.0 - t), (j + 1, t)):
+        if e >= free_start[b]:
+            F[b, e, 0] -= w * fx
+            F[b, e, 1] -= w * fy
+        else:
+            tau -= w * (pos[b, e, 0] * fy - pos[b, e, 1] * fx)
+    return tau
+
+
 @kernel
 def boom_contact_forces(pos, vel, free_start, params, F, con):
     """Add boom-boom contact forces to F of free particles; returns the torque on the hub of the forces on
@@ -181,12 +221,7 @@ def boom_contact_forces(pos, vel, free_start, params, F, con):
             F[a, i, 1] += fy
         else:
             tau += pos[a, i, 0] * fy - pos[a, i, 1] * fx
-        for e, w in ((j, 1.0 - t), (j + 1, t)):
-            if e >= free_start[b]:
-                F[b, e, 0] -= w * fx
-                F[b, e, 1] -= w * fy
-            else:
-                tau -= w * (pos[b, e, 0] * fy - pos[b, e, 1] * fx)
+        tau += _react_on_chord(pos, F, free_start, b, j, t, fx, fy)
         meta[CM_MAX_PEN] = max(meta[CM_MAX_PEN], pen)
         meta[CM_CONTACTS] += 1.0
         con[C_WHERE][i] += 1.0
@@ -255,4 +290,194 @@ def membrane_hub_energy(mem, params):
             r = math.sqrt(x[i, 0] ** 2 + x[i, 1] ** 2)
             if r < rh:
                 e += contact_energy(params[P_K_MEMBRANE_HUB], params[P_CONTACT_DELTA], rh - r)
+    return e
+
+
+@kernel(inline=True)
+def _ribbon(pos, b, j, px, py, z, rc, hw):
+    """Node (px, py, z) against chord (b, j)'s ribbon: parameter t, in-plane offset (dx, dy), distance d, in-plane
+    and axial penetrations (negative: clear)."""
+    x0 = pos[b, j, 0]
+    y0 = pos[b, j, 1]
+    ex = pos[b, j + 1, 0] - x0
+    ey = pos[b, j + 1, 1] - y0
+    t = min(max(((px - x0) * ex + (py - y0) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+    dx = px - (x0 + t * ex)
+    dy = py - (y0 + t * ey)
+    d = math.sqrt(dx * dx + dy * dy)
+    return t, dx, dy, d, rc - d, hw - abs(z)
+
+
+@kernel
+def rebuild_membrane_pairs(mem, pos, params, con, arm):
+    """Candidate (node, boom, chord) pairs of free nodes within the ribbon + skin of the chord (and of the band along
+    the axis); with ``arm``, a free node clear of every ribbon is armed."""
+    x = mem[M_X]
+    free = mem[M_FREE]
+    pairs = con[C_MPAIRS]
+    meta = con[C_META]
+    mref = con[C_MREF]
+    bref = con[C_MBREF]
+    armed = con[C_ARMED]
+    rc = params[P_MB_RADIUS]
+    hw = params[P_MB_HALF_WIDTH]
+    skin = params[P_SKIN]
+    nb, n = pos.shape[0], pos.shape[1]
+    r = 0.55 * params[P_L0] + rc + skin
+    lo = np.empty((nb, 2))
+    hi = np.empty((nb, 2))
+    for b in range(nb):
+        for d in range(2):
+            lo[b, d] = math.inf
+            hi[b, d] = -math.inf
+        for i in range(n):
+            for d in range(2):
+                lo[b, d] = min(lo[b, d], pos[b, i, d])
+                hi[b, d] = max(hi[b, d], pos[b, i, d])
+                bref[b, i, d] = pos[b, i, d]
+    k = 0
+    for node in range(x.shape[0]):
+        for d in range(3):
+            mref[node, d] = x[node, d]
+        if free[node] == 0:
+            continue
+        px = x[node, 0]
+        py = x[node, 1]
+        z = x[node, 2]
+        inside = False
+        if abs(z) < hw + skin:
+            for b in range(nb):
+                if (px < lo[b, 0] - r or px > hi[b, 0] + r or py < lo[b, 1] - r or py > hi[b, 1] + r):
+                    continue
+                for j in range(n - 1):
+                    mx = 0.5 * (pos[b, j, 0] + pos[b, j + 1, 0]) - px
+                    my = 0.5 * (pos[b, j, 1] + pos[b, j + 1, 1]) - py
+                    if mx * mx + my * my >= r * r:
+                        continue
+                    pen_d, pen_z = _ribbon(pos, b, j, px, py, z, rc, hw)[4:]
+                    inside = inside or (pen_d > 0.0 and pen_z > 0.0)
+                    if pen_d > -skin:  # within the ribbon + skin of the chord itself
+                        pairs[k, 0] = node
+                        pairs[k, 1] = b
+                        pairs[k, 2] = j
+                        k += 1
+        if arm and not inside:
+            armed[node] = 1
+    meta[CM_MB_N] = k
+    meta[CM_MB_REBUILDS] += 1
+
+
+@kernel
+def membrane_pairs_stale(mem, pos, params, con):
+    """True when a free node or a boom particle moved more than skin/2 since the last membrane-boom rebuild (a
+    branch-free maximum: the loops vectorize)."""
+    x = mem[M_X]
+    free = mem[M_FREE]
+    mref = con[C_MREF]
+    bref = con[C_MBREF]
+    worst = 0.0
+    for node in range(x.shape[0]):
+        d2 = ((x[node, 0] - mref[node, 0]) ** 2 + (x[node, 1] - mref[node, 1]) ** 2
+              + (x[node, 2] - mref[node, 2]) ** 2)
+        worst = max(worst, d2 * free[node])
+    for b in range(pos.shape[0]):
+        for i in range(pos.shape[1]):
+            worst = max(worst, (pos[b, i, 0] - bref[b, i, 0]) ** 2 + (pos[b, i, 1] - bref[b, i, 1]) ** 2)
+    return worst > 0.25 * params[P_SKIN] * params[P_SKIN]
+
+
+@kernel
+def membrane_boom_forces(mem, pos, vel, free_start, params, F, con):
+    """Push armed free nodes out of the boom ribbons (node forces into mem's F, the in-plane reaction into F of
+    free boom particles); returns the torque on the hub of the reaction on riding particles, N m. Damper power
+    and counters into con[C_META]."""
+    x = mem[M_X]
+    v = mem[M_V]
+    fm = mem[M_F]
+    mass = mem[M_MASS]
+    pairs = con[C_MPAIRS]
+    meta = con[C_META]
+    armed = con[C_ARMED]
+    rc = params[P_MB_RADIUS]
+    hw = params[P_MB_HALF_WIDTH]
+    kappa = params[P_K_MEMBRANE_BOOMS]
+    delta = params[P_CONTACT_DELTA]
+    zeta = params[P_ZETA_CONTACT]
+    tau = 0.0
+    power = 0.0
+    r0 = 0.6 * params[P_L0] + rc  # half a chord at the strain limit 0.2, plus the ribbon: nearer pairs only
+    for q in range(int(meta[CM_MB_N])):
+        node, b, j = pairs[q, 0], pairs[q, 1], pairs[q, 2]
+        z = x[node, 2]
+        if armed[node] == 0 or abs(z) >= hw:
+            continue
+        mx = 0.5 * (pos[b, j, 0] + pos[b, j + 1, 0]) - x[node, 0]
+        my = 0.5 * (pos[b, j, 1] + pos[b, j + 1, 1]) - x[node, 1]
+        if mx * mx + my * my >= r0 * r0:
+            continue
+        t, dx, dy, d, pen_d, pen_z = _ribbon(pos, b, j, x[node, 0], x[node, 1], z, rc, hw)
+        if pen_d <= 0.0 or pen_z <= 0.0:
+            continue
+        k = kappa * mass[node]
+        c = 2.0 * zeta * k / math.sqrt(kappa)
+        if pen_d <= pen_z and d > 0.0:
+            nx = dx / d
+            ny = dy / d
+            vn = ((v[node, 0] - (1.0 - t) * vel[b, j, 0] - t * vel[b, j + 1, 0]) * nx
+                  + (v[node, 1] - (1.0 - t) * vel[b, j, 1] - t * vel[b, j + 1, 1]) * ny)
+            ramp = min(pen_d / delta, 1.0)
+            f = contact_force(k, delta, pen_d) - c * ramp * vn
+            power += c * ramp * vn * vn
+            fx = f * nx
+            fy = f * ny
+            fm[node, 0] += fx
+            fm[node, 1] += fy
+            tau += _react_on_chord(pos, F, free_start, b, j, t, fx, fy)
+            pen = pen_d
+        else:
+            sz = 1.0 if z >= 0.0 else -1.0
+            ramp = min(pen_z / delta, 1.0)
+            vz = v[node, 2] * sz
+            f = contact_force(k, delta, pen_z) - c * ramp * vz
+            power += c * ramp * vz * vz
+            fm[node, 2] += f * sz
+            pen = pen_z
+        meta[CM_MB_PEN] = max(meta[CM_MB_PEN], pen)
+        meta[CM_MB_CONTACTS] += 1.0
+    meta[CM_MB_POWER] = power
+    return tau
+
+
+@kernel
+def membrane_boom_energy(mem, pos, params, con, brute):
+    """Penalty energy of armed nodes inside boom ribbons, J: over the candidate list, or (``brute``) over every
+    chord, which needs no up-to-date list."""
+    x = mem[M_X]
+    free = mem[M_FREE]
+    mass = mem[M_MASS]
+    armed = con[C_ARMED]
+    pairs = con[C_MPAIRS]
+    rc = params[P_MB_RADIUS]
+    hw = params[P_MB_HALF_WIDTH]
+    kappa = params[P_K_MEMBRANE_BOOMS]
+    delta = params[P_CONTACT_DELTA]
+    nb, n = pos.shape[0], pos.shape[1]
+    e = 0.0
+    if brute:
+        for node in range(x.shape[0]):
+            if free[node] == 0 or armed[node] == 0 or abs(x[node, 2]) >= hw:
+                continue
+            for b in range(nb):
+                for j in range(n - 1):
+                    pen_d, pen_z = _ribbon(pos, b, j, x[node, 0], x[node, 1], x[node, 2], rc, hw)[4:]
+                    if pen_d > 0.0 and pen_z > 0.0:
+                        e += contact_energy(kappa * mass[node], delta, min(pen_d, pen_z))
+        return e
+    for q in range(int(con[C_META][CM_MB_N])):
+        node, b, j = pairs[q, 0], pairs[q, 1], pairs[q, 2]
+        if armed[node] == 0:
+            continue
+        pen_d, pen_z = _ribbon(pos, b, j, x[node, 0], x[node, 1], x[node, 2], rc, hw)[4:]
+        if pen_d > 0.0 and pen_z > 0.0:
+            e += contact_energy(kappa * mass[node], delta, min(pen_d, pen_z))
     return e

@@ -26,7 +26,10 @@ P_SKIN = 17  # margin of the boom-boom candidate pairs, m
 P_K_MEMBRANE_HUB = 18  # membrane-hub contact penalty stiffness, N/m
 P_ZETA_CONTACT = 19  # damping ratio of a membrane node's hub contact
 P_HUB_RADIUS = 20  # m
-N_PARAMS = 21
+P_K_MEMBRANE_BOOMS = 21  # membrane-boom contact penalty stiffness per node mass, N/m/kg = 1/s^2
+P_MB_RADIUS = 22  # in-plane half thickness of a boom ribbon seen by a membrane node, m
+P_MB_HALF_WIDTH = 23  # half width of a boom ribbon along the hub axis, m
+N_PARAMS = 24
 
 # integer flags (0/1): a term whose flag is 0 is never evaluated
 F_HUB_FREE = 0
@@ -40,7 +43,8 @@ F_CONSTRAINED = 7  # inextensible chords (RATTLE)
 F_MEMBRANE = 8  # membrane springs, dampers and ties
 F_BOOM_CONTACT = 9  # boom against boom (kernels/contact.py)
 F_MEMBRANE_HUB = 10  # membrane nodes against the hub cylinder
-N_FLAGS = 11
+F_MEMBRANE_BOOMS = 11  # membrane nodes against the boom ribbons
+N_FLAGS = 12
 
 # energy/diagnostic columns recorded at every sample
 E_KINETIC = 0  # kinetic energy of free particles and of the hub with its riding particles, J
@@ -99,12 +103,15 @@ N_MDIAG = 4
 M_X, M_V, M_F, M_STOWED, M_MASS, M_FREE, M_EDGES, M_K, M_REST, M_LCR, M_C, M_TIES, M_TIE_K, M_TIE_REST = range(14)
 
 # contact state tuple (kernels/contact.py): candidate pairs (boom a, particle i, boom b, segment j), counters,
-# positions at the last rebuild, boom contacts per particle index (summed over steps)
-C_PAIRS, C_META, C_REF, C_WHERE = range(4)
+# positions at the last rebuild, boom contacts per particle index (summed over steps); membrane-boom candidate pairs
+# (node, boom, chord), node and boom positions at their last rebuild, armed flag per node
+C_PAIRS, C_META, C_REF, C_WHERE, C_MPAIRS, C_MREF, C_MBREF, C_ARMED = range(8)
 # C_META (float64) slots: boom pairs listed, list rebuilds, largest boom-boom penetration m, boom contacts summed
 # over steps, boom contact damper power W; largest membrane-hub penetration m, membrane-hub contacts over steps
+# membrane-boom: pairs listed, rebuilds, largest penetration m, contacts summed over steps, damper power W
 CM_N, CM_REBUILDS, CM_MAX_PEN, CM_CONTACTS, CM_POWER, CM_MEM_PEN, CM_MEM_CONTACTS = range(7)
-N_CMETA = 7
+CM_MB_N, CM_MB_REBUILDS, CM_MB_PEN, CM_MB_CONTACTS, CM_MB_POWER = range(7, 12)
+N_CMETA = 12
 
 # guard status codes
 OK = 0

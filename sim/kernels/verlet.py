@@ -18,14 +18,19 @@ from .constraints import rattle_velocities, save_old, shake_positions
 from .contact import (
     boom_contact_energy,
     boom_contact_forces,
+    membrane_boom_energy,
+    membrane_boom_forces,
     membrane_hub_energy,
     membrane_hub_forces,
+    membrane_pairs_stale,
     pairs_stale,
+    rebuild_membrane_pairs,
     rebuild_pairs,
 )
 from .jit import kernel
 from .layout import (
     C_META,
+    CM_MB_POWER,
     CM_POWER,
     CONSTRAINT_MAX_ITER,
     CONSTRAINT_TOL,
@@ -53,6 +58,7 @@ from .layout import (
     F_GRAVITY,
     F_HUB_FREE,
     F_MEMBRANE,
+    F_MEMBRANE_BOOMS,
     F_MEMBRANE_HUB,
     F_TIP_FORCE,
     H_ACCEL,
@@ -153,6 +159,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     membrane = flags[F_MEMBRANE] != 0
     bcontact = flags[F_BOOM_CONTACT] != 0
     mhub = flags[F_MEMBRANE_HUB] != 0
+    mbooms = flags[F_MEMBRANE_BOOMS] != 0
     m_energy = np.zeros(4)
     l0 = params[P_L0]
     friction = flags[F_FRICTION] != 0
@@ -178,6 +185,9 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             tau += membrane_forces(mem, pos, vel, free_start, F, params, mdiag)
             if mhub:
                 membrane_hub_forces(mem, params, con)
+            if mbooms:
+                rebuild_membrane_pairs(mem, pos, params, con, True)
+                tau += membrane_boom_forces(mem, pos, vel, free_start, params, F, con)
     else:
         tau = hub[H_TORQUE]
     n_samples = 0
@@ -218,7 +228,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                 ct = math.cos(theta)
                 st = math.sin(theta)
         if hub_free:
-            place_fixed(pos, vel, stow, free_start, ct, st, omega, not bcontact)  # contact sees the coil
+            place_fixed(pos, vel, stow, free_start, ct, st, omega, not (bcontact or mbooms))  # contact sees the coil
             if membrane:
                 place_membrane(mem, ct, st, omega)
         tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
@@ -235,6 +245,11 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             w_diss += dt * mdiag[MD_POWER]
             if mhub:
                 w_diss += dt * membrane_hub_forces(mem, params, con)
+            if mbooms:
+                if membrane_pairs_stale(mem, pos, params, con):
+                    rebuild_membrane_pairs(mem, pos, params, con, True)
+                tau += membrane_boom_forces(mem, pos, vel, free_start, params, F, con)
+                w_diss += dt * con[C_META][CM_MB_POWER]
             w_ext += dt * mdiag[MD_EXTERNAL_POWER]
             membrane_kick(mem, h, 0.0)
         for b in range(nb):
@@ -276,6 +291,8 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                 membrane_energy(mem, pos, m_energy)
                 if mhub:
                     energies[E_CONTACT] += membrane_hub_energy(mem, params)
+                if mbooms:
+                    energies[E_CONTACT] += membrane_boom_energy(mem, pos, params, con, False)
                 energies[E_KINETIC] += m_energy[0]
                 energies[E_MEMBRANE] = m_energy[1]
                 energies[E_ANGULAR_MOMENTUM] += m_energy[2]

@@ -23,8 +23,10 @@ from .membrane import MembraneModel, build_membrane
 BETA1 = 1.8751040687119611  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
 CONTACT_BENDING_FACTOR = 24.0  # contact penalty = 24 EI_max / l0^3, the bending stiffness scale of a particle:
 # it never limits the step of any stepper, and the ~3 N radial loads of the stowed booms sink ~25 um.
-BOOM_CONTACT_FRACTION = 8.0  # boom-boom penalty = EA / (8 l0): the stable step shrinks by < 11 %, and a 10 m/s
+BOOM_CONTACT_FRACTION = 8.0  # boom-boom penalty = EA / (8 l0): the stable step shrinks by ~5 %, and a 10 m/s
 # impact of two boom particles penetrates ~4 % of the boom thickness (v sqrt(m / 2k))
+MEMBRANE_BOOM_FRACTION = 10.0  # membrane-boom penalty per node mass = omega_max^2 / 10 of the membrane's rows:
+# the film's tension on a boom presses nodes in by < 10 % of the boom thickness
 CONTACT_RAMP = 0.1  # contact force ramps up quadratically over 10 % of the stowed thickness (C1 onset)
 
 
@@ -159,8 +161,12 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     params[L.P_SKIN] = con.skin
     params[L.P_HUB_RADIUS] = hub.radius
     params[L.P_ZETA_CONTACT] = con.damping_ratio
-    if con.membrane_hub and membrane is not None:  # 1/16 of the stiffest membrane row: the step is unchanged
-        params[L.P_K_MEMBRANE_HUB] = float(membrane.mass.min()) * membrane.omega_max**2 / 16.0
+    if membrane is not None:  # 1/16 of the stiffest membrane row each: the step is nearly unchanged
+        k_node = float(membrane.mass.min()) * membrane.omega_max**2 / 16.0
+        params[L.P_K_MEMBRANE_HUB] = k_node if con.membrane_hub else 0.0
+        params[L.P_K_MEMBRANE_BOOMS] = membrane.omega_max**2 / MEMBRANE_BOOM_FRACTION if con.membrane_booms else 0.0
+    params[L.P_MB_RADIUS] = 0.5 * bm.thickness
+    params[L.P_MB_HALF_WIDTH] = 0.5 * bm.width
 
     flags = np.zeros(L.N_FLAGS, dtype=np.int64)
     flags[L.F_HUB_FREE] = hub.rotatable
@@ -174,6 +180,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     flags[L.F_MEMBRANE] = membrane is not None
     flags[L.F_BOOM_CONTACT] = k_booms > 0.0
     flags[L.F_MEMBRANE_HUB] = params[L.P_K_MEMBRANE_HUB] > 0.0
+    flags[L.F_MEMBRANE_BOOMS] = params[L.P_K_MEMBRANE_BOOMS] > 0.0
 
     names = [
         ("boom_axial_constraint" if inextensible else "boom_axial", True),
@@ -192,21 +199,25 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
         ("membrane_ties", membrane is not None),
         ("boom_contact", flags[L.F_BOOM_CONTACT]),
         ("membrane_hub_contact", flags[L.F_MEMBRANE_HUB]),
+        ("membrane_boom_contact", flags[L.F_MEMBRANE_BOOMS]),
     ]
     active = tuple(name for name, on in names if on)
 
     # Gershgorin bound on omega^2 (rows of M^-1 K): axial 4k/m, bending stencil 16 (+8 at the root half-hinge)
-    # EI/l0^3, contact; the tip has half mass but fewer neighbours. Boom-boom contact: a particle touching two
-    # chords at a joint and, as a chord end, touched by another particle: at most 4 k_booms on its row.
+    # EI/l0^3, contact; the tip has half mass but fewer neighbours. Boom-boom contact: one contact puts 2 k_booms
+    # on the row of each particle it involves (k g g^T with |g| sums of 2); the bound takes one contact per
+    # particle (measured: under 2 contacts per 100 steps in the whole system), and the cfl margin of 0.9 keeps two
+    # simultaneous contacts on one particle stable (omega grows by < 6 %).
     # With inextensible booms (constrained steppers) the axial rows drop out and so does the dashpot.
     k_b = ei_max(table) * float(ei_boom.max()) / l0**3
     k_axial = 0.0 if inextensible else k_ax
-    interior = (4.0 * k_axial + 24.0 * k_b + k_c + 4.0 * k_booms) / m_e
-    tip_row = (4.0 * k_axial + 8.0 * k_b + 2.0 * k_c + 8.0 * k_booms) / m_e
+    interior = (4.0 * k_axial + 24.0 * k_b + k_c + 2.0 * k_booms) / m_e
+    tip_row = (4.0 * k_axial + 8.0 * k_b + 2.0 * k_c + 4.0 * k_booms) / m_e
     omega_max = math.sqrt(max(interior, tip_row))
     damping_rate = (0.0 if inextensible else 4.0 * c_ax / m_e) + alpha
     if membrane is not None:  # the ties add to the rows of the tied boom particles (the tip has half mass)
-        m_omega = membrane.omega_max * (math.sqrt(17.0 / 16.0) if flags[L.F_MEMBRANE_HUB] else 1.0)
+        m_omega = membrane.omega_max * math.sqrt(1.0 + flags[L.F_MEMBRANE_HUB] / 16.0
+                                                 + flags[L.F_MEMBRANE_BOOMS] / MEMBRANE_BOOM_FRACTION)
         omega_max = max(omega_max, m_omega, math.sqrt(max(interior, tip_row) + 2.0 * membrane.tie_row))
         damping_rate = max(damping_rate, membrane.damping_rate_max)
     return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, ei_boom, tip, free0, active,

@@ -34,25 +34,27 @@ class Case:
 
 CASES = (
     Case("booms, boom-boom contact", "booms_rotatable_hub", {"contact.booms": True}),
-    Case("membrane, boom-boom and membrane-hub contact", "membrane_rotatable_hub",
-         {"contact.booms": True, "contact.membrane_hub": True}),
+    Case("membrane, all contacts", "membrane_rotatable_hub",
+         {"contact.booms": True, "contact.membrane_hub": True, "contact.membrane_booms": True}),
 )
 
 
 OTHER_SCENES = (  # bundled scenes outside CASES: interpenetration only (a fixed hub has no rate to compare)
     ("booms_fixed_hub", {"contact.booms": True}),
-    ("membrane_fixed_hub", {"contact.booms": True, "contact.membrane_hub": True}),
+    ("membrane_fixed_hub", {"contact.booms": True, "contact.membrane_hub": True, "contact.membrane_booms": True}),
     ("cantilever", {"contact.booms": True}),
 )
 
 
 def _penetration(scene_name: str, overrides: dict, seed: int, t_end: float) -> tuple[float, float]:
-    """Largest boom-boom and membrane-hub interpenetration of one run, fractions of the boom thickness."""
+    """Largest boom-boom, membrane-hub and membrane-boom interpenetration of one run, fractions of the boom
+    thickness."""
     scene = load_scene(scene_name).replace(**overrides)
     if not scene.imperfections.ideal:
         scene = scene.with_seed(seed)
     info = simulate(scene, t_end=min(t_end, scene.run.t_end)).contact_info
-    return info["boom_max_penetration_of_thickness"], info["membrane_hub_max_penetration_of_thickness"]
+    return (info["boom_max_penetration_of_thickness"], info["membrane_hub_max_penetration_of_thickness"],
+            info["membrane_boom_max_penetration_of_thickness"])
 
 
 def _run(scene_name: str, overrides: dict, seed: int, t_end: float) -> dict:
@@ -105,6 +107,9 @@ def contact_report(out: Path, replicas: int = 8, seed: int = 0, t_end: float = 4
         pen = np.array([i["boom_max_penetration_of_thickness"] for i in info])
         mpen = np.array([i["membrane_hub_max_penetration_of_thickness"] for i in info])
         mem_frac = np.array([i["membrane_hub_contact_steps"] for i in info]) / steps_on
+        bpen = np.array([i["membrane_boom_max_penetration_of_thickness"] for i in info])
+        b_frac = np.array([i["membrane_boom_contact_steps"] for i in info]) / steps_on
+        armed = np.array([i["membrane_nodes_armed"] for i in info])
         where = np.sum([i["boom_contacts_by_particle"] for i in info], axis=0)
         n = len(where)
         thirds = [where[: n // 3].sum(), where[n // 3: 2 * n // 3].sum(), where[2 * n // 3:].sum()]
@@ -128,7 +133,11 @@ def contact_report(out: Path, replicas: int = 8, seed: int = 0, t_end: float = 4
                if case.contact.get("contact.booms") else "")
             + (f"- Largest membrane-hub interpenetration {mpen.max() * 100:.1f} % of the boom thickness (worst draw); "
                f"node contacts per 100 steps {np.mean(mem_frac) * 100:.1f}.\n"
-               if case.contact.get("contact.membrane_hub") else ""))
+               if case.contact.get("contact.membrane_hub") else "")
+            + (f"- Largest membrane-boom interpenetration {bpen.max() * 100:.1f} % of the boom thickness (worst draw); "
+               f"node-ribbon contacts per step {np.mean(b_frac):.1f} (the film lies against the booms); "
+               f"{np.mean(armed):.0f} nodes armed by the end (mean over draws).\n"
+               if case.contact.get("contact.membrane_booms") else ""))
     write_csv(out / "contact.csv", ["case", "step", "measure", "off_mean", "off_lo", "off_hi", "on_mean", "diff",
                                     "diff_lo", "diff_hi"], csv_rows)
     others = []
@@ -137,7 +146,7 @@ def contact_report(out: Path, replicas: int = 8, seed: int = 0, t_end: float = 4
         pens = parallel_map(_penetration, [(name, ov, s_, t_end) for s_ in draws], workers or default_workers(
             len(draws)), f"contact: {name}")
         others.append([name, ", ".join(k.split(".")[1] for k in ov), len(draws),
-                       f"{max(p[0] for p in pens) * 100:.1f} %", f"{max(p[1] for p in pens) * 100:.1f} %"])
+                       *(f"{max(p[k] for p in pens) * 100:.1f} %" for k in range(3))])
     membrane_vs_booms, diffs = [], []
     if {"membrane_rotatable_hub", "booms_rotatable_hub"} <= set(shrinks):
         for k, label in enumerate(("contact off", "contact on")):
@@ -158,7 +167,8 @@ def contact_report(out: Path, replicas: int = 8, seed: int = 0, t_end: float = 4
 
 
 def _text(sections, shrink_rows, membrane_vs_booms, verdict, cost_rows, others, replicas, seed, t_end) -> str:
-    other = markdown(["scene", "contact on", "draws", "largest boom-boom", "largest membrane-hub"], others)
+    other = markdown(["scene", "contact on", "draws", "largest boom-boom", "largest membrane-hub",
+                      "largest membrane-boom"], others)
     shrink = markdown(["scene", "shrink, contact off [mm]", "shrink, contact on [mm]", "on - off (paired)"],
                       shrink_rows)
     versus = markdown(["", "membrane - booms only [mm] (Welch)"], membrane_vs_booms) if membrane_vs_booms else ""
@@ -183,11 +193,15 @@ same draws, with their CI and whether it excludes zero.
   contact force turns the hub.
 - `membrane_hub = true`: a free membrane node inside the hub radius is pushed radially out (stiffness 1/16 of the
   stiffest membrane row, so the step does not change); radial, so no torque on the hub.
-- Not built: membrane against booms, and membrane against itself. The stowed fold lays the film on the booms'
-  centre lines in plan view (1321 of the 1386 nodes start within half a thickness of a boom chord and inside the
-  boom's 16 mm width), so a contact between film and boom ribbons would start everywhere in contact: it needs a
-  fold that places the film between the coil's layers first. Self-contact of the folds needs a broad phase over
-  ~4000 springs (the expensive part of any cloth model).
+- `membrane_booms = true`: a boom is a ribbon (half the thickness in the plane, half the 16 mm width along the
+  axis); a free node inside is pushed out the shorter way, in the plane (the chord's ends take the reaction) or
+  over the ribbon's edge along the axis. Stiffness per node: its mass times 1/10 of the stiffest membrane row's
+  omega^2, so the step barely changes and the film's load, which grows with a node's area like its mass, meets a
+  proportional stiffness. The stowed fold lays the film on the booms' centre lines (1321 of the 1386 nodes start
+  inside a ribbon), so a node takes part once a rebuild of its candidate list has seen it clear of every ribbon
+  ("armed"): the film wound with a boom is not shot off it at the release.
+- Not built: the membrane against itself (the folds' self-contact needs a broad phase over ~4000 springs, the
+  expensive part of any cloth model).
 
 ## Effect on the per-step peaks, and where booms meet
 

@@ -266,6 +266,10 @@ def test_evaluation_over_draws_reports_cis_and_paired_differences(tmp_path):
     text = (tmp_path / "rep" / "report.md").read_text()
     assert "## Statistics over the 3 episodes" in text and "paired difference to case_c" in text
     from agents.evaluate import statistics
+    from sim.stats import estimate
+
+    step1 = estimate([e.step_peaks[0] for e in reps[0].episodes])
+    assert f"{step1.mean:.2f} [{step1.lo:.2f}, {step1.hi:.2f}]" in text  # per-step CI table
 
     rows = {r["agent"]: r for r in statistics(reps, "case_c")}
     d = rows[f"file:{sched}"]["diff"]

@@ -182,3 +182,26 @@ def test_sweep_joins_a_running_cluster(local_ray, tmp_path):
     rows, keys = _keys(tmp_path)
     assert [k.split("@")[0] for k in keys] == ["case_c#0"] and rows[keys[0]]["status"] == "ok"
     assert "1 evaluated now" in out.stdout
+
+
+def test_summary_gives_cis_cvar_and_paired_differences(tmp_path):
+    """Two schedules on the same four draws: the summary's mean, CI and CVaR are sim.stats' on the peaks, and the
+    difference to the baseline is paired over the draws (a constant offset has a zero-width CI)."""
+    from agents.sweep import write_summary
+    from sim.stats import cvar, estimate
+
+    base = [20.0, 22.0, 19.0, 25.0]
+    rows = []
+    for name, peaks in (("case_c", base), ("better", [p - 3.0 for p in base])):
+        for d, p in enumerate(peaks):
+            rows.append({c: "" for c in COLUMNS} | {"key": f"{name}#{d}@x", "schedule": name, "draw": str(d),
+                                                     "status": "ok", "peak": str(p), "return": str(-p)})
+    table = ResultTable(tmp_path / "results.csv")
+    table.append(rows)
+    out = {r["schedule"]: r for r in write_summary(table, tmp_path, "case_c")}
+    e = estimate(base)
+    assert out["case_c"]["peak_mean"] == pytest.approx(e.mean) and out["case_c"]["peak_lo"] == pytest.approx(e.lo)
+    assert out["case_c"]["peak_cvar20"] == pytest.approx(cvar(base))
+    assert out["better"]["diff_mean"] == pytest.approx(-3.0)
+    assert out["better"]["diff_lo"] == pytest.approx(-3.0) and out["better"]["diff_hi"] == pytest.approx(-3.0)
+    assert "-3.00 [-3.00, -3.00]" in (tmp_path / "summary.md").read_text()

@@ -13,8 +13,11 @@ from sim.kernels.contact import (
     boom_contact_energy,
     boom_contact_forces,
     contact_tuple,
+    membrane_boom_energy,
+    membrane_boom_forces,
     membrane_hub_energy,
     membrane_hub_forces,
+    rebuild_membrane_pairs,
     rebuild_pairs,
 )
 from sim.model.assemble import build_model
@@ -192,3 +195,74 @@ def test_membrane_node_driven_into_the_hub_stays_out():
         dn[0, d] -= h
         grad = (membrane_hub_energy((up,) + mem[1:], params) - membrane_hub_energy((dn,) + mem[1:], params)) / (2 * h)
         assert f[0, d] == pytest.approx(-grad, rel=1e-5, abs=1e-6 * np.abs(f).max())
+
+
+def _ribbon_setup(node_xyz, armed=True):
+    """One boom of three particles along x (chords 0-1, 1-2), one membrane node; the contact state of the pair."""
+    s = sim.load_scene("membrane_rotatable_hub").replace(**{"contact.membrane_booms": True})
+    m = build_model(s)
+    pos = np.zeros((1, 3, 2))
+    pos[0, :, 0] = [0.3, 0.32, 0.34]
+    x = np.array([node_xyz], dtype=float)
+    mem = (x, np.zeros_like(x), np.zeros_like(x), x.copy(), np.array([m.membrane.mass.mean()]),
+           np.ones(1, dtype=np.int64))
+    con = contact_tuple(1, 3, False, 1, True)
+    con[L.C_ARMED][0] = int(armed)
+    return s, m, pos, mem, con
+
+
+@pytest.mark.parametrize("node", [(0.311, 0.0015, 0.002), (0.325, -0.001, 0.0075)])
+def test_membrane_boom_force_is_minus_the_energy_gradient(node):
+    """In the plane (node beside the chord) and along the axis (node just inside the ribbon's edge): the force is
+    minus the gradient of the penalty energy of the smaller penetration."""
+    s, m, pos, mem, con = _ribbon_setup(node)
+    params = m.params
+    rebuild_membrane_pairs(mem, pos, params, con, False)
+    F = np.zeros_like(pos)
+    membrane_boom_forces(mem, pos, np.zeros_like(pos), np.zeros(1, dtype=np.int64), params, F, con)
+    f = mem[L.M_F][0]
+    assert np.abs(f).max() > 0
+    h = 1e-9
+    for d in range(3):
+        up, dn = mem[0].copy(), mem[0].copy()
+        up[0, d] += h
+        dn[0, d] -= h
+        e_up = membrane_boom_energy((up,) + mem[1:], pos, params, con, True)
+        e_dn = membrane_boom_energy((dn,) + mem[1:], pos, params, con, True)
+        assert f[d] == pytest.approx(-(e_up - e_dn) / (2 * h), rel=1e-5, abs=1e-6 * np.abs(f).max())
+    if abs(node[2]) < 0.005:  # in-plane contact: the chord's ends take the reaction, the sum is zero
+        assert np.abs(F[0].sum(axis=0) + f[:2]).max() < 1e-12 * np.abs(f).max()
+
+
+def test_membrane_node_thrown_at_a_boom_stays_out():
+    """An armed node thrown at 5 m/s at a boom ribbon (in the plane) comes back out, less than 10 % of the boom
+    thickness deep; a node that starts inside a ribbon is not armed at a rebuild and feels no force."""
+    s, m, pos, mem, con = _ribbon_setup((0.31, 0.006, 0.0))
+    params = m.params
+    x, v, f, mass = mem[0], mem[1], mem[2], mem[4]
+    v[0, 1] = -5.0
+    dt = 0.5 * m.stable_dt
+    deepest = 0.0
+    fs = np.zeros(1, dtype=np.int64)
+    for _ in range(40000):
+        f[:] = 0.0
+        rebuild_membrane_pairs(mem, pos, params, con, False)
+        membrane_boom_forces(mem, pos, np.zeros_like(pos), fs, params, np.zeros_like(pos), con)
+        v += 0.5 * dt * f / mass[:, None]
+        x += dt * v
+        f[:] = 0.0
+        membrane_boom_forces(mem, pos, np.zeros_like(pos), fs, params, np.zeros_like(pos), con)
+        v += 0.5 * dt * f / mass[:, None]
+        deepest = max(deepest, con[L.C_META][L.CM_MB_PEN])
+        if v[0, 1] > 0 and x[0, 1] > 0.006:
+            break
+    assert v[0, 1] > 0 and x[0, 1] > params[L.P_MB_RADIUS]
+    assert 0.0 < deepest < 0.1 * s.booms.thickness
+    _, _, pos, mem, con = _ribbon_setup((0.31, 0.001, 0.0), armed=False)
+    rebuild_membrane_pairs(mem, pos, params, con, True)
+    assert con[L.C_ARMED][0] == 0
+    membrane_boom_forces(mem, pos, np.zeros_like(pos), fs, params, np.zeros_like(pos), con)
+    assert np.all(mem[2] == 0.0)
+    mem[0][0, 1] = 0.02  # clear of the ribbon: armed at the next rebuild
+    rebuild_membrane_pairs(mem, pos, params, con, True)
+    assert con[L.C_ARMED][0] == 1
