@@ -20,7 +20,6 @@ from .kernels.contact import (
     contact_tuple,
     membrane_boom_energy,
     membrane_hub_energy,
-    rebuild_pairs,
 )
 from .kernels.membrane import membrane_energy, place_membrane
 from .kernels.verlet import place_fixed, verlet_run
@@ -140,9 +139,8 @@ class Simulator:
         place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[L.H_RATE], False)
         boom_energy(self.pos, self.vel, self.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
                     m.ei_table, m.ei_boom, ct, st, self.hub[L.H_RATE], self.hub[L.H_INERTIA], out)
-        if m.flags[L.F_BOOM_CONTACT]:
-            rebuild_pairs(self.pos, self.free_start, m.params, self._con)
-            out[L.E_CONTACT] += boom_contact_energy(self.pos, m.params, self._con)
+        if m.flags[L.F_BOOM_CONTACT]:  # over every pair: the energy must not touch the candidate list
+            out[L.E_CONTACT] += boom_contact_energy(self.pos, self.free_start, m.params, self._con, True)
         if m.membrane is not None:
             place_membrane(self._mem, ct, st, self.hub[L.H_RATE])
             if m.flags[L.F_MEMBRANE_HUB]:

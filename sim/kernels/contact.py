@@ -230,15 +230,31 @@ def boom_contact_forces(pos, vel, free_start, params, F, con):
 
 
 @kernel
-def boom_contact_energy(pos, params, con):
-    """Penalty energy of the boom-boom pairs in contact, J (the candidate list holds every pair in contact)."""
-    pairs = con[C_PAIRS]
+def boom_contact_energy(pos, free_start, params, con, brute):
+    """Penalty energy of the boom-boom pairs in contact, J: over the candidate list (which holds every pair in
+    contact), or (``brute``) over every pair of distinct booms not wholly riding, which needs no up-to-date list
+    and leaves it untouched."""
     gap = params[P_BOOM_GAP]
+    k = params[P_K_BOOMS]
+    delta = params[P_CONTACT_DELTA]
     e = 0.0
+    if brute:
+        nb, n = pos.shape[0], pos.shape[1]
+        for a in range(nb):
+            for i in range(n):
+                for b in range(nb):
+                    if b == a:
+                        continue
+                    for j in range(0 if i >= free_start[a] else max(free_start[b] - 1, 0), n - 1):
+                        d2 = _nearest(pos, a, i, b, j)[3]
+                        if d2 < gap * gap:
+                            e += contact_energy(k, delta, gap - math.sqrt(d2))
+        return e
+    pairs = con[C_PAIRS]
     for q in range(int(con[C_META][CM_N])):
         _, _, _, d2 = _nearest(pos, pairs[q, 0], pairs[q, 1], pairs[q, 2], pairs[q, 3])
         if d2 < gap * gap:
-            e += contact_energy(params[P_K_BOOMS], params[P_CONTACT_DELTA], gap - math.sqrt(d2))
+            e += contact_energy(k, delta, gap - math.sqrt(d2))
     return e
 
 

@@ -285,7 +285,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
                         ct, st, omega, inertia, energies)
             if bcontact:
-                energies[E_CONTACT] += boom_contact_energy(pos, params, con)
+                energies[E_CONTACT] += boom_contact_energy(pos, free_start, params, con, False)
             if membrane:
                 place_membrane(mem, ct, st, omega)
                 membrane_energy(mem, pos, m_energy)

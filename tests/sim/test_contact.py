@@ -55,12 +55,16 @@ def test_boom_contact_force_is_minus_the_energy_gradient(model):
     con = contact_tuple(2, 3, True)
     F, _ = _forces(pos, np.zeros_like(pos), params, con)
     assert con[L.C_META][L.CM_N] > 0
+    fs0 = np.zeros(2, dtype=np.int64)
+    assert boom_contact_energy(pos, fs0, params, con, True) == pytest.approx(
+        boom_contact_energy(pos, fs0, params, con, False), rel=1e-14)  # the list holds every pair in contact
     h = 1e-8
     for b, i, d in [(1, 1, 0), (1, 1, 1), (0, 0, 1), (0, 1, 1), (0, 1, 0)]:
         up, dn = pos.copy(), pos.copy()
         up[b, i, d] += h
         dn[b, i, d] -= h
-        grad = (boom_contact_energy(up, params, con) - boom_contact_energy(dn, params, con)) / (2 * h)
+        e_up = boom_contact_energy(up, fs0, params, con, True)
+        grad = (e_up - boom_contact_energy(dn, fs0, params, con, True)) / (2 * h)
         # central difference of a C2-in-the-bulk energy: error ~ h^2 f'''; 1e-6 of the force scale
         assert F[b, i, d] == pytest.approx(-grad, rel=1e-6, abs=1e-6 * np.abs(F).max())
 
@@ -132,6 +136,21 @@ def test_boom_contact_run_balances_energy_and_angular_momentum():
     assert res.energy_error() < 2e-2
 
 
+def test_contact_run_does_not_depend_on_how_it_is_split():
+    """With every contact on, one advance() call and thirty give the same trajectory to the last bit: the
+    candidate lists and the arming change only inside the kernel, never through energies() or a call boundary."""
+    s = sim.load_scene("booms_rotatable_hub").replace(**BOOMS_ON)
+    one, many = sim.Simulator(s), sim.Simulator(s)
+    for x in (one, many):
+        x.release(0.4)
+    one.advance(0.3)
+    for k in range(1, 31):
+        many.advance(0.01 * k)
+        many.energies()
+    assert np.array_equal(one.pos, many.pos) and one.hub_rate == many.hub_rate
+    assert one.contact_info()["boom_contact_steps"] > 0
+
+
 def test_contact_terms_listed_and_cyclic_refused():
     s = sim.load_scene("booms_rotatable_hub").ideal()
     assert "boom_contact" not in build_model(s).active_terms
@@ -152,7 +171,8 @@ def test_stowed_coil_starts_out_of_contact():
         fs = np.zeros(m.n_booms, dtype=np.int64)  # every particle and chord taking part
         con = contact_tuple(m.n_booms, m.n_particles, True)
         rebuild_pairs(pos, fs, m.params, con)
-        assert boom_contact_energy(pos, m.params, con) == 0.0
+        assert boom_contact_energy(pos, fs, m.params, con, False) == 0.0
+        assert boom_contact_energy(pos, fs, m.params, con, True) == 0.0
 
 
 def test_membrane_node_driven_into_the_hub_stays_out():
