@@ -176,8 +176,8 @@ def test_sweep_joins_a_running_cluster(local_ray, tmp_path):
     import sys
 
     address = ray.get_runtime_context().gcs_address
-    out = subprocess.run([sys.executable, "-m", "agents", "sweep", "--schedules", "case_c", "--address", address,
-                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    out = subprocess.run([sys.executable, "-m", "agents", "sweep", "--schedules", "case_c", "--replicas", "1",
+                          "--address", address, "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     rows, keys = _keys(tmp_path)
     assert [k.split("@")[0] for k in keys] == ["case_c#0"] and rows[keys[0]]["status"] == "ok"
