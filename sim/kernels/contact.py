@@ -174,6 +174,14 @@ def _nearest(pos, a, i, b, j):
 
 
 @kernel(inline=True)
+def _damped_penalty(k, delta, c, pen, vn):
+    """Normal force (N, positive apart) of the C1 penalty at penetration pen (m) with a dashpot c (N s/m) on the
+    approach speed -vn, ramped in over delta so the force is continuous at first touch; and the dashpot's power, W."""
+    ramp = min(pen / delta, 1.0)
+    return contact_force(k, delta, pen) - c * ramp * vn, c * ramp * vn * vn
+
+
+@kernel(inline=True)
 def _react_on_chord(pos, F, free_start, b, j, t, fx, fy):
     """Minus the force (fx, fy) on chord (b, j) at parameter t, shared by its ends; returns the torque on the hub
     of the shares on riding ends (they move with the hub), N m."""
@@ -210,9 +218,8 @@ def boom_contact_forces(pos, vel, free_start, params, F, con):
         ny = dy / d
         vn = ((vel[a, i, 0] - (1.0 - t) * vel[b, j, 0] - t * vel[b, j + 1, 0]) * nx
               + (vel[a, i, 1] - (1.0 - t) * vel[b, j, 1] - t * vel[b, j + 1, 1]) * ny)
-        ramp = min(pen / delta, 1.0)
-        f = contact_force(k, delta, pen) - cd * ramp * vn
-        power += cd * ramp * vn * vn
+        f, p = _damped_penalty(k, delta, cd, pen, vn)
+        power += p
         fx = f * nx
         fy = f * ny
         # riding particles move with the hub: their share of the force acts on it
@@ -441,9 +448,8 @@ def membrane_boom_forces(mem, pos, vel, free_start, params, F, con):
             ny = dy / d
             vn = ((v[node, 0] - (1.0 - t) * vel[b, j, 0] - t * vel[b, j + 1, 0]) * nx
                   + (v[node, 1] - (1.0 - t) * vel[b, j, 1] - t * vel[b, j + 1, 1]) * ny)
-            ramp = min(pen_d / delta, 1.0)
-            f = contact_force(k, delta, pen_d) - c * ramp * vn
-            power += c * ramp * vn * vn
+            f, p = _damped_penalty(k, delta, c, pen_d, vn)
+            power += p
             fx = f * nx
             fy = f * ny
             fm[node, 0] += fx
@@ -452,10 +458,9 @@ def membrane_boom_forces(mem, pos, vel, free_start, params, F, con):
             pen = pen_d
         else:
             sz = 1.0 if z >= 0.0 else -1.0
-            ramp = min(pen_z / delta, 1.0)
             vz = v[node, 2] * sz
-            f = contact_force(k, delta, pen_z) - c * ramp * vz
-            power += c * ramp * vz * vz
+            f, p = _damped_penalty(k, delta, c, pen_z, vz)
+            power += p
             fm[node, 2] += f * sz
             pen = pen_z
         meta[CM_MB_PEN] = max(meta[CM_MB_PEN], pen)
