@@ -98,6 +98,7 @@ class Results:
             "final_hub_angle_rad": float(self.hub_angle[-1]),
             "max_abs_hub_rate_rad_s": float(np.max(np.abs(self.hub_rate))),
             **({"membrane": self.membrane_info} if self.membrane_info is not None else {}),
+            **({"contact": self.contact_info} if self.contact_info is not None else {}),
         }
 
     def write_csv(self, path: Path) -> None:

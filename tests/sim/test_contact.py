@@ -149,6 +149,7 @@ def test_contact_run_does_not_depend_on_how_it_is_split():
         many.energies()
     assert np.array_equal(one.pos, many.pos) and one.hub_rate == many.hub_rate
     assert one.contact_info()["boom_contact_steps"] > 0
+    assert one.results().summary()["contact"]["boom_max_penetration_of_thickness"] < 0.1  # in summary.json
 
 
 def test_contact_terms_listed_and_cyclic_refused():
