@@ -1,8 +1,14 @@
-"""``python -m agents.bench sweep``: sweep throughput on Ray with 1 and 2 CPUs (evaluations and schedules per
-minute) and its overhead against the same evaluations in one process; writes docs/sweep.md."""
+"""Benchmarks of the agents layer.
+
+``python -m agents.bench sweep``: sweep throughput on Ray with 1 and 2 CPUs (evaluations and schedules per minute)
+and its overhead against the same evaluations in one process; writes docs/sweep.md.
+``python -m agents.bench vec``: decisions per second of the vector environments PPO can train on (DummyVecEnv,
+SubprocVecEnv, ThreadedVecEnv), measured side by side on the same seeds and actions, and the share of a
+decision spent in the simulator's kernels; writes docs/vec_env.md."""
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -11,6 +17,7 @@ from sim.cliutil import Parser
 from sim.config.scene import load_scene
 from sim.tables import markdown, write_atomic
 
+from .config import env_kwargs
 from .sweep import evaluate_items, schedule_set, sweep, work_items
 
 DEFAULT_GRID = "grid:l1=0.15:0.35:3,l2=0.2:0.4:2,gap=0.6:1.2:2"
@@ -37,6 +44,69 @@ def bench_sweep(scene: str, schedules: str, draws: int, cpus: tuple[int, ...] = 
     return rows, len(scheds), len(items)
 
 
+def _vec_classes() -> dict:
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from .vec_env import ThreadedVecEnv
+
+    return {"DummyVecEnv": DummyVecEnv, "SubprocVecEnv": SubprocVecEnv, "ThreadedVecEnv": ThreadedVecEnv}
+
+
+def _vec_rate(cls, kw: dict, n_envs: int, steps: int, seed: int) -> float:
+    """Decisions per second of ``steps`` vector steps (each n_envs decisions) after a warm-up step."""
+    import numpy as np
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from deploy_env import MAKE_ID
+
+    venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=seed, env_kwargs=kw, vec_env_cls=cls)
+    rng = np.random.default_rng(seed)
+    venv.reset()
+    venv.step(rng.uniform(-1, 1, (n_envs, 2)).astype(np.float32))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        venv.step(rng.uniform(-1, 1, (n_envs, 2)).astype(np.float32))
+    wall = time.perf_counter() - t0
+    venv.close()
+    return steps * n_envs / wall
+
+
+def kernel_share(kw: dict, decisions: int, seed: int) -> float:
+    """Fraction of a decision's wall time spent inside the stepping kernel (one environment, one thread)."""
+    import numpy as np
+
+    from deploy_env import StepwiseDeploymentEnv
+
+    env = StepwiseDeploymentEnv(**kw)
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    kernel = 0.0
+    t0 = time.perf_counter()
+    for _ in range(decisions):
+        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        if term or trunc:
+            kernel += env.sim.wall_time
+            env.reset()
+    kernel += env.sim.wall_time
+    return kernel / (time.perf_counter() - t0)
+
+
+def bench_vec(kw: dict, n_envs: int, steps: int, rounds: int, seed: int = 0) -> list[dict]:
+    """Decisions per second of each vector environment, best of ``rounds`` interleaved rounds."""
+    from tqdm import tqdm
+
+    classes = _vec_classes()
+    best = dict.fromkeys(classes, 0.0)
+    with tqdm(total=rounds * len(classes), desc="vector envs", leave=False) as bar:
+        for _ in range(rounds):
+            for name, cls in classes.items():
+                best[name] = max(best[name], _vec_rate(cls, kw, n_envs, steps, seed))
+                bar.update()
+    cores = min(n_envs, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    return [{"vec_env": name, "envs": n_envs, "decisions_per_s": r, "per_core": r / (1 if name == "DummyVecEnv"
+             else cores), "vs_subproc": r / best["SubprocVecEnv"]} for name, r in best.items()]
+
+
 def build_parser() -> Parser:
     p = Parser(prog="python -m agents.bench", description="Benchmarks of the agents layer.")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -46,11 +116,50 @@ def build_parser() -> Parser:
     s.add_argument("--replicas", type=int, default=4, help="imperfection draws per schedule")
     s.add_argument("--out", type=Path, default=Path("out/bench/sweep.md"),
                    help="report written (docs/sweep.md: the committed one)")
+    v = sub.add_parser("vec", help="vector environments side by side (docs/vec_env.md)")
+    v.add_argument("--envs", type=int, default=2, help="environments per vector")
+    v.add_argument("--steps", type=int, default=12, help="vector steps per timing")
+    v.add_argument("--rounds", type=int, default=2, help="interleaved rounds (best kept)")
+    v.add_argument("--max-releases", type=int, default=12, help="decisions per episode")
+    v.add_argument("--delay-max", type=float, default=0.25, help="longest delay before a release, s")
+    v.add_argument("--out", type=Path, default=Path("out/bench/vec_env.md"),
+                   help="report written (docs/vec_env.md: the committed one)")
     return p
 
 
+def main_vec(args, parser: Parser) -> int:
+    for name in ("envs", "steps", "rounds", "max_releases"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} = {getattr(args, name)}: an integer >= 1")
+    if not 0.0 < args.delay_max < 1e3:
+        parser.error(f"--delay-max = {args.delay_max}: a delay in (0, 1000) s")
+    kw = env_kwargs(None, True, max_releases=args.max_releases, delay_max=args.delay_max)
+    share = kernel_share(kw, 2 * args.max_releases, 0)
+    rows = bench_vec(kw, args.envs, args.steps, args.rounds)
+    lines = ["# Vector environments", "",
+             f"`python -m agents.bench vec`: {args.envs} environments of `{kw['scene']}` (full six-boom model, "
+             f"imperfections and +-20 % randomization, {args.max_releases} decisions per episode, delays up to "
+             f"{args.delay_max} s), random actions, {args.steps} vector steps per timing, best of {args.rounds} "
+             "interleaved rounds; the three classes run the same seeds and actions. Per core divides by the cores "
+             "the class uses (DummyVecEnv one, the others one per environment up to the cores present).", "",
+             markdown(["vector env", "envs", "decisions / s", "per core", "vs SubprocVecEnv"],
+                      [[r["vec_env"], r["envs"], f"{r['decisions_per_s']:.2f}", f"{r['per_core']:.2f}",
+                        f"{r['vs_subproc']:.2f}x"] for r in rows]), "",
+             f"Share of a decision's wall time inside the stepping kernel (one environment): {share:.1%}. The rest "
+             "(building the episode's scene and simulator at reset, recording samples, the observation) is what a "
+             "vector environment could still save by batching; the kernel time itself is the same for every class, "
+             "so no vector environment can beat SubprocVecEnv per core by more than 1 / kernel share."]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    write_atomic(args.out, text)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.cmd == "vec":
+        return main_vec(args, parser)
     rows, n_sched, n_items = bench_sweep(args.scene, args.schedules, args.replicas)
     lines = ["# Sweep throughput (Ray)", "",
              f"`python -m agents.bench sweep`: {n_sched} schedules x {args.replicas} imperfection draws = {n_items} "

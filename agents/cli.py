@@ -26,6 +26,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 DEMO_SCHEDULES = ("case_c", "case_a", "case_b", "paper", *(str(EXAMPLES / f) for f in (
     "schedule_even.toml", "cmaes_3_releases.toml", "cmaes_12_releases.toml")))
 DEMO_REPLICAS = 12
+DEMO_POLICY_DRAWS = 6
 
 
 def build_parser() -> Parser:
@@ -35,13 +36,17 @@ def build_parser() -> Parser:
     e = sub.add_parser("evaluate", help="evaluate agents on one environment; writes report.md/csv and figures")
     e.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
     e.add_argument("--max-releases", type=int, default=None,
-                   help="decisions per episode (default: the most releases of any file: agent, at least 3)")
-    e.add_argument("--delay-max", type=float, default=2.0, help="longest delay before a release, s")
+                   help="decisions per episode (default: a ppo agent's training value, else the most releases of "
+                   "any file: agent, at least 3)")
+    e.add_argument("--delay-max", type=float, default=None,
+                   help="longest delay before a release, s (default: a ppo agent's training value, else 2.0)")
     e.add_argument("--agents", default=DEFAULT_AGENTS, help="comma-separated agents; also "
-                   "one_shot, random, ppo:DIR, file:SCHEDULE.toml")
+                   "one_shot, random, ppo (the shipped policy), ppo:DIR, file:SCHEDULE.toml")
     e.add_argument("--episodes", "--replicas", type=int, default=8, dest="episodes",
                    help="episodes per agent, each one imperfection draw (the same draws for every agent)")
     e.add_argument("--baseline", default="case_c", help="agent the others are compared with, paired")
+    e.add_argument("--seed", type=int, default=0, help="episode k is imperfection draw replica_seed(seed, k) "
+                   "and env seed seed + k: another seed, fresh draws")
     e.add_argument("--randomize", action="store_true", help="+-20 %% damping, friction, EI and hub inertia")
     e.add_argument("--cmaes-budget", type=int, default=40, help="evaluations if cmaes must optimize first")
     e.add_argument("--out", type=Path, default=Path("out/eval"), help="folder for report.md, report.csv and figures")
@@ -92,7 +97,8 @@ def build_parser() -> Parser:
     tu.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
     tu.add_argument("--seed", type=int, default=0, help="seed of the search")
     tu.add_argument("--out", type=Path, default=Path("runs/tune"), help="best_ppo.yaml, trials.csv here")
-    d = sub.add_parser("demo", help="the main job: heuristics, a short CMA-ES run and the shipped PPO policy")
+    d = sub.add_parser("demo", help="the main job: the paper's schedules on ensembles, every agent once, "
+                       "the shipped PPO policy against the best schedule")
     d.add_argument("--out", type=Path, default=Path("out"), help="the demo writes into OUT/demo")
     return p
 
@@ -122,21 +128,38 @@ def _check_out(path: Path, is_file: bool = False) -> None:
         raise SceneError("--out", str(path), f"a path under a writable folder ({parent} is not)")
 
 
+def _environment_of(specs: list[str], scene: str) -> tuple[int, float]:
+    """Decisions per episode and longest delay an evaluation of these agents defaults to: those of the first
+    PPO policy among them, else the most releases of any schedule file (at least 3) and 2 s."""
+    from sim.config.schedule import load_schedule_file
+
+    from .ppo import policy_environment, shipped_policy
+
+    for spec in specs:
+        name, _, arg = spec.partition(":")
+        if name == "ppo":
+            path = Path(arg) if arg else shipped_policy(Path(scene).stem)
+            if (path / "policy.json" if path.is_dir() else path.with_suffix(".json")).exists():
+                kw = policy_environment(path)
+                return int(kw["max_releases"]), float(kw["delay_max"])
+    files = [load_schedule_file(Path(a[5:])) for a in specs if a.startswith("file:")]
+    return max([3, *(len(f.releases) for f in files)]), 2.0
+
+
 def _run(args) -> int:
     if hasattr(args, "out"):
         _check_out(args.out, is_file=args.cmd == "optimize")
     if args.cmd == "evaluate":
         specs = [a.strip() for a in args.agents.split(",") if a.strip()]
-        n_rel = args.max_releases
-        if n_rel is None:
-            from sim.config.schedule import load_schedule_file
-
-            files = [load_schedule_file(Path(a[5:])) for a in specs if a.startswith("file:")]
-            n_rel = max([3, *(len(f.releases) for f in files)])
-        kw = env_kwargs(args.scene, args.randomize, max_releases=n_rel, delay_max=args.delay_max)
+        n_rel, delay_max = _environment_of(specs, args.scene)
+        n_rel = args.max_releases if args.max_releases is not None else n_rel
+        delay_max = args.delay_max if args.delay_max is not None else delay_max
+        kw = env_kwargs(args.scene, args.randomize, max_releases=n_rel, delay_max=delay_max)
         if isinstance(args.episodes, int) and args.episodes < 1:
             raise SceneError("--episodes", args.episodes, "an integer >= 1")
-        evaluate(kw, specs, args.episodes, args.out,
+        if isinstance(args.seed, bool) or not 0 <= args.seed < 2**31:
+            raise SceneError("--seed", args.seed, "an integer in [0, 2^31)")
+        evaluate(kw, specs, args.episodes, args.out, seed=args.seed,
                  cmaes_budget=args.cmaes_budget, baseline=args.baseline)
         _print_table(args.out)
     elif args.cmd == "optimize":
@@ -176,15 +199,26 @@ def _run(args) -> int:
         from sim.compare import compare
 
         out = args.out / "demo"
-        print(f"1/2: the paper's schedules and the shipped ones on {DEMO_REPLICAS} imperfection draws (ensembles)")
+        print(f"1/3: the paper's schedules and the shipped ones on {DEMO_REPLICAS} imperfection draws (ensembles)")
         cmp = compare("booms_rotatable_hub", list(DEMO_SCHEDULES), "case_c", DEMO_REPLICAS, progress=True)
         cmp.save(out / "compare")
         print((out / "compare" / "compare.md").read_text().split("![compare](compare.png)")[1].strip())
-        print("\n2/2: every agent (heuristics, CMA-ES, PPO) on one realisation each: single runs that show the "
-              "agents, not a ranking (rank schedules with `python -m sim compare`)")
+        print("\n2/3: every open-loop agent (the paper's, heuristics, CMA-ES) on one realisation each: single runs "
+              "that show the agents, not a ranking (rank schedules with `python -m sim compare`)")
         evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), 1, out, cmaes_budget=40)
         _print_table(out)
-        print(f"wrote {out / 'compare'}/compare.md (ensembles, CIs) and {out}/report.md")
+        from .ppo import policy_environment, shipped_policy
+
+        kw = policy_environment(shipped_policy("booms_rotatable_hub"))
+        print(f"\n3/3: the shipped closed-loop PPO policy against the best open-loop schedule, paired on "
+              f"{DEMO_POLICY_DRAWS} draws of imperfections and +-20 % parameters ({kw['max_releases']} decisions, "
+              f"delays up to {kw['delay_max']} s)")
+        best = f"file:{EXAMPLES / 'best_schedule.toml'}"
+        evaluate(env_kwargs("booms_rotatable_hub", True, max_releases=kw["max_releases"],
+                            delay_max=kw["delay_max"]), [best, "ppo"], DEMO_POLICY_DRAWS, out / "policy",
+                 baseline=best)
+        _print_table(out / "policy")
+        print(f"wrote {out / 'compare'}/compare.md (ensembles, CIs), {out}/report.md and {out}/policy/report.md")
     return 0
 
 

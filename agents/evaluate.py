@@ -17,7 +17,7 @@ from sim.tables import markdown, write_atomic, write_csv
 from .base import Agent, EnvFacts
 from .registry import Context, make
 
-DEFAULT_AGENTS = "paper,case_a,case_b,case_c,equal,front_loaded,settle_then_release,zv_shaper,cmaes,ppo"
+DEFAULT_AGENTS = "paper,case_a,case_b,case_c,equal,front_loaded,settle_then_release,zv_shaper,cmaes"
 
 
 @dataclass
@@ -126,6 +126,23 @@ def _row(rep: AgentReport, n_steps: int) -> dict:
             "final_hub_angle_rad": rep.stat("final_angle", "mean")}
 
 
+def decision_spread(rep: AgentReport) -> tuple[float, float, float]:
+    """(mean number of releases, sd of the k-th release's time s, sd of its length m) across the episodes, the
+    sds averaged over k (releases that at least two episodes have). An open-loop schedule makes the same
+    decisions in every draw (0, 0); a closed-loop policy that reacts to what it observes does not."""
+    rels = [e.results.releases if e.results is not None else [] for e in rep.episodes]
+    n = max((len(r) for r in rels), default=0)
+    sd_t, sd_l = [], []
+    for k in range(n):
+        t = [r[k].time for r in rels if len(r) > k]
+        ln = [r[k].applied_length for r in rels if len(r) > k]
+        if len(t) >= 2:
+            sd_t.append(float(np.std(t, ddof=1)))
+            sd_l.append(float(np.std(ln, ddof=1)))
+    count = float(np.mean([len(r) for r in rels])) if rels else 0.0
+    return count, float(np.mean(sd_t)) if sd_t else 0.0, float(np.mean(sd_l)) if sd_l else 0.0
+
+
 def _statistics_section(reports: list[AgentReport], baseline: str, out: Path) -> list[str]:
     stats = statistics(reports, baseline)
     write_csv(out / "statistics.csv", ["agent", "episodes", "worst_mean", "worst_sd", "worst_ci_lo", "worst_ci_hi",
@@ -144,11 +161,17 @@ def _statistics_section(reports: list[AgentReport], baseline: str, out: Path) ->
     n_steps = max(len(e.step_peaks) for r in reports for e in r.episodes)
     per_step = markdown(["agent", *(f"step {k + 1}" for k in range(n_steps))],
                         [[r.name, *(_step_estimate(r, k) for k in range(n_steps))] for r in reports])
+    spreads = [(r.name, *decision_spread(r)) for r in reports]
+    spread = markdown(["agent", "releases (mean)", "sd of a release's time [ms]", "sd of its length [mm]"],
+                      [[name, f"{c:.1f}", f"{1e3 * t:.1f}", f"{1e3 * ln:.1f}"] for name, c, t, ln in spreads])
     return ["", f"## Statistics over the {len(reports[0].episodes)} episodes", "",
             "Each episode is one imperfection draw of the scene, the same draws for every agent, so the differences "
             "are paired. A difference is significant when its 95 % CI excludes zero.", "", table, "",
             "Peak |hub rate| of each step, mean [95 % CI] over the episodes that have that step (rad/s):", "",
-            per_step]
+            per_step, "",
+            "Decisions across the episodes: an open-loop schedule makes the same ones in every draw (spread 0); a "
+            "policy that reacts to what it observes varies them (sd of the k-th release's time and length over the "
+            "episodes, averaged over k):", "", spread]
 
 
 def _step_estimate(rep: AgentReport, k: int) -> str:

@@ -1,4 +1,4 @@
-"""PPO schedule policies with stable-baselines3: training (SubprocVecEnv, VecNormalize, evaluation and
+"""PPO schedule policies with stable-baselines3: training (ThreadedVecEnv, VecNormalize, evaluation and
 checkpoint callbacks, resume), export to plain weights, and a pickle-free policy agent.
 
 A policy shared with users is ``policy.npz`` (weights and normalization statistics as arrays, loaded with
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import re
 import warnings
@@ -19,6 +20,7 @@ import numpy as np
 import yaml
 
 from deploy_env import MAKE_ID
+from sim.errors import SceneError
 from sim.tables import write_atomic
 
 from .base import Agent, EnvFacts
@@ -149,13 +151,15 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from .vec_env import ThreadedVecEnv
 
     hp = dict(load_hyperparams() if hyper is None else hyper)
     out = Path(out)
     if progress:
         print(f"training PPO on {env_kwargs.get('scene')} for {timesteps} decisions into {out} "
-              f"({hp.get('n_envs')} worker processes; compiling or loading the kernels first)", flush=True)
+              f"({hp.get('n_envs')} environments on threads; compiling or loading the kernels first)", flush=True)
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)
     warm_kernels(env_kwargs)
     n_envs = int(hp.pop("n_envs"))
@@ -166,7 +170,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     log_std_init = float(hp.pop("log_std_init"))
     policy = hp.pop("policy")
     venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
-                        vec_env_cls=SubprocVecEnv if n_envs > 1 else DummyVecEnv)
+                        vec_env_cls=ThreadedVecEnv)
     eval_env = VecNormalize(make_vec_env(MAKE_ID, n_envs=1, seed=seed + 1000, env_kwargs=env_kwargs),
                             training=False, norm_reward=False, gamma=hp["gamma"])
     if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
@@ -213,6 +217,29 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
                 _record(out, *files)
             return True
 
+    class LogEpisodes(BaseCallback):
+        """Appends every finished training episode (decisions so far, return, length, worst-step peak |hub rate|
+        rad/s) to episodes.csv: the learning curve, one row per episode, kept across resumes."""
+
+        def _on_training_start(self) -> None:
+            self.path = out / "episodes.csv"
+            self.peaks = np.zeros(n_envs)
+            if not self.path.exists():
+                self.path.write_text("timesteps,return,length,peak_hub_rate\n")
+
+        def _on_step(self) -> bool:
+            rows = []
+            for k, info in enumerate(self.locals.get("infos", [])):
+                self.peaks[k] = max(self.peaks[k], float(info.get("peak_hub_rate", 0.0)))
+                ep = info.get("episode")
+                if ep is not None:
+                    rows.append(f"{self.num_timesteps},{ep['r']:.6g},{ep['l']},{self.peaks[k]:.6g}\n")
+                    self.peaks[k] = 0.0
+            if rows:
+                with self.path.open("a") as fh:
+                    fh.writelines(rows)
+            return True
+
     class ProgressBar(BaseCallback):
         """Decisions trained so far, never beyond the total (SB3's own bar counts whole rollouts past it)."""
 
@@ -229,7 +256,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         def _on_training_end(self) -> None:
             self.bar.close()
 
-    callbacks = [*([ProgressBar()] if progress else []),
+    callbacks = [*([ProgressBar()] if progress else []), LogEpisodes(),
         CheckpointCallback(max(1, ckpt_freq // n_envs), str(out / "checkpoints"), name_prefix="rl_model",
                            save_vecnormalize=True),
         RecordCheckpoints(),
@@ -251,10 +278,45 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
             export_policy(best_model, best_norm, out / "policy.npz", env_kwargs)
         else:
             export_policy(model, venv, out / "policy.npz", env_kwargs)
+        plot_learning_curve(out)
     finally:
         venv.close()
         eval_env.close()
     return out
+
+
+def plot_learning_curve(out: Path) -> Path | None:
+    """learning_curve.png: training episodes' returns (points and a running mean over 50) and the evaluations'
+    mean with their spread (EvalCallback, deterministic policy, fresh draws) against decisions trained."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    eps = out / "episodes.csv"
+    ev = out / "eval" / "evaluations.npz"
+    if not eps.exists() and not ev.exists():
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    if eps.exists():
+        data = np.genfromtxt(eps, delimiter=",", names=True, ndmin=1)
+        if data.size:
+            ax.plot(data["timesteps"], data["return"], ".", ms=2, alpha=0.3, color="tab:blue", label="training episode")
+            k = min(50, data.size)
+            run = np.convolve(data["return"], np.ones(k) / k, mode="valid")
+            ax.plot(data["timesteps"][k - 1:], run, color="tab:blue", label=f"running mean of {k}")
+    if ev.exists():
+        with np.load(ev) as z:
+            t, r = z["timesteps"], z["results"]
+        ax.fill_between(t, r.min(axis=1), r.max(axis=1), color="tab:orange", alpha=0.25, label="evaluation range")
+        ax.plot(t, r.mean(axis=1), "o-", color="tab:orange", label="evaluation mean")
+    ax.set(xlabel="decisions trained", ylabel="episode return", title="PPO learning curve")
+    ax.legend(fontsize=8)
+    path = out / "learning_curve.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def export_policy(model, vecnorm, path: Path, env_kwargs: dict) -> Path:
@@ -296,6 +358,26 @@ class PolicyAgent(Agent):
             self.arrays = {k: z[k] for k in z.files}
         self.meta = json.loads(path.with_suffix(".json").read_text())
         self.n_hidden = int(self.meta["hidden_layers"])
+        self._check_environment(path)
+
+    def _check_environment(self, path: Path) -> None:
+        """Refuse an environment whose observations or actions the policy would misread: another observation
+        vector, or decisions, delay range or time budget other than the ones it was trained on."""
+        from deploy_env.observations import OBS_NAMES
+
+        n_obs = self.arrays["obs_mean"].shape[0]
+        if n_obs != len(OBS_NAMES):
+            raise SceneError(f"policy {path}", f"{n_obs} observations",
+                             f"{len(OBS_NAMES)} (the environment's observation changed since it was trained; "
+                             "train it again)")
+        kw, f = policy_environment(path), self.facts
+        trained = (kw["max_releases"], kw["delay_min"], kw["delay_max"], kw["settle_time"])
+        budget = kw["max_releases"] * kw["delay_max"] + kw["settle_time"]
+        here = (f.max_releases, f.delay_min, f.delay_max)
+        if here != trained[:3] or not math.isclose(f.time_budget, budget):
+            raise SceneError(f"policy {path}", f"max_releases, delay_min, delay_max = {here}",
+                             f"{trained[:3]} with settle_time {trained[3]} s, the environment it was trained in "
+                             f"(evaluate with --max-releases {trained[0]} --delay-max {trained[2]})")
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         a = self.arrays
@@ -309,6 +391,19 @@ class PolicyAgent(Agent):
         if obs.ndim == 2:
             return np.stack([self.act(o) for o in obs]).astype(np.float32), state
         return self.act(obs).astype(np.float32), state
+
+
+def policy_environment(path: Path) -> dict:
+    """The environment arguments a policy was trained with (policy.json), the defaults filled in."""
+    import inspect
+
+    from deploy_env import StepwiseDeploymentEnv
+
+    path = Path(path)
+    meta = json.loads((path / "policy.json" if path.is_dir() else path.with_suffix(".json")).read_text())
+    defaults = {k: v.default for k, v in inspect.signature(StepwiseDeploymentEnv.__init__).parameters.items()
+                if v.default is not inspect.Parameter.empty}
+    return defaults | meta["env_kwargs"]
 
 
 def shipped_policy(scene: str) -> Path:

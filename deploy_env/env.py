@@ -40,7 +40,7 @@ class StepwiseDeploymentEnv(gym.Env):
     ValueError. The decision numbered ``max_releases`` releases whatever remains, whatever ``a[0]`` says.
 
     ## Observation Space
-    ``Box(-100, 100, (12,), float32)``, scaled to order one (values clipped to the bounds):
+    ``Box(-100, 100, (15,), float32)``, scaled to order one (values clipped to the bounds):
 
     | index | name | meaning |
     |---|---|---|
@@ -56,6 +56,9 @@ class StepwiseDeploymentEnv(gym.Env):
     | 9 | elastic_energy | stored elastic energy / stowed elastic energy |
     | 10 | last_length_action | previous a[0] (0 at reset) |
     | 11 | last_delay_action | previous a[1] (0 at reset) |
+    | 12 | step_peak_rate | largest hub rate magnitude during the previous step / 10 rad/s (0 at reset) |
+    | 13 | step_rms_rate | rms hub rate during the previous step / 10 rad/s (0 at reset) |
+    | 14 | episode_peak_rate | largest hub rate magnitude so far in the episode / 10 rad/s |
 
     The time budget is ``max_releases * delay_max + settle_time``.
 
@@ -177,6 +180,7 @@ class StepwiseDeploymentEnv(gym.Env):
         self._decisions = 0
         self._ended = False
         self._peak = 0.0
+        self._step_history = (0.0, 0.0)  # peak and rms |hub rate| over the previous step, rad/s
         self._last_action = np.zeros(2)
         self._n_releasable = self.sim.model.n_particles - 1
         self._e_stowed = max(self._elastic(), 1e-12)
@@ -191,17 +195,21 @@ class StepwiseDeploymentEnv(gym.Env):
         return Snapshot(hub_angle, hub_rate, hub_accel, t, np.linalg.norm(tips, axis=-1), elastic,
                         self.sim.free_particles / self._n_releasable, self.time_budget,
                         (self.max_releases - self._decisions) / self.max_releases, self.scene.booms.length,
-                        self._e_stowed, self._last_action)
+                        self._e_stowed, self._last_action, *self._step_history, self._peak)
 
     def _observation(self) -> np.ndarray:
         s = self.sim
         return observe(self._snapshot(s.hub_angle, s.hub_rate, s.hub_accel, s.t, s.tip_positions, self._elastic()))
 
     def _advance(self, t_target: float) -> tuple[float, float]:
-        """Advance and score the interval; returns (vibration cost, peak |rate| in the interval)."""
+        """Advance and score the interval; returns (vibration cost, peak |rate| in the interval) and adds the
+        interval's rates to the step's history."""
         t0 = self.sim.t
-        self.sim.advance(t_target)
-        _, rate, accel = self.sim.samples_since(t0)
+        try:
+            self.sim.advance(t_target)
+        finally:
+            _, rate, accel = self.sim.samples_since(t0)
+            self._rates.append(rate)
         c = vibration_cost(self.cost, rate, accel, self.sim.sample_interval, self._peak)
         peak = float(np.max(np.abs(rate), initial=0.0))
         self._peak = max(self._peak, peak)
@@ -215,6 +223,7 @@ class StepwiseDeploymentEnv(gym.Env):
         decision = map_action(action, self.delay_min, self.delay_max)
         self._last_action = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
         t_start = self.sim.t
+        self._rates: list[np.ndarray] = []
         info: dict[str, Any] = {"diverged": False}
         cost = 0.0
         peak = 0.0
@@ -241,6 +250,10 @@ class StepwiseDeploymentEnv(gym.Env):
             truncated = True
             info["diverged"] = True
             info["error"] = str(exc)
+        rates = np.concatenate(self._rates) if self._rates else np.zeros(0)
+        rates = rates[np.isfinite(rates)]
+        if rates.size:
+            self._step_history = (float(np.abs(rates).max()), float(np.sqrt(np.mean(rates * rates))))
         interval = self.sim.t - t_start
         terms = reward_terms(self.vibration_weight, cost, self.time_penalty, interval, self.divergence_penalty,
                              info["diverged"])

@@ -21,7 +21,8 @@ OBS_BOUND = 100.0  # observations are clipped to [-100, 100]
 @dataclass(frozen=True)
 class Snapshot:
     """What the observation sees, in SI units: hub angle rad, rate rad/s, acceleration rad/s^2, time s, tip radii
-    m, elastic energy J, and the episode's bookkeeping."""
+    m, elastic energy J, the episode's bookkeeping, and the hub rate's recent history (peak and rms over the
+    previous step, peak so far; rad/s), which lets a policy react to how the last release went."""
 
     hub_angle: float
     hub_rate: float
@@ -35,6 +36,9 @@ class Snapshot:
     boom_length: float
     stowed_elastic: float
     last_action: np.ndarray
+    step_peak_rate: float = 0.0
+    step_rms_rate: float = 0.0
+    episode_peak_rate: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,12 @@ OBSERVATION = (
     ObsTerm("elastic_energy", lambda s: s.elastic / s.stowed_elastic, "stored elastic energy / stowed elastic energy"),
     ObsTerm("last_length_action", lambda s: float(s.last_action[0]), "previous a[0] (0 at reset)"),
     ObsTerm("last_delay_action", lambda s: float(s.last_action[1]), "previous a[1] (0 at reset)"),
+    ObsTerm("step_peak_rate", lambda s: s.step_peak_rate / RATE_SCALE,
+            f"largest hub rate magnitude during the previous step / {RATE_SCALE:g} rad/s (0 at reset)"),
+    ObsTerm("step_rms_rate", lambda s: s.step_rms_rate / RATE_SCALE,
+            f"rms hub rate during the previous step / {RATE_SCALE:g} rad/s (0 at reset)"),
+    ObsTerm("episode_peak_rate", lambda s: s.episode_peak_rate / RATE_SCALE,
+            f"largest hub rate magnitude so far in the episode / {RATE_SCALE:g} rad/s"),
 )
 OBS_NAMES = tuple(term.name for term in OBSERVATION)
 

@@ -1,5 +1,6 @@
-"""One decorator for every numba kernel: cached on disk (workers and tests do not recompile) and with
-numpy's error model (no per-division zero check; the divergence guard catches non-finite values).
+"""One decorator for every numba kernel: cached on disk (workers and tests do not recompile), with numpy's
+error model (no per-division zero check; the divergence guard catches non-finite values), and releasing the
+GIL, so simulators in threads of one process (a vector of environments) step on every core at once.
 
 numba keys its cache on each function's own file, so a kernel that inlines a function from another module
 keeps a stale copy after that module changes. Unless NUMBA_CACHE_DIR is set, the cache therefore lives in a
@@ -53,8 +54,9 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
 
 
 def kernel(fn=None, *, inline: bool = False):
-    """``@kernel`` or ``@kernel(inline=True)``: njit(cache=True, error_model='numpy', fastmath=FASTMATH)."""
-    opts = {"cache": True, "error_model": "numpy", "fastmath": FASTMATH}
+    """``@kernel`` or ``@kernel(inline=True)``: njit(cache=True, nogil=True, error_model='numpy',
+    fastmath=FASTMATH)."""
+    opts = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": FASTMATH}
     if inline:
         opts["inline"] = "always"
     if fn is None:

@@ -19,12 +19,14 @@ from agents.ppo import (
     latest_checkpoint,
     load_hyperparams,
     load_sb3,
+    policy_environment,
     resume_point,
     shipped_policy,
     train,
 )
 from deploy_env import StepwiseDeploymentEnv
 from sim.config.schedule import Schedule
+from sim.errors import SceneError
 
 FAST_ENV = env_kwargs(settle_time=0.3)
 
@@ -109,6 +111,10 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
     with pytest.warns(UserWarning):
         assert latest_checkpoint(out)[0] != first[0]
     assert json.loads((out / "policy.json").read_text())["num_timesteps"] >= 64
+    curve = np.genfromtxt(out / "episodes.csv", delimiter=",", names=True, ndmin=1)
+    assert curve.size >= 64 // 3 and np.all(np.diff(curve["timesteps"]) >= 0)  # 3-decision episodes, both runs
+    assert np.all(curve["peak_hub_rate"] > 0) and np.all(curve["length"] >= 1)
+    assert (out / "learning_curve.png").stat().st_size > 1000
     with np.load(out / "policy.npz", allow_pickle=False) as z:
         assert {"w0", "b0", "w_out", "obs_mean", "obs_var"} <= set(z.files)
     assert json.loads((out / "policy.json").read_text())["format"].startswith("stepwise-deploy policy")
@@ -147,14 +153,21 @@ def test_resume_from_a_run_that_saved_only_its_final_model(tmp_path):
     assert json.loads((out / "manifest.json").read_text())["final_steps"] >= 64
 
 
-def test_shipped_policy_loads_without_pickle():
+def test_shipped_policy_loads_without_pickle_and_only_in_its_environment():
+    """The shipped policy acts in the environment it was trained in (policy.json) and is refused, with the flags
+    to pass, in one whose decisions or delay range would make it misread its observations."""
     path = shipped_policy("booms_rotatable_hub")
     assert path.exists() and path.with_name("policy.json").exists()
-    env = StepwiseDeploymentEnv(**env_kwargs())
+    kw = policy_environment(path)
+    env = StepwiseDeploymentEnv(**env_kwargs(max_releases=kw["max_releases"], delay_max=kw["delay_max"],
+                                             settle_time=kw["settle_time"]))
     agent = PolicyAgent(EnvFacts.of(env), path)
     obs, _ = env.reset(seed=0)
     action, _ = agent.predict(obs)
     assert action.shape == (2,) and np.all(np.abs(action) <= 1)
+    other = StepwiseDeploymentEnv(**env_kwargs(max_releases=kw["max_releases"] + 1, delay_max=kw["delay_max"]))
+    with pytest.raises(SceneError, match=f"--max-releases {kw['max_releases']} --delay-max {kw['delay_max']}"):
+        PolicyAgent(EnvFacts.of(other), path)
 
 
 def test_report_files_have_the_columns(tmp_path):
@@ -277,3 +290,23 @@ def test_evaluation_over_draws_reports_cis_and_paired_differences(tmp_path):
     assert len({e.peak for e in reps[0].episodes}) == 3  # three different draws
     header = (tmp_path / "rep" / "statistics.csv").read_text().splitlines()[0]
     assert header.startswith("agent,episodes,worst_mean")
+
+
+def test_decision_spread_is_zero_open_loop_and_positive_for_a_reacting_agent(tmp_path):
+    """case C makes the same decisions on every draw; an agent whose delay follows the observed peak of the
+    previous step (which differs from draw to draw) spreads its release times."""
+    from agents.base import Agent
+    from agents.evaluate import AgentReport, decision_spread
+    from deploy_env.observations import OBS_NAMES
+
+    class Reacting(Agent):
+        def decide(self, obs):
+            return 0.3, 0.05 + 0.1 * float(obs[OBS_NAMES.index("step_peak_rate")])
+
+    reps = evaluate(FAST_ENV, ["case_c"], episodes=2, out=tmp_path, progress=False)
+    assert decision_spread(reps[0]) == (3.0, 0.0, 0.0)
+    assert "sd of a release's time" in (tmp_path / "report.md").read_text()
+    env = StepwiseDeploymentEnv(**FAST_ENV)
+    agent = Reacting(EnvFacts.of(env))
+    rep = AgentReport("reacting", [run_episode(env, agent, k, 1000 + k) for k in range(2)])
+    assert decision_spread(rep)[1] > 0.0

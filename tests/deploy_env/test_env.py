@@ -15,6 +15,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import deploy_env
 import sim
 from deploy_env import StepwiseDeploymentEnv, action_for
+from deploy_env.observations import OBS_NAMES
 from deploy_env.spaces import map_action, particles_for
 
 FAST = {"settle_time": 0.5, "delay_max": 0.6}
@@ -83,7 +84,7 @@ def test_subproc_vec_env_rollout():
         venv.reset()
         for _ in range(4):
             obs, rewards, dones, infos = venv.step(np.zeros((2, 2), np.float32))
-            assert obs.shape == (2, 12) and np.all(np.isfinite(obs)) and np.all(np.isfinite(rewards))
+            assert obs.shape == (2, len(OBS_NAMES)) and np.all(np.isfinite(obs)) and np.all(np.isfinite(rewards))
     finally:
         venv.close()
 
@@ -264,3 +265,22 @@ def test_any_action_is_a_documented_error_or_a_finite_step(action):
 
 _PROPERTY_ENV = StepwiseDeploymentEnv(scene=sim.load_scene("booms_rotatable_hub").replace(**{"booms.particles": 8}),
                                       max_releases=2, delay_min=0.0, delay_max=0.05, settle_time=0.05)
+
+
+def test_history_terms_see_the_previous_step():
+    """step_peak_rate is the step's own peak (info["peak_hub_rate"]), the rms lies between 0 and it, and the
+    episode peak is the running maximum over the steps."""
+    from deploy_env.observations import RATE_SCALE
+
+    env = StepwiseDeploymentEnv(**FAST)
+    obs, _ = env.reset(seed=0)
+    k = {name: OBS_NAMES.index(name) for name in ("step_peak_rate", "step_rms_rate", "episode_peak_rate")}
+    assert all(obs[i] == 0.0 for i in k.values())
+    running = 0.0
+    for a in ([-0.6, -1.0], [-0.6, 0.0], [0.0, 0.0]):  # release at once, then wait 0.3 s twice
+        obs, _, _, _, info = env.step(np.array(a, np.float32))
+        running = max(running, info["peak_hub_rate"])
+        assert obs[k["step_peak_rate"]] == pytest.approx(info["peak_hub_rate"] / RATE_SCALE, rel=1e-6)
+        assert 0.0 <= obs[k["step_rms_rate"]] <= obs[k["step_peak_rate"]]
+        assert obs[k["episode_peak_rate"]] == pytest.approx(running / RATE_SCALE, rel=1e-6)
+    assert obs[k["step_rms_rate"]] > 0.0
