@@ -225,7 +225,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
             self.path = out / "episodes.csv"
             self.peaks = np.zeros(n_envs)
             if not self.path.exists():
-                self.path.write_text("timesteps,return,length,peak_hub_rate\n")
+                self.path.write_text("timesteps,episode_return,length,peak_hub_rate\n")
 
         def _on_step(self) -> bool:
             rows = []
@@ -302,9 +302,10 @@ def plot_learning_curve(out: Path) -> Path | None:
     if eps.exists():
         data = np.genfromtxt(eps, delimiter=",", names=True, ndmin=1)
         if data.size:
-            ax.plot(data["timesteps"], data["return"], ".", ms=2, alpha=0.3, color="tab:blue", label="training episode")
+            ax.plot(data["timesteps"], data["episode_return"], ".", ms=2, alpha=0.3, color="tab:blue",
+                    label="training episode")
             k = min(50, data.size)
-            run = np.convolve(data["return"], np.ones(k) / k, mode="valid")
+            run = np.convolve(data["episode_return"], np.ones(k) / k, mode="valid")
             ax.plot(data["timesteps"][k - 1:], run, color="tab:blue", label=f"running mean of {k}")
     if ev.exists():
         with np.load(ev) as z:

@@ -13,7 +13,7 @@ from sim.tables import markdown
 
 from .env import StepwiseDeploymentEnv
 
-GOAL_DECISIONS_PER_S = 5.0  # issue 5, rotatable-hub boom scene, one core
+GOAL_DECISIONS_PER_S = 10.0  # target on the full model, rotatable-hub boom scene, one core
 
 
 def bench(scene: str, episodes: int, stepper: str, seed: int = 0) -> dict:

@@ -26,8 +26,8 @@ SPEED_CASES = (  # (scene, stepper, schedule, simulated seconds)
     ("membrane_fixed_hub", "verlet", "paper", 4.0),
     ("membrane_rotatable_hub", "verlet", "paper", 4.0),
 )
-PROTOTYPE_US_PER_STEP = 3.8  # throwaway explicit prototype of the six-boom scene on this machine (issue 2)
-PROTOTYPE_MEMBRANE_US_PER_STEP = 56.0  # the same prototype with the Table 3 membrane (issue 3)
+PROTOTYPE_US_PER_STEP = 3.8  # throwaway explicit prototype of the six-boom scene, measured here
+PROTOTYPE_MEMBRANE_US_PER_STEP = 56.0  # the same prototype with the Table 3 membrane
 
 
 def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float, repeats: int = 3,
