@@ -76,6 +76,10 @@ def build_parser() -> Parser:
     t.add_argument("--hyperparams", type=Path, help="YAML of PPO hyperparameters (default: agents/ppo.yaml)")
     t.add_argument("--randomize", action="store_true", help="train under +-20 %% parameter randomization")
     t.add_argument("--seed", type=int, default=0, help="seed of the training")
+    t.add_argument("--residual-on", type=Path, metavar="SCHEDULE.toml",
+                   help="learn a correction around this open-loop schedule instead of the whole action")
+    t.add_argument("--residual-scale", type=float, default=0.3,
+                   help="largest correction, in action units (with --residual-on)")
     sw = sub.add_parser("sweep", help="every schedule under N parameter draws as Ray tasks; resumable table")
     sw.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
     sw.add_argument("--schedules", required=True, metavar="FILE_OR_GRID",
@@ -176,8 +180,18 @@ def _run(args) -> int:
         from .ppo import load_hyperparams, train
 
         kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
+        residual = None
+        if args.residual_on is not None:
+            from sim.config.schedule import load_schedule_file
+
+            from .residual import check_scale
+
+            try:
+                residual = (load_schedule_file(args.residual_on), check_scale(args.residual_scale))
+            except ValueError as exc:
+                raise SceneError("--residual-scale", args.residual_scale, "(0, 2] action units") from exc
         out = train(kw, args.timesteps, args.out,
-                    load_hyperparams(args.hyperparams), resume=args.resume, seed=args.seed)
+                    load_hyperparams(args.hyperparams), resume=args.resume, seed=args.seed, residual=residual)
         print(f"wrote {out / 'policy.npz'} (weights and normalization; evaluate with --agents ppo:{out})")
     elif args.cmd == "sweep":
         from .sweep import sweep

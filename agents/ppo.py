@@ -20,6 +20,7 @@ import numpy as np
 import yaml
 
 from deploy_env import MAKE_ID
+from sim.config.schedule import Schedule
 from sim.errors import SceneError
 from sim.tables import write_atomic
 
@@ -145,8 +146,11 @@ def load_sb3(out: Path, zip_path: Path, pkl_path: Path, venv, trust_foreign: boo
 
 
 def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None, resume: bool = False,
-          seed: int = 0, progress: bool = True) -> Path:
-    """Train (or resume) a PPO policy; writes checkpoints, best/, final/, policy.npz; returns out."""
+          seed: int = 0, progress: bool = True, residual: tuple[Schedule, float] | None = None) -> Path:
+    """Train (or resume) a PPO policy; writes checkpoints, best/, final/, policy.npz; returns out.
+
+    residual = (schedule, scale): the policy learns a correction around the schedule (agents/residual.py);
+    pass the same one when resuming."""
     one_thread_per_worker()
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
@@ -169,10 +173,17 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     net_arch = hp.pop("net_arch")
     log_std_init = float(hp.pop("log_std_init"))
     policy = hp.pop("policy")
+    wrap = {}
+    if residual is not None:
+        from .residual import ResidualAction, check_scale
+
+        wrap = {"wrapper_class": ResidualAction,
+                "wrapper_kwargs": {"schedule": residual[0], "scale": check_scale(residual[1])}}
     venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
-                        vec_env_cls=ThreadedVecEnv)
-    eval_env = VecNormalize(make_vec_env(MAKE_ID, n_envs=1, seed=seed + 1000, env_kwargs=env_kwargs),
+                        vec_env_cls=ThreadedVecEnv, **wrap)
+    eval_env = VecNormalize(make_vec_env(MAKE_ID, n_envs=1, seed=seed + 1000, env_kwargs=env_kwargs, **wrap),
                             training=False, norm_reward=False, gamma=hp["gamma"])
+    described = venv.envs[0].residual.describe() if residual is not None else None
     if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
         raise TrainingError(f"--timesteps = {timesteps!r}: an integer >= 1 (decisions to train on)")
     start = resume_point(out) if resume else None
@@ -275,9 +286,9 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         best_zip = out / "best" / "best_model.zip"
         if best_zip.exists() and (out / "best" / "vecnormalize.pkl").exists():
             best_model, best_norm = load_sb3(out, best_zip, out / "best" / "vecnormalize.pkl", venv)
-            export_policy(best_model, best_norm, out / "policy.npz", env_kwargs)
+            export_policy(best_model, best_norm, out / "policy.npz", env_kwargs, described)
         else:
-            export_policy(model, venv, out / "policy.npz", env_kwargs)
+            export_policy(model, venv, out / "policy.npz", env_kwargs, described)
         plot_learning_curve(out)
     finally:
         venv.close()
@@ -320,8 +331,9 @@ def plot_learning_curve(out: Path) -> Path | None:
     return path
 
 
-def export_policy(model, vecnorm, path: Path, env_kwargs: dict) -> Path:
-    """Plain weights of the deterministic actor and the observation normalization."""
+def export_policy(model, vecnorm, path: Path, env_kwargs: dict, residual: dict | None = None) -> Path:
+    """Plain weights of the deterministic actor and the observation normalization (and, for a residual policy,
+    the schedule it corrects and the scale, Residual.describe())."""
     sd = {k: v.detach().cpu().numpy() for k, v in model.policy.state_dict().items()}
     layers = sorted({int(k.split(".")[2]) for k in sd if k.startswith("mlp_extractor.policy_net.")})
     arrays = {}
@@ -341,12 +353,15 @@ def export_policy(model, vecnorm, path: Path, env_kwargs: dict) -> Path:
     os.replace(tmp, path)  # an interruption leaves the old policy or the new one
     meta = {"format": "stepwise-deploy policy v1", "hidden_layers": len(layers), "activation": "tanh",
             "env_kwargs": env_kwargs, "num_timesteps": int(model.num_timesteps)}
+    if residual is not None:
+        meta["residual"] = residual
     write_atomic(path.with_suffix(".json"), json.dumps(meta, indent=1))
     return path
 
 
 class PolicyAgent(Agent):
-    """A trained policy from policy.npz: normalized observation -> tanh MLP -> mean action, clipped."""
+    """A trained policy from policy.npz: normalized observation -> tanh MLP -> mean action, clipped (for a
+    residual policy: added, scaled, to its schedule's action)."""
 
     name = "ppo"
 
@@ -360,6 +375,11 @@ class PolicyAgent(Agent):
         self.meta = json.loads(path.with_suffix(".json").read_text())
         self.n_hidden = int(self.meta["hidden_layers"])
         self._check_environment(path)
+        self.residual = None
+        if "residual" in self.meta:
+            from .residual import Residual
+
+            self.residual = Residual.from_description(facts, self.meta["residual"])
 
     def _check_environment(self, path: Path) -> None:
         """Refuse an environment whose observations or actions the policy would misread: another observation
@@ -385,7 +405,8 @@ class PolicyAgent(Agent):
         x = np.clip((obs - a["obs_mean"]) / np.sqrt(a["obs_var"] + a["epsilon"]), -a["clip_obs"], a["clip_obs"])
         for i in range(self.n_hidden):
             x = np.tanh(a[f"w{i}"] @ x + a[f"b{i}"])
-        return np.clip(a["w_out"] @ x + a["b_out"], -1.0, 1.0)
+        act = np.clip(a["w_out"] @ x + a["b_out"], -1.0, 1.0)
+        return act if self.residual is None else self.residual.combine(obs, act).astype(np.float64)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(obs, dtype=np.float64)

@@ -134,6 +134,16 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
         resume_point(out)
 
 
+@pytest.mark.parametrize("argv", [["train", "--residual-on", "examples/best_schedule.toml", "--residual-scale", "5"],
+                                  ["evaluate", "--agents", "case_c", "--seed", "-1"]])
+def test_bad_training_and_evaluation_settings_are_one_line_errors(tmp_path, capsys, argv):
+    from agents.cli import main
+
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert argv[-2] in err and "Traceback" not in err
+
+
 @pytest.mark.slow
 def test_resume_from_a_run_that_saved_only_its_final_model(tmp_path):
     """A run shorter than the checkpoint interval leaves only final/: --resume continues from it (its step
