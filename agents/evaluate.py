@@ -82,7 +82,7 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
     reports = []
     for spec in tqdm(agent_specs, desc="agents", disable=not progress, leave=False):
         agent = make_agent(spec, env, facts, out, seed, cmaes_budget, env_kwargs)
-        rep = AgentReport(spec if spec.startswith("file:") else spec.split(":")[0])
+        rep = AgentReport(spec if spec.startswith(("file:", "ppo:")) else spec.split(":")[0])
         for k in range(episodes):
             rep.episodes.append(run_episode(env, agent, seed + k, replica_seed(seed, k)))
         reports.append(rep)

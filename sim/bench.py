@@ -16,33 +16,37 @@ from .config.schedule import parse_schedule
 from .simulator import Simulator
 from .tables import markdown, write_atomic
 
-SPEED_CASES = (  # (scene, stepper, schedule, simulated seconds)
-    ("booms_fixed_hub", "verlet", "paper", 4.0),
-    ("booms_rotatable_hub", "verlet", "paper", 4.0),
-    ("booms_rotatable_hub (all released at 0)", "verlet", "0:0.826", 1.0),
-    ("booms_fixed_hub", "verlet_cyclic", "paper", 4.0),
-    ("booms_rotatable_hub", "verlet_cyclic", "paper", 4.0),
-    ("cantilever", "verlet", None, 2.0),
-    ("membrane_fixed_hub", "verlet", "paper", 4.0),
-    ("membrane_rotatable_hub", "verlet", "paper", 4.0),
+SMOOTH = {"booms.ei_law": "smooth"}
+SPEED_CASES = (  # (case: its first word is the scene, stepper, schedule, simulated s, scene overrides)
+    ("booms_fixed_hub", "verlet", "paper", 4.0, {}),
+    ("booms_rotatable_hub", "verlet", "paper", 4.0, {}),
+    ("booms_rotatable_hub (all released at 0)", "verlet", "0:0.826", 1.0, {}),
+    ("booms_fixed_hub", "verlet_cyclic", "paper", 4.0, {}),
+    ("booms_rotatable_hub", "verlet_cyclic", "paper", 4.0, {}),
+    ("booms_rotatable_hub (smooth law)", "verlet", "paper", 4.0, SMOOTH),
+    ("booms_rotatable_hub (smooth law)", "rattle", "paper", 4.0, {**SMOOTH, "run.cfl": 0.5}),
+    ("cantilever", "verlet", None, 2.0, {}),
+    ("membrane_fixed_hub", "verlet", "paper", 4.0, {}),
+    ("membrane_rotatable_hub", "verlet", "paper", 4.0, {}),
 )
 PROTOTYPE_US_PER_STEP = 3.8  # throwaway explicit prototype of the six-boom scene, measured here
 PROTOTYPE_MEMBRANE_US_PER_STEP = 56.0  # the same prototype with the Table 3 membrane
 
 
-def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float, repeats: int = 3,
-              **overrides) -> dict:
-    """Best of ``repeats`` runs (kernels compiled or loaded from the cache beforehand)."""
+def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float, fields: dict | None = None,
+              repeats: int = 3) -> dict:
+    """Best of ``repeats`` runs (kernels compiled or loaded from the cache beforehand); ``fields`` overrides
+    scene fields (``{"booms.ei_law": "smooth"}``)."""
     name = scene_name.split(" ")[0]
-    scene = load_scene(name)
+    scene = load_scene(name).replace(**(fields or {}))
     if stepper.endswith("_cyclic"):  # the reduction runs the ideal geometry only
         scene = scene.ideal()
-    Simulator(scene, stepper=stepper, **overrides).advance(1e-4)
+    Simulator(scene, stepper=stepper).advance(1e-4)
     if name.startswith("membrane"):
         repeats = 1  # 30 s each
     best = None
     for _ in range(repeats):
-        sim = Simulator(scene, stepper=stepper, **overrides)
+        sim = Simulator(scene, stepper=stepper)
         sched = parse_schedule(schedule, sim.scene.schedule)
         t0 = time.perf_counter()
         for t, s in sched.releases:
@@ -62,23 +66,29 @@ def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float,
 
 SPEED_NOTE = """\
 Best of three runs (one for the membrane scenes), kernels compiled beforehand; wall time of the stepping
-kernel only. "vs prototype" divides by the throwaway explicit prototype measured on this machine before the
-simulator was written: 3.8 us per step for the six-boom scene, 56 us per step with the Table 3 membrane
-(1386 particles). The membrane scenes skip springs whose two ends still ride on the hub, so a step costs less
-early in the deployment than at the end.
+kernel only. "vs verlet" divides the wall time of the explicit `verlet` row of the same case, measured in the
+same run (above 1: faster). `rattle` runs the `smooth` law at cfl 0.5: on the measured `paper` law the guard
+stops it (its moment jumps make the long step's energy error exceed the 25 % limit), so it is timed against
+`verlet` on the same smooth law, which is a different model from the paper's. "vs prototype" divides by the
+throwaway explicit prototype measured on this machine before the simulator was written: 3.8 us per step for the
+six-boom scene, 56 us per step with the Table 3 membrane (1386 particles). The membrane scenes skip springs whose
+two ends still ride on the hub, so a step costs less early in the deployment than at the end.
 """
 
 
 def speed(out: Path | None = None) -> list[dict]:
     """Time every speed case once (kernels compiled beforehand); print and optionally write a table."""
     rows = [_time_run(*case) for case in tqdm(SPEED_CASES, desc="speed", leave=False)]
+    reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
+
     def proto(r):
         return PROTOTYPE_MEMBRANE_US_PER_STEP if r["case"].startswith("membrane") else PROTOTYPE_US_PER_STEP
 
     text = markdown(["case", "stepper", "particles", "dt [s]", "steps", "wall [s]", "wall s / sim s", "us / step",
-                     "vs prototype"],
+                     "vs verlet", "vs prototype"],
                     [[r["case"], r["stepper"], r["particles"], f"{r['dt']:.3e}", r["steps"], f"{r['wall_s']:.2f}",
-                      f"{r['wall_per_sim_s']:.3f}", f"{r['us_per_step']:.2f}", f"{r['us_per_step'] / proto(r):.2f}x"]
+                      f"{r['wall_per_sim_s']:.3f}", f"{r['us_per_step']:.2f}",
+                      f"{reference[r['case']] / r['wall_s']:.2f}x", f"{r['us_per_step'] / proto(r):.2f}x"]
                      for r in rows])
     scaling = ensemble_scaling()
     ens_text = markdown(["workers", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],
@@ -86,7 +96,7 @@ def speed(out: Path | None = None) -> list[dict]:
                           f"{r['speedup']:.2f}x"] for r in scaling])
     print(text + "\n\n" + ens_text)
     if out is not None:
-        write_atomic(out, "# Speed (explicit Verlet)\n\n" + text + "\n\n" + SPEED_NOTE
+        write_atomic(out, "# Speed\n\n" + text + "\n\n" + SPEED_NOTE
                      + "\n## Ensembles over worker processes\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE)
     return rows
 
