@@ -11,7 +11,7 @@ from tqdm import tqdm
 from deploy_env import StepwiseDeploymentEnv
 from sim.model.imperfections import replica_seed
 from sim.results import Results
-from sim.stats import cvar, estimate, paired_difference
+from sim.stats import cvar, estimate, paired_cvar_difference, paired_difference
 from sim.tables import markdown, write_atomic, write_csv
 
 from .base import Agent, EnvFacts
@@ -93,15 +93,19 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
 
 def statistics(reports: list[AgentReport], baseline: str) -> list[dict]:
     """Per agent: the worst-step peak's mean, sd, 95 % CI and CVaR 20 % over the episodes, and its paired
-    difference to the baseline agent (None when the baseline is absent or is this agent)."""
+    differences (mean, and CVaR with a paired bootstrap CI) to the baseline agent (None when the baseline is
+    absent or is this agent)."""
     base = next((r for r in reports if r.name == baseline), None)
     rows = []
     for r in reports:
         worst = np.array([e.peak for e in r.episodes])
-        diff = None
+        diff = cvar_diff = None
         if base is not None and r is not base and len(base.episodes) == len(r.episodes):
-            diff = paired_difference(worst, np.array([e.peak for e in base.episodes]))
+            base_worst = np.array([e.peak for e in base.episodes])
+            diff = paired_difference(worst, base_worst)
+            cvar_diff = paired_cvar_difference(worst, base_worst, 0.2)
         rows.append({"agent": r.name, "worst": estimate(worst), "cvar20": cvar(worst, 0.2), "diff": diff,
+                     "cvar_diff": cvar_diff,
                      "base_mean": float(np.mean([e.peak for e in base.episodes])) if base else float("nan")})
     return sorted(rows, key=lambda x: x["worst"].mean)
 
@@ -146,18 +150,25 @@ def decision_spread(rep: AgentReport) -> tuple[float, float, float]:
 def _statistics_section(reports: list[AgentReport], baseline: str, out: Path) -> list[str]:
     stats = statistics(reports, baseline)
     write_csv(out / "statistics.csv", ["agent", "episodes", "worst_mean", "worst_sd", "worst_ci_lo", "worst_ci_hi",
-                                       "worst_cvar20", "diff_mean", "diff_ci_lo", "diff_ci_hi"],
+                                       "worst_cvar20", "diff_mean", "diff_ci_lo", "diff_ci_hi", "cvar_diff",
+                                       "cvar_diff_ci_lo", "cvar_diff_ci_hi"],
               [[x["agent"], x["worst"].n, x["worst"].mean, x["worst"].sd, x["worst"].lo, x["worst"].hi, x["cvar20"],
-                *((x["diff"].mean, x["diff"].lo, x["diff"].hi) if x["diff"] else (0.0, 0.0, 0.0))] for x in stats])
+                *((x["diff"].mean, x["diff"].lo, x["diff"].hi) if x["diff"] else (0.0, 0.0, 0.0)),
+                *((x["cvar_diff"].mean, x["cvar_diff"].lo, x["cvar_diff"].hi) if x["cvar_diff"] else (0.0, 0.0, 0.0))]
+               for x in stats])
 
-    def diff_text(x):
-        if x["diff"] is None:
+    def diff_text(x, key="diff", reference="base_mean"):
+        if x[key] is None:
             return "baseline" if x["agent"] == baseline else ""
-        return x["diff"].difference_text(x["base_mean"])
+        return x[key].difference_text(x[reference])
 
+    base_cvar = next((x["cvar20"] for x in stats if x["agent"] == baseline), float("nan"))
+    for x in stats:
+        x["base_cvar"] = base_cvar
     table = markdown(["agent", "worst-step peak [rad/s] mean +- sd [95 % CI]", "CVaR 20 % [rad/s]",
-                      f"paired difference to {baseline} [rad/s]"],
-                     [[x["agent"], x["worst"].text(".2f"), f"{x['cvar20']:.2f}", diff_text(x)] for x in stats])
+                      f"paired difference to {baseline} [rad/s]", "paired CVaR difference [rad/s]"],
+                     [[x["agent"], x["worst"].text(".2f"), f"{x['cvar20']:.2f}", diff_text(x),
+                       diff_text(x, "cvar_diff", "base_cvar")] for x in stats])
     n_steps = max(len(e.step_peaks) for r in reports for e in r.episodes)
     per_step = markdown(["agent", *(f"step {k + 1}" for k in range(n_steps))],
                         [[r.name, *(_step_estimate(r, k) for k in range(n_steps))] for r in reports])
@@ -166,7 +177,8 @@ def _statistics_section(reports: list[AgentReport], baseline: str, out: Path) ->
                       [[name, f"{c:.1f}", f"{1e3 * t:.1f}", f"{1e3 * ln:.1f}"] for name, c, t, ln in spreads])
     return ["", f"## Statistics over the {len(reports[0].episodes)} episodes", "",
             "Each episode is one imperfection draw of the scene, the same draws for every agent, so the differences "
-            "are paired. A difference is significant when its 95 % CI excludes zero.", "", table, "",
+            "are paired. A difference is significant when its 95 % CI excludes zero (Student t for the mean, a paired "
+            "bootstrap for the CVaR, the mean of the worst 20 %).", "", table, "",
             "Peak |hub rate| of each step, mean [95 % CI] over the episodes that have that step (rad/s):", "",
             per_step, "",
             "Decisions across the episodes: an open-loop schedule makes the same ones in every draw (spread 0); a "

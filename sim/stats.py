@@ -116,6 +116,30 @@ def cvar(samples, worst_fraction: float = 0.2) -> float:
     return float(x[-k:].mean())
 
 
+def paired_cvar_difference(a, b, worst_fraction: float = 0.2, confidence: float = 0.95, resamples: int = 20000,
+                           seed: int = 0) -> Estimate:
+    """CVaR(a) - CVaR(b) over paired samples, with a paired bootstrap percentile CI (draws resampled together,
+    so common random numbers keep their benefit); sd is the bootstrap sd. CVaR has no t interval: it is a tail
+    mean of an order statistic, hence the bootstrap."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError(f"paired samples need equal 1-d shapes, got {a.shape} and {b.shape}")
+    keep = np.isfinite(a) & np.isfinite(b)
+    a, b = a[keep], b[keep]
+    n = len(a)
+    if n < 2:
+        return Estimate(math.nan if n == 0 else cvar(a, worst_fraction) - cvar(b, worst_fraction), math.nan, n,
+                        -math.inf, math.inf)
+    k = max(1, int(math.ceil(worst_fraction * n)))
+    idx = np.random.default_rng(seed).integers(0, n, size=(resamples, n))
+    tail = lambda x: np.sort(x[idx], axis=1)[:, -k:].mean(axis=1)  # noqa: E731
+    boot = tail(a) - tail(b)
+    alpha = 0.5 * (1.0 - confidence)
+    lo, hi = np.quantile(boot, [alpha, 1.0 - alpha])
+    return Estimate(cvar(a, worst_fraction) - cvar(b, worst_fraction), float(boot.std(ddof=1)), n, float(lo),
+                    float(hi))
+
+
 def welch_difference(a, b, confidence: float = 0.95) -> Estimate:
     """Estimate of mean(a) - mean(b) for independent samples (Welch; dof rounded down, so the CI is never
     too narrow). ``sd`` holds the standard error times sqrt(n) with n = 1, so ``se`` is the difference's SE."""

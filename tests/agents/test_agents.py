@@ -297,6 +297,8 @@ def test_evaluation_over_draws_reports_cis_and_paired_differences(tmp_path):
     rows = {r["agent"]: r for r in statistics(reps, "case_c")}
     d = rows[f"file:{sched}"]["diff"]
     assert d.mean == 0.0 and d.sd == 0.0
+    c = rows[f"file:{sched}"]["cvar_diff"]  # the same schedule as case C: identical episodes, zero CVaR difference
+    assert (c.mean, c.lo, c.hi) == (0.0, 0.0, 0.0)
     assert len({e.peak for e in reps[0].episodes}) == 3  # three different draws
     header = (tmp_path / "rep" / "statistics.csv").read_text().splitlines()[0]
     assert header.startswith("agent,episodes,worst_mean")

@@ -14,7 +14,7 @@ import sim
 from sim.ensembles import ensemble, run_replica
 from sim.kernels import layout as L
 from sim.model.imperfections import ReleaseDelays, draw_booms, replica_seed
-from sim.stats import estimate, paired_difference, t_quantile
+from sim.stats import estimate, paired_cvar_difference, paired_difference, t_quantile
 from sim.tables import csv_text
 
 SCENE = sim.load_scene("booms_rotatable_hub")
@@ -42,6 +42,26 @@ def test_paired_difference_removes_the_common_part():
     assert d.lo < 0.5 < d.hi and d.hi - d.lo < 0.2  # unpaired, the CI would be ~3 wide
     with pytest.raises(ValueError, match="equal shapes"):
         paired_difference(a, b[:3])
+
+
+def test_paired_cvar_difference():
+    """A pure shift moves CVaR by exactly the shift, with a zero-width CI; with independent noise on a common part
+    the bootstrap CI covers the true shift (0.5: equal distributions shifted) in 300 trials at about its level.
+    The percentile bootstrap of a tail mean of 7 of 32 samples under-covers a little, so the band is 0.85-0.99 (the
+    binomial sd of the proportion at 300 trials is 1.3 %)."""
+    rng = np.random.default_rng(4)
+    b = rng.normal(10.0, 2.0, 32)
+    d = paired_cvar_difference(b + 0.5, b, resamples=2000)
+    assert d.mean == pytest.approx(0.5) and d.lo == pytest.approx(0.5) and d.hi == pytest.approx(0.5)
+    hits = 0
+    for _ in range(300):
+        common = rng.normal(10.0, 2.0, 32)
+        a, b = common + 0.5 + rng.normal(0, 0.5, 32), common + rng.normal(0, 0.5, 32)
+        e = paired_cvar_difference(a, b, resamples=2000, seed=int(rng.integers(1 << 30)))
+        hits += e.lo <= 0.5 <= e.hi
+    assert 0.85 <= hits / 300 <= 0.99
+    with pytest.raises(ValueError, match="equal 1-d shapes"):
+        paired_cvar_difference(a, b[:3])
 
 
 def test_draws_depend_on_the_seed_only_and_each_magnitude_scales_its_own_normals():
