@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -88,7 +89,27 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
         reports.append(rep)
     write_report(reports, env_kwargs, episodes, out, baseline, seed)
     plot_report(reports, out)
+    write_played(reports, out / "played")
     return reports
+
+
+def write_played(reports: list[AgentReport], folder: Path) -> list[Path]:
+    """Each agent's decisions in its first episode as a schedule file (``played/<agent>.toml``): replayed open
+    loop (``file:``) on the same draws, it tells what a closed-loop agent gains by reacting."""
+    from sim.config.schedule import Schedule
+
+    from .schedules import write_schedule_file
+
+    paths = []
+    for r in reports:
+        res = r.episodes[0].results
+        if res is None or not res.releases:
+            continue
+        slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(r.name.split(":", 1)[-1]).stem if ":" in r.name else r.name)
+        sched = Schedule(tuple((float(x.time), float(x.applied_length)) for x in res.releases), f"played_{slug}")
+        paths.append(write_schedule_file(folder / f"{slug}.toml", sched,
+                                         f"The decisions agent {r.name} made in its first episode, as applied."))
+    return paths
 
 
 def statistics(reports: list[AgentReport], baseline: str) -> list[dict]:
@@ -200,6 +221,9 @@ def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, ou
     rows = [_row(r, n) for r in reports]
     cols = columns(n)
     write_csv(out / "report.csv", cols, [[row[c] for c in cols] for row in rows])
+    write_csv(out / "episodes.csv", ["agent", "episode", "imperfection_seed", "worst_peak", "return", "deploy_time_s"],
+              [[r.name, k, replica_seed(seed, k), e.peak, e.ret, e.deploy_time] for r in reports
+               for k, e in enumerate(r.episodes)])
     head = ["agent", "return (mean)", "return (worst)", "peak (mean)", "peak (worst)",
             *(f"step {i + 1}" for i in range(n)), "rms rate", "deploy time [s]", "final angle [rad]"]
     table = [[r["agent"], f"{r['return_mean']:.3f}", f"{r['return_worst']:.3f}", f"{r['peak_mean']:.2f}",

@@ -302,6 +302,8 @@ def test_evaluation_over_draws_reports_cis_and_paired_differences(tmp_path):
     assert len({e.peak for e in reps[0].episodes}) == 3  # three different draws
     header = (tmp_path / "rep" / "statistics.csv").read_text().splitlines()[0]
     assert header.startswith("agent,episodes,worst_mean")
+    per_episode = (tmp_path / "rep" / "episodes.csv").read_text().splitlines()
+    assert len(per_episode) == 1 + 3 * len(reps) and per_episode[0].startswith("agent,episode,imperfection_seed")
 
 
 def test_decision_spread_is_zero_open_loop_and_positive_for_a_reacting_agent(tmp_path):
