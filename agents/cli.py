@@ -137,13 +137,13 @@ def _environment_of(specs: list[str], scene: str) -> tuple[int, float]:
     PPO policy among them, else the most releases of any schedule file (at least 3) and 2 s."""
     from sim.config.schedule import load_schedule_file
 
-    from .ppo import policy_environment, shipped_policy
+    from .ppo import policy_environment, policy_meta_path, shipped_policy
 
     for spec in specs:
         name, _, arg = spec.partition(":")
         if name == "ppo":
             path = Path(arg) if arg else shipped_policy(Path(scene).stem)
-            if (path / "policy.json" if path.is_dir() else path.with_suffix(".json")).exists():
+            if policy_meta_path(path).exists():
                 kw = policy_environment(path)
                 return int(kw["max_releases"]), float(kw["delay_max"])
     files = [load_schedule_file(Path(a[5:])) for a in specs if a.startswith("file:")]
@@ -187,9 +187,10 @@ def _run(args) -> int:
             from .residual import check_scale
 
             try:
-                residual = (load_schedule_file(args.residual_on), check_scale(args.residual_scale))
+                scale = check_scale(args.residual_scale)
             except ValueError as exc:
                 raise SceneError("--residual-scale", args.residual_scale, "(0, 2] action units") from exc
+            residual = (load_schedule_file(args.residual_on), scale)
         out = train(kw, args.timesteps, args.out,
                     load_hyperparams(args.hyperparams), resume=args.resume, seed=args.seed, residual=residual)
         print(f"wrote {out / 'policy.npz'} (weights and normalization; evaluate with --agents ppo:{out})")

@@ -117,17 +117,18 @@ def statistics(reports: list[AgentReport], baseline: str) -> list[dict]:
     differences (mean, and CVaR with a paired bootstrap CI) to the baseline agent (None when the baseline is
     absent or is this agent)."""
     base = next((r for r in reports if r.name == baseline), None)
+    base_worst = np.array([e.peak for e in base.episodes]) if base is not None else None
+    base_mean = float(base_worst.mean()) if base is not None else float("nan")
+    base_cvar = cvar(base_worst, 0.2) if base is not None else float("nan")
     rows = []
     for r in reports:
         worst = np.array([e.peak for e in r.episodes])
         diff = cvar_diff = None
-        if base is not None and r is not base and len(base.episodes) == len(r.episodes):
-            base_worst = np.array([e.peak for e in base.episodes])
+        if base is not None and r is not base and len(base_worst) == len(worst):
             diff = paired_difference(worst, base_worst)
             cvar_diff = paired_cvar_difference(worst, base_worst, 0.2)
         rows.append({"agent": r.name, "worst": estimate(worst), "cvar20": cvar(worst, 0.2), "diff": diff,
-                     "cvar_diff": cvar_diff,
-                     "base_mean": float(np.mean([e.peak for e in base.episodes])) if base else float("nan")})
+                     "cvar_diff": cvar_diff, "base_mean": base_mean, "base_cvar": base_cvar})
     return sorted(rows, key=lambda x: x["worst"].mean)
 
 
@@ -183,9 +184,6 @@ def _statistics_section(reports: list[AgentReport], baseline: str, out: Path) ->
             return "baseline" if x["agent"] == baseline else ""
         return x[key].difference_text(x[reference])
 
-    base_cvar = next((x["cvar20"] for x in stats if x["agent"] == baseline), float("nan"))
-    for x in stats:
-        x["base_cvar"] = base_cvar
     table = markdown(["agent", "worst-step peak [rad/s] mean +- sd [95 % CI]", "CVaR 20 % [rad/s]",
                       f"paired difference to {baseline} [rad/s]", "paired CVaR difference [rad/s]"],
                      [[x["agent"], x["worst"].text(".2f"), f"{x['cvar20']:.2f}", diff_text(x),

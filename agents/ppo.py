@@ -372,7 +372,7 @@ class PolicyAgent(Agent):
             path = path / "policy.npz"
         with np.load(path, allow_pickle=False) as z:
             self.arrays = {k: z[k] for k in z.files}
-        self.meta = json.loads(path.with_suffix(".json").read_text())
+        self.meta = json.loads(policy_meta_path(path).read_text())
         self.n_hidden = int(self.meta["hidden_layers"])
         self._check_environment(path)
         self.residual = None
@@ -415,14 +415,19 @@ class PolicyAgent(Agent):
         return self.act(obs).astype(np.float32), state
 
 
+def policy_meta_path(path: Path) -> Path:
+    """policy.json of a policy given as its folder or its policy.npz."""
+    path = Path(path)
+    return path / "policy.json" if path.is_dir() else path.with_suffix(".json")
+
+
 def policy_environment(path: Path) -> dict:
     """The environment arguments a policy was trained with (policy.json), the defaults filled in."""
     import inspect
 
     from deploy_env import StepwiseDeploymentEnv
 
-    path = Path(path)
-    meta = json.loads((path / "policy.json" if path.is_dir() else path.with_suffix(".json")).read_text())
+    meta = json.loads(policy_meta_path(path).read_text())
     defaults = {k: v.default for k, v in inspect.signature(StepwiseDeploymentEnv.__init__).parameters.items()
                 if v.default is not inspect.Parameter.empty}
     return defaults | meta["env_kwargs"]
