@@ -21,11 +21,15 @@ SPEED_CASES = (  # (case: its first word is the scene, stepper, schedule, simula
     ("booms_fixed_hub", "verlet", "paper", 4.0, {}),
     ("booms_rotatable_hub", "verlet", "paper", 4.0, {}),
     ("booms_rotatable_hub (all released at 0)", "verlet", "0:0.826", 1.0, {}),
+    ("booms_fixed_hub", "verlet_lanes", "paper", 4.0, {}),
+    ("booms_rotatable_hub", "verlet_lanes", "paper", 4.0, {}),
+    ("booms_rotatable_hub (all released at 0)", "verlet_lanes", "0:0.826", 1.0, {}),
     ("booms_fixed_hub", "verlet_cyclic", "paper", 4.0, {}),
     ("booms_rotatable_hub", "verlet_cyclic", "paper", 4.0, {}),
     ("booms_rotatable_hub (smooth law)", "verlet", "paper", 4.0, SMOOTH),
     ("booms_rotatable_hub (smooth law)", "rattle", "paper", 4.0, {**SMOOTH, "run.cfl": 0.5}),
     ("cantilever", "verlet", None, 2.0, {}),
+    ("cantilever", "verlet_lanes", None, 2.0, {}),
     ("membrane_fixed_hub", "verlet", "paper", 4.0, {}),
     ("membrane_rotatable_hub", "verlet", "paper", 4.0, {}),
 )
@@ -65,14 +69,17 @@ def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float,
 
 
 SPEED_NOTE = """\
-Best of three runs (one for the membrane scenes), kernels compiled beforehand; wall time of the stepping
-kernel only. "vs verlet" divides the wall time of the explicit `verlet` row of the same case, measured in the
-same run (above 1: faster). `rattle` runs the `smooth` law at cfl 0.5: on the measured `paper` law the guard
-stops it (its moment jumps make the long step's energy error exceed the 25 % limit), so it is timed against
-`verlet` on the same smooth law, which is a different model from the paper's. "vs prototype" divides by the
-throwaway explicit prototype measured on this machine before the simulator was written: 3.8 us per step for the
-six-boom scene, 56 us per step with the Table 3 membrane (1386 particles). The membrane scenes skip springs whose
-two ends still ride on the hub, so a step costs less early in the deployment than at the end.
+Best of three runs (one for the membrane scenes), kernels compiled beforehand; wall time of the stepping kernel
+only. "vs verlet" divides the wall time of the explicit `verlet` row of the same case, measured in the same run
+(above 1: faster). `verlet_lanes` is the same scheme and forces as `verlet` with the booms as SIMD lanes
+(kernels/lanes.py), unbiased by construction (docs/ensemble_bias.md); a 4 s run of it is a different realization
+of the chaotic deployment, so its step count is the same and its trajectory is not. `rattle` runs the `smooth` law
+at cfl 0.5: on the measured `paper` law the guard stops it (its moment jumps make the long step's energy error
+exceed the 25 % limit), so it is timed against `verlet` on the same smooth law, which is a different model from
+the paper's. "vs prototype" divides by the throwaway explicit prototype measured on this machine before the
+simulator was written: 3.8 us per step for the six-boom scene, 56 us per step with the Table 3 membrane (1386
+particles). The membrane scenes skip springs whose two ends still ride on the hub, so a step costs less early in
+the deployment than at the end.
 """
 
 
@@ -101,7 +108,7 @@ def speed(out: Path | None = None) -> list[dict]:
     return rows
 
 
-def ensemble_scaling(replicas: int = 8, t_end: float = 4.0) -> list[dict]:
+def ensemble_scaling(replicas: int = 16, t_end: float = 4.0) -> list[dict]:
     """Replicas per second of a paper-scene ensemble on 1 and 2 workers, measured side by side in one run
     (worker start-up included: it is part of what a user waits for)."""
     from .ensembles import ensemble
@@ -116,8 +123,9 @@ def ensemble_scaling(replicas: int = 8, t_end: float = 4.0) -> list[dict]:
 
 
 ENSEMBLE_NOTE = """\
-An ensemble of the paper scene (full six-boom `verlet`, paper schedule, 4 s, imperfections of the scene
-file): wall time of `sim.ensemble(...)` including the worker processes' start, best of two interleaved runs each.
+An ensemble of the paper scene (`auto`: full six-boom explicit Verlet on the lane kernel, paper schedule, 4 s,
+imperfections of the scene file): wall time of `sim.ensemble(...)` including the worker processes' start, best
+of two interleaved runs each.
 """
 
 

@@ -21,6 +21,7 @@ from .kernels.contact import (
     membrane_boom_energy,
     membrane_hub_energy,
 )
+from .kernels.lanes import padded_table, verlet_lanes_run
 from .kernels.membrane import membrane_energy, place_membrane
 from .kernels.verlet import place_fixed, verlet_run
 from .model.assemble import Model, build_model
@@ -45,6 +46,7 @@ class Simulator:
         self.scene = scene
         self.model: Model = build_model(scene, cyclic=spec.cyclic, inextensible=spec.inextensible)
         m = self.model
+        self._lane_table = padded_table(m.ei_table) if spec.lanes else None
         if scene.run.dt is not None:
             if scene.run.dt > scene.run.sample_dt:
                 raise SceneError("run.dt", scene.run.dt, f"<= run.sample_dt = {scene.run.sample_dt:g} s (the "
@@ -344,11 +346,17 @@ class Simulator:
         else:
             self.energies()
         t0 = time.perf_counter()
-        status, done, k = verlet_run(
-            self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
-            m.flags, m.ei_table, m.ei_boom, m.tip_force, self.dt, n_steps, self.stride, self.steps, self._e_ref,
-            self._fresh, self._F, self._u, self._ln, self._diag, self._W, self._bvec, self._mem, self._mdiag,
-            self._con, out_t, out_hub, out_tip, out_e)
+        if self._lane_table is not None:
+            status, done, k = verlet_lanes_run(
+                self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
+                m.flags, self._lane_table, m.ei_boom, m.tip_force, self.dt, n_steps, self.stride, self.steps,
+                self._e_ref, self._fresh, self._F, self._diag, out_t, out_hub, out_tip, out_e)
+        else:
+            status, done, k = verlet_run(
+                self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
+                m.flags, m.ei_table, m.ei_boom, m.tip_force, self.dt, n_steps, self.stride, self.steps,
+                self._e_ref, self._fresh, self._F, self._u, self._ln, self._diag, self._W, self._bvec, self._mem,
+                self._mdiag, self._con, out_t, out_hub, out_tip, out_e)
         self.wall_time += time.perf_counter() - t0
         self._fresh = False
         t_fail = (self.steps + done) * self.dt

@@ -39,13 +39,14 @@ class Config:
 
 REFERENCE = Config("reference: verlet cfl 0.45", cfl=0.45)
 CONFIGS = (
-    Config("auto (verlet cfl 0.9)"),
+    Config("verlet cfl 0.9"),
+    Config("auto (verlet_lanes cfl 0.9)", stepper="verlet_lanes"),
     Config("verlet_cyclic cfl 0.9", stepper="verlet_cyclic"),
     Config("rattle cfl 0.6", stepper="rattle", cfl=0.6),
     Config("verlet cfl 0.9, 64 particles", particles=64),
     Config("verlet cfl 0.9, 128 particles", particles=128, cases=("case_c",), replicas=8),
 )
-QUICK = (CONFIGS[0], CONFIGS[1])
+QUICK = (CONFIGS[1], CONFIGS[2])
 
 
 def _peaks_full(cfg: Config, case: str, replicas: int, seed: int, t_end: float, scene: str,
@@ -215,7 +216,9 @@ difference of its mean peak |hub rate| to the reference's is within max({100 * T
 standard errors of the difference); paired over the same draws for full-model configurations, Welch for the
 cyclic stepper (which cannot carry per-boom imperfections: its replicas scale the EI of all booms alike). Rows
 with more particles compare a finer mesh with the 32-particle reference: their difference is the
-discretization's effect on the statistics, not a stepper's error.
+discretization's effect on the statistics, not a stepper's error. `verlet_lanes` (what `auto` runs for booms and
+hub) is the reference's scheme and forces on the lane kernel: its trajectories leave the reference's within ~40 ms
+by the growth of round-off alone, so this comparison is the only one that can say it is the same model.
 
 ![bias](ensemble_bias.png)
 

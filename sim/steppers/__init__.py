@@ -1,8 +1,10 @@
 """Time steppers: the registry of what each one is and which scenes it can run; ``auto`` (steppers/auto.py)
 picks among them.
 
-Every stepper is the one explicit kernel ``kernels.verlet.verlet_run`` on a model built for it: ``cyclic``
-simulates one boom for all (six-fold symmetry), ``inextensible`` holds the chords at l0 by RATTLE projections.
+Every stepper is an explicit velocity Verlet kernel on a model built for it: ``kernels.verlet.verlet_run``
+(``cyclic`` simulates one boom for all by six-fold symmetry, ``inextensible`` holds the chords at l0 by RATTLE
+projections) or, with ``lanes``, ``kernels.lanes.verlet_lanes_run``: the same scheme and forces with the
+booms as SIMD lanes, for scenes of booms and hub alone.
 A new stepper is one spec here (and, if it needs a new kernel, that kernel); ``applies`` says in words why a
 scene cannot run with it, and the Simulator refuses such a scene with a SceneError naming ``run.stepper``.
 """
@@ -41,11 +43,16 @@ class StepperSpec:
     summary: str
     cyclic: bool = False  # one boom stands for all by cyclic symmetry (hub inertia and friction / n)
     inextensible: bool = False  # chords held at l0 (RATTLE): no axial spring, ~14x longer stable steps
+    lanes: bool = False  # kernels/lanes.py: booms as SIMD lanes; booms and hub only
 
     def applies(self, scene: Scene) -> str | None:
         """Why this stepper cannot run ``scene``, or None when it can."""
         if self.cyclic and (why := cyclic_obstacle(scene)):
             return f"a stepper without cyclic reduction: {why}"
+        if self.lanes and scene.membrane is not None:
+            return "'verlet' for a scene with a membrane (the lane kernel carries booms and hub only)"
+        if self.lanes and scene.contact.booms:
+            return "'verlet' with contact.booms (the lane kernel has no boom-boom contact)"
         if self.inextensible and scene.membrane is not None:
             return "'verlet' or 'auto' for a scene with a membrane (the constrained steppers carry booms only)"
         return None
@@ -53,6 +60,8 @@ class StepperSpec:
 
 SPECS = (
     StepperSpec("verlet", "explicit velocity Verlet on every boom (the reference)"),
+    StepperSpec("verlet_lanes", "the same explicit Verlet on every boom, the booms as SIMD lanes (booms and hub "
+                "only)", lanes=True),
     StepperSpec("verlet_cyclic", "explicit velocity Verlet on one boom standing for all (ideal scenes only)",
                 cyclic=True),
     StepperSpec("rattle", "velocity Verlet with inextensible chords (RATTLE) on every boom", inextensible=True),

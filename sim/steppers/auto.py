@@ -1,19 +1,22 @@
 """What ``stepper = "auto"`` runs.
 
-Without ``run.tolerance``: ``verlet``, the explicit velocity Verlet reference on every boom. Never the cyclic
-reduction: it is exact only on the six-fold symmetric solution, which is unstable after the first release, and
-on ensembles its later-step peaks are biased high by far more than their sampling error (docs/work_precision.md,
-section "Ensemble bias"). The cyclic steppers stay available by name for what they are exact for.
+Without ``run.tolerance``: the explicit velocity Verlet on every boom, as ``verlet_lanes`` (the booms as SIMD
+lanes, ~2.4x faster) where it applies (booms and hub alone), else ``verlet``, the reference. Both are one
+scheme with the same forces; they differ in the order of floating-point sums only, and their ensembles agree
+within the sampling error (docs/ensemble_bias.md). Never the cyclic reduction: it is exact only on the
+six-fold symmetric solution, which is unstable after the first release, and on ensembles its later-step peaks
+are biased high by far more than their sampling error (docs/ensemble_bias.md). The cyclic steppers stay
+available by name for what they are exact for.
 
-With ``run.tolerance`` (accepted relative error of the peak |hub rate| of the first release step, the measure
-the environment's reward uses; with a fixed hub, of the peak tip radius): the fastest applicable stepper whose
-error on this scene meets it. The error of each candidate is measured, not assumed: the scene is run to the
-second release (at most 1 s) with the candidate and with the reference at a quarter of its step, and the first
-step's peaks are compared. Candidates from the fastest: RATTLE (inextensible booms, ~14x longer steps; not with
-a membrane), then explicit Verlet, both on every boom. Runs that trip a guard do not qualify. When none meets
-the tolerance, a SceneError names the smallest error measured: with the measured bending laws (eq. 7) the
-trajectories are ill-conditioned and the errors of all steppers have a floor of a few per cent (docs/work_precision.md).
-Results are cached per scene.
+With ``run.tolerance`` (accepted relative error of the peak |hub rate| of the first release step, the measure the
+environment's reward uses; with a fixed hub, of the peak tip radius): the fastest applicable stepper whose error on
+this scene meets it. The error of each candidate is measured, not assumed: the scene is run to the second release
+(at most 1 s) with the candidate and with the reference at a quarter of its step, and the first step's peaks are
+compared. Candidates from the fastest: RATTLE (inextensible booms, ~14x longer steps; not with a membrane), then
+explicit Verlet (``verlet_lanes``, then ``verlet``), all on every boom. Runs that trip a guard do not qualify. When
+none meets the tolerance, a SceneError names the smallest error measured: with the measured bending laws (eq. 7) the
+trajectories are ill-conditioned and the errors of all steppers have a floor of a few per cent
+(docs/work_precision.md). Results are cached per scene.
 """
 
 from __future__ import annotations
@@ -32,7 +35,8 @@ HORIZON = 1.0  # s: calibration ends at the second release or here
 
 
 REFERENCE = "verlet"
-FASTEST_FIRST = ("rattle", "verlet")  # never a cyclic stepper: its ensembles are biased (module docstring)
+DEFAULT = ("verlet_lanes", "verlet")  # without run.tolerance: the first that applies
+FASTEST_FIRST = ("rattle", "verlet_lanes", "verlet")  # never a cyclic stepper: its ensembles are biased
 
 
 def candidates(scene: Scene) -> list[str]:
@@ -90,7 +94,7 @@ def resolve_stepper(scene: Scene, run: Run | None = None) -> str:
     if scene.run.stepper != "auto":
         return scene.run.stepper
     if scene.run.tolerance is None:
-        return REFERENCE
+        return next(name for name in DEFAULT if REGISTRY[name].applies(scene) is None)
     if run is None:
         raise ValueError("resolve_stepper needs run=sim.simulate to measure the steppers for run.tolerance")
     errors = measured_errors(scene, run)

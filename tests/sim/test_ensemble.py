@@ -173,12 +173,13 @@ def test_cli_writes_the_ensemble_files(tmp_path):
 @pytest.mark.slow
 def test_auto_is_unbiased_against_the_fine_step_reference():
     """The deployment is chaotic, so only statistics are defined: case C, 8 replicas to 2.5 s, the default path
-    (auto = full Verlet at cfl 0.9) against the reference at half its step, on the same draws. Every per-step
+    (auto = full Verlet on the lane kernel at cfl 0.9) against the reference kernel at half its step, on the same
+    draws. Every per-step
     mean agrees within max(2 %, 3 SE of the paired difference) (3 SE: a 0.3 % false-alarm rate per step)."""
     kw = {"replicas": 8, "seed": 3, "t_end": 2.5}
     fast = ensemble(SCENE, "case_c", **kw)
-    ref = ensemble(SCENE, "case_c", **kw, **{"run.cfl": 0.45})
-    assert fast.summary()["stepper"] == "verlet"
+    ref = ensemble(SCENE, "case_c", **kw, **{"run.cfl": 0.45, "run.stepper": "verlet"})
+    assert fast.summary()["stepper"] == "verlet_lanes"
     for k in range(3):
         d = paired_difference(fast.peaks()[:, k], ref.peaks()[:, k])
         assert abs(d.mean) <= max(0.02 * ref.peaks()[:, k].mean(), 3 * d.se), (k, d)

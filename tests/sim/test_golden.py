@@ -1,8 +1,9 @@
-"""Golden summaries of the bundled scenes: a change that is meant to keep the physics (a refactor, a faster
-kernel) must reproduce them. Horizons are short (20 ms of boom scenes, 10 ms with the membrane) because the
-measured EI law amplifies round-off by ~e per 1.1 ms (docs/sensitivity.md): over 20 ms a last-bit difference of
-another compiler or CPU grows to ~1e-8, far below the 1e-6 tolerance, while any change of the equations moves the
-numbers by far more. Regenerate with ``python tests/sim/test_golden.py`` after a deliberate change, and say why.
+"""Golden summaries of the bundled scenes: a change that is meant to keep the physics (a refactor, a faster kernel)
+must reproduce them; the lane kernel (``verlet_lanes``) must reproduce the reference's (``verlet``). Horizons are
+short (20 ms of boom scenes, 10 ms with the membrane) because the measured EI law amplifies round-off by ~e per
+1.1 ms (docs/sensitivity.md): over 20 ms a last-bit difference of another compiler or CPU grows to ~1e-8, far below the
+1e-6 tolerance, while any change of the equations moves the numbers by far more.
+Regenerate with ``python tests/sim/test_golden.py`` after a deliberate change, and say why.
 """
 
 import json
@@ -16,9 +17,11 @@ import sim
 
 GOLDEN = Path(__file__).with_name("golden.json")
 CASES = [(name, variant, stepper) for name in sim.bundled_scenes() for variant in ("ideal", "imperfect")
-         for stepper in ("verlet", "verlet_cyclic")
+         for stepper in ("verlet", "verlet_cyclic", "verlet_lanes")
          if not (stepper == "verlet_cyclic" and (variant == "imperfect" or name.startswith(("membrane", "cant"))))
+         and not (stepper == "verlet_lanes" and name.startswith("membrane"))
          and not (variant == "imperfect" and name == "cantilever")]
+SAME_GOLDEN = {"verlet_lanes": "verlet"}  # one scheme, two kernels: one golden summary
 
 
 def summarize(name: str, variant: str, stepper: str) -> dict:
@@ -31,7 +34,8 @@ def summarize(name: str, variant: str, stepper: str) -> dict:
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: "/".join(c))
 def test_bundled_scene_matches_its_golden_summary(case):
-    golden = json.loads(GOLDEN.read_text())["/".join(case)]
+    name, variant, stepper = case
+    golden = json.loads(GOLDEN.read_text())["/".join((name, variant, SAME_GOLDEN.get(stepper, stepper)))]
     got = summarize(*case)
     assert got["steps"] == golden["steps"]
     for key in ("tip", "hub", "energy"):
@@ -41,5 +45,6 @@ def test_bundled_scene_matches_its_golden_summary(case):
 
 
 if __name__ == "__main__":
-    GOLDEN.write_text(json.dumps({"/".join(c): summarize(*c) for c in CASES}, indent=1) + "\n")
+    GOLDEN.write_text(json.dumps({"/".join(c): summarize(*c) for c in CASES if c[2] not in SAME_GOLDEN}, indent=1)
+                      + "\n")
     print(f"wrote {GOLDEN} ({len(CASES)} cases)", file=sys.stderr)

@@ -13,10 +13,11 @@ def test_stable_step_bound_is_near_axial_limit():
     assert 5.5e-6 < m.stable_dt < 7.43e-6
 
 
+@pytest.mark.parametrize("stepper", ["verlet", "verlet_lanes"])
 @pytest.mark.parametrize("factor", [2.0, 1.1])
-def test_step_beyond_limit_raises_clear_error(factor):
+def test_step_beyond_limit_raises_clear_error(factor, stepper):
     m = sim.build_model(sim.load_scene("booms_rotatable_hub"))
-    s = sim.Simulator("booms_rotatable_hub", dt=factor * m.stable_dt)
+    s = sim.Simulator("booms_rotatable_hub", dt=factor * m.stable_dt, stepper=stepper)
     s.release(0.826)
     with pytest.raises(sim.SimulationDiverged) as exc:
         s.advance(0.05)
@@ -31,9 +32,10 @@ def test_step_beyond_limit_raises_clear_error(factor):
         s.advance(0.06)
 
 
-def test_step_below_limit_stays_stable():
+@pytest.mark.parametrize("stepper", ["verlet", "verlet_lanes"])
+def test_step_below_limit_stays_stable(stepper):
     m = sim.build_model(sim.load_scene("booms_rotatable_hub"))
-    s = sim.Simulator("booms_rotatable_hub", dt=0.9 * m.stable_dt)
+    s = sim.Simulator("booms_rotatable_hub", dt=0.9 * m.stable_dt, stepper=stepper)
     s.release(0.826)
     s.advance(0.05)
     assert np.all(np.isfinite(s.pos))

@@ -24,17 +24,18 @@ BY_NAME = {c.name: c for c in CASES}
 # The explicit stepper is stable within its step bound on every case; beyond it, and for the cyclic
 # reduction of an asymmetric scene, the outcome is a clear stop. RATTLE may be stopped by the energy-balance guard
 # (the measured laws make it gain energy): stable or stopped, never non-finite.
-EXPECTED_VERLET = {"step 2x estimated limit": "diverged", "in-plane gravity 9.81 m/s^2": "refused"}
+EXPECTED_VERLET = {"verlet_cyclic": {"step 2x estimated limit": "diverged", "in-plane gravity 9.81 m/s^2": "refused"},
+                   "verlet_lanes": {"step 2x estimated limit": "diverged"}}
 REFUSED = {"in-plane gravity 9.81 m/s^2"}
 
 
 @pytest.mark.parametrize("name", sorted(FAST))
-@pytest.mark.parametrize("stepper", ["verlet_cyclic", "rattle_cyclic"])
+@pytest.mark.parametrize("stepper", ["verlet_cyclic", "verlet_lanes", "rattle_cyclic"])
 def test_case_is_stable_or_fails_clearly(name, stepper):
     case = dataclasses.replace(BY_NAME[name], t_end=FAST[name])
     out = run_case(case, stepper)  # asserts finiteness of every output
-    if stepper == "verlet_cyclic":
-        assert out.status == EXPECTED_VERLET.get(name, "stable"), out.message
+    if stepper in EXPECTED_VERLET:
+        assert out.status == EXPECTED_VERLET[stepper].get(name, "stable"), out.message
     else:
         assert (out.status == "refused") == (name in REFUSED), out.message
     if out.status == "stable":

@@ -33,29 +33,32 @@ def test_cyclic_refused_for_asymmetric_scene():
         sim.Simulator(fixed, stepper="verlet_cyclic")
 
 
-def test_auto_is_the_full_reference_even_for_symmetric_scenes():
-    assert resolve_stepper(IDEAL) == "verlet"
-    assert resolve_stepper(sim.load_scene("booms_rotatable_hub")) == "verlet"
-    assert resolve_stepper(sim.load_scene("cantilever")) == "verlet"
-    assert sim.simulate(IDEAL, t_end=0.01).stepper == "verlet"
+def test_auto_is_the_full_model_even_for_symmetric_scenes():
+    """auto integrates every boom: the lane kernel for booms and hub alone, the reference kernel otherwise."""
+    assert resolve_stepper(IDEAL) == "verlet_lanes"
+    assert resolve_stepper(sim.load_scene("booms_rotatable_hub")) == "verlet_lanes"
+    assert resolve_stepper(sim.load_scene("cantilever")) == "verlet_lanes"
+    assert resolve_stepper(sim.load_scene("membrane_fixed_hub")) == "verlet"
+    assert resolve_stepper(sim.load_scene("booms_rotatable_hub").replace(**{"contact.booms": True})) == "verlet"
+    assert sim.simulate(IDEAL, t_end=0.01).stepper == "verlet_lanes"
     assert all(not c.endswith("_cyclic") for c in candidates(IDEAL))
     assert candidates(sim.load_scene("membrane_fixed_hub")) == ["verlet"]
 
 
 def test_auto_with_tolerance_picks_the_fastest_stepper_that_meets_it():
-    """Constant EI, ideal geometry: RATTLE's first-step peak is within 1 % of the quarter-step reference, so a
-    5 % tolerance takes it. With the scene's imperfections the booms move out of phase and RATTLE's chord
-    projection fails (the guard stops it), so Verlet is taken. Paper law: RATTLE trips the guard, a 50 %
+    """Constant EI, ideal geometry: RATTLE's first-step peak is within 1 % of the quarter-step reference, so a 5 %
+    tolerance takes it. With the scene's imperfections the booms move out of phase and RATTLE's chord projection
+    fails (the guard stops it), so Verlet (its lane kernel) is taken. Paper law: RATTLE trips the guard, a 50 %
     tolerance takes Verlet, and 0.1 % (below the ill-conditioned problem's error floor) is refused."""
     const = IDEAL.replace(**{"booms.ei_law": "constant", "run.tolerance": 0.05})
     errors = dict(measured_errors(const, sim.simulate))
     assert errors["rattle"] < 0.01 and resolve_stepper(const, sim.simulate) == "rattle"
     imperfect = sim.load_scene("booms_rotatable_hub").replace(**{"booms.ei_law": "constant", "run.tolerance": 0.05})
     assert dict(measured_errors(imperfect, sim.simulate))["rattle"] == float("inf")
-    assert resolve_stepper(imperfect, sim.simulate) == "verlet"
+    assert resolve_stepper(imperfect, sim.simulate) == "verlet_lanes"
     paper = sim.load_scene("booms_rotatable_hub").replace(**{"run.tolerance": 0.5})
     errors = dict(measured_errors(paper, sim.simulate))
-    assert errors["rattle"] == float("inf") and resolve_stepper(paper, sim.simulate) == "verlet"
+    assert errors["rattle"] == float("inf") and resolve_stepper(paper, sim.simulate) == "verlet_lanes"
     with pytest.raises(sim.SceneError, match="run.tolerance"):
         resolve_stepper(paper.replace(**{"run.tolerance": 1e-3}), sim.simulate)
     assert sim.Simulator(const).stepper == "rattle"
@@ -70,7 +73,7 @@ def test_every_registered_stepper_says_which_scenes_it_cannot_run():
         assert reason is None, (spec.name, reason)
         if spec.cyclic:
             assert "imperfections" in spec.applies(sim.load_scene("booms_rotatable_hub"))
-        if spec.cyclic or spec.inextensible:
+        if spec.cyclic or spec.inextensible or spec.lanes:
             assert spec.applies(membrane)
             with pytest.raises(sim.SceneError, match="run.stepper"):
                 sim.Simulator(membrane, stepper=spec.name)

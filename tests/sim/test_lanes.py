@@ -1,0 +1,120 @@
+"""The lane kernel (kernels/lanes.py, stepper ``verlet_lanes``): the reference's scheme and forces with the booms
+as SIMD lanes. It must give the reference's forces to round-off on any state, its trajectory until round-off
+grows and its statistics on ensembles (its guard: tests/sim/test_guard.py, its golden summaries:
+tests/sim/test_golden.py)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import sim
+from sim.ensembles import ensemble
+from sim.kernels import layout as L
+from sim.kernels.boom import boom_forces
+from sim.kernels.lanes import angle_lanes, lane_boom_forces, padded_table
+from sim.stats import paired_difference
+
+
+def test_angle_matches_atan2_to_a_few_ulp():
+    """The hinge angle of the lanes (a polynomial after two reductions) against libm's atan2: the bending
+    energy, computed with the scalar angle, stays the force's potential to round-off."""
+    rng = np.random.default_rng(0)
+    s = np.concatenate([rng.normal(size=4000), rng.normal(size=1000) * 1e-6, [0.0, 1.0, -1.0, 0.0, 1e-300, 1.0]])
+    c = np.concatenate([rng.normal(size=4000), rng.normal(size=1000), [1.0, 0.0, 0.0, -1.0, 1.0, 1.0]])
+    for si, ci in zip(s, c, strict=True):
+        ref = math.atan2(si, ci)
+        assert abs(angle_lanes(si, ci) - ref) <= 4 * np.spacing(max(abs(ref), 1e-300)), (si, ci)
+
+
+def _bent_state(scene, free_start, seed):
+    """A state far from equilibrium: free chords at random angles up to 2.5 rad (every branch of the EI law,
+    some particles inside the hub's stowed radius) with strains of +-1 % and random velocities."""
+    m = sim.build_model(scene)
+    rng = np.random.default_rng(seed)
+    pos = m.stowed.copy()
+    vel = np.zeros_like(pos)
+    for b, fs in enumerate(free_start):
+        c = fs - 1
+        d = m.clamp_dir[b, c].copy()
+        for i in range(fs, m.n_particles):
+            a = rng.uniform(-2.5, 2.5) if rng.random() < 0.3 else rng.normal(0.0, 0.1)
+            d = np.array([math.cos(a) * d[0] - math.sin(a) * d[1], math.sin(a) * d[0] + math.cos(a) * d[1]])
+            pos[b, i] = pos[b, i - 1] + m.element_length * (1 + rng.uniform(-0.01, 0.01)) * d
+            vel[b, i] = rng.normal(0.0, 2.0, size=2)
+    return m, pos, vel
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("variant", ["paper", "loads", "fixed_hub"])
+def test_lane_forces_equal_the_reference_forces(variant, seed):
+    """Booms at different release stages (one wholly stowed), in-plane gravity and tip forces, the hub free or
+    fixed: every free particle's force and the hub torque agree with kernels/boom.boom_forces to 1e-12 of the
+    largest force (they differ in the order of sums only)."""
+    overrides = {"loads": {"loads.gravity": (0.7, -0.4, -9.81), "loads.tip_force": (0.3, -0.2)},
+                 "fixed_hub": {"hub.rotatable": False}, "paper": {}}[variant]
+    scene = sim.load_scene("booms_rotatable_hub").replace(**overrides)
+    free_start = np.array([1, 5, 12, 20, 31, 32])
+    m, pos, vel = _bent_state(scene, free_start, seed)
+    theta, omega = 0.3 + seed, 2.0 - seed
+    ct, st = math.cos(theta), math.sin(theta)
+    f_ref = np.zeros_like(pos)
+    tau_ref = boom_forces(pos, vel, free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags, m.ei_table,
+                          m.ei_boom, m.tip_force, ct, st, omega, f_ref, np.zeros_like(pos), np.ones(pos.shape[:2]),
+                          np.zeros(L.N_DIAG))
+    f = np.zeros_like(pos)
+    tau = lane_boom_forces(pos, vel, free_start, m.clamp_dir, m.r_stow, m.stowed, m.mass, m.params, m.flags,
+                           padded_table(m.ei_table), m.ei_boom, m.tip_force, ct, st, omega, f)
+    scale = np.abs(f_ref).max()
+    for b, fs in enumerate(free_start):
+        assert np.all(np.abs(f[b, fs:] - f_ref[b, fs:]) <= 1e-12 * scale), b
+        assert np.all(f[b, :fs] == 0.0)
+    assert tau == pytest.approx(tau_ref, rel=1e-12, abs=1e-12 * scale * 0.1)
+    r2 = (pos ** 2).sum(axis=2)
+    assert any(np.any(r2[b, fs:] < m.r_stow[b, fs:] ** 2) for b, fs in enumerate(free_start)), "contact unexercised"
+
+
+@pytest.mark.parametrize("name", ["booms_rotatable_hub", "booms_fixed_hub", "cantilever"])
+def test_trajectory_equals_the_reference_until_round_off_grows(name):
+    """20 ms from the first release (the measured law amplifies round-off by ~e per 1.1 ms, so a last-bit
+    difference reaches ~1e-8): tips, hub and every energy column within 1e-6 of the reference's, same steps."""
+    a = sim.simulate(name, stepper="verlet", t_end=0.02)
+    b = sim.simulate(name, stepper="verlet_lanes", t_end=0.02)
+    assert b.stepper == "verlet_lanes" and a.steps == b.steps and np.array_equal(a.t, b.t)
+    assert np.abs(a.tip - b.tip).max() <= 1e-6 * np.abs(a.tip).max()
+    assert np.abs(a.hub_rate - b.hub_rate).max() <= 1e-6 * max(np.abs(a.hub_rate).max(), 1e-9)
+    assert np.abs(a.energy - b.energy).max() <= 1e-6 * np.abs(a.energy).max()
+
+
+def test_a_run_split_into_calls_is_bit_identical():
+    """Forces carry over between kernel calls, so how advance() splits a run does not change one bit."""
+    one = sim.Simulator("booms_rotatable_hub", stepper="verlet_lanes")
+    one.release(0.3)
+    one.advance(0.03)
+    many = sim.Simulator("booms_rotatable_hub", stepper="verlet_lanes")
+    many.release(0.3)
+    for t in np.arange(0.001, 0.0305, 0.001):
+        many.advance(float(t))
+    assert np.array_equal(one.pos, many.pos) and np.array_equal(one.vel, many.vel)
+    assert np.array_equal(one.hub, many.hub)
+
+
+def test_refused_where_it_has_no_kernel():
+    with pytest.raises(sim.SceneError, match="membrane"):
+        sim.Simulator("membrane_fixed_hub", stepper="verlet_lanes")
+    with pytest.raises(sim.SceneError, match="contact.booms"):
+        sim.Simulator("booms_rotatable_hub", stepper="verlet_lanes", **{"contact.booms": True})
+
+
+def test_ensemble_statistics_equal_the_reference():
+    """Chaos makes single trajectories of the two differ after ~40 ms, so their agreement is statistical: case C
+    to 1 s (two releases) on 8 common draws; the per-step mean peaks agree within max(2 %, 3 SE of the paired
+    difference)."""
+    kw = {"replicas": 8, "seed": 11, "t_end": 1.0}
+    lanes = ensemble("booms_rotatable_hub", "case_c", **kw, **{"run.stepper": "verlet_lanes"})
+    ref = ensemble("booms_rotatable_hub", "case_c", **kw, **{"run.stepper": "verlet"})
+    p, q = lanes.peaks(), ref.peaks()
+    assert lanes.summary()["stepper"] == "verlet_lanes" and ref.summary()["stepper"] == "verlet"
+    for k in range(p.shape[1]):
+        d = paired_difference(p[:, k], q[:, k])
+        assert abs(d.mean) <= max(0.02 * q[:, k].mean(), 3 * d.se), (k, d)
