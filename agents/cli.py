@@ -25,8 +25,9 @@ def _print_table(out: Path) -> None:
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 DEMO_SCHEDULES = ("case_c", "case_a", "case_b", "paper", *(str(EXAMPLES / f) for f in (
     "schedule_even.toml", "cmaes_3_releases.toml", "cmaes_12_releases.toml")))
-DEMO_REPLICAS = 12
-DEMO_POLICY_DRAWS = 6
+DEMO_REPLICAS = 24
+DEMO_AGENT_DRAWS = 4
+DEMO_POLICY_DRAWS = 12
 
 
 def build_parser() -> Parser:
@@ -218,9 +219,10 @@ def _run(args) -> int:
         cmp = compare("booms_rotatable_hub", list(DEMO_SCHEDULES), "case_c", DEMO_REPLICAS, progress=True)
         cmp.save(out / "compare")
         print((out / "compare" / "compare.md").read_text().split("![compare](compare.png)")[1].strip())
-        print("\n2/3: every open-loop agent (the paper's, heuristics, CMA-ES) on one realisation each: single runs "
-              "that show the agents, not a ranking (rank schedules with `python -m sim compare`)")
-        evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), 1, out, cmaes_budget=40)
+        print(f"\n2/3: every open-loop agent (the paper's, heuristics, CMA-ES) on the same {DEMO_AGENT_DRAWS} "
+              "imperfection draws: a look at the agents, too few draws to rank them (rank schedules with "
+              "`python -m sim compare`)")
+        evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), DEMO_AGENT_DRAWS, out, cmaes_budget=40)
         _print_table(out)
         from .ppo import policy_environment, shipped_policy
 
