@@ -63,7 +63,7 @@ from .layout import (
     P_STRAIN_LIMIT,
     P_TAU_FRICTION,
 )
-from .verlet import _first_nonfinite, hub_kick, place_fixed
+from .verlet import _first_nonfinite, flag_fastest, hub_kick, place_fixed, store_hub, write_sample
 
 TABLE_ROWS = 4  # EI laws are evaluated branch-free on a table padded to this many rows
 
@@ -379,6 +379,19 @@ def from_lanes(lx, ly, nl, a):
 
 
 @kernel
+def lane_state(pos, vel, F):
+    """Flat lane copies (X, Y, VX, VY, FX, FY) of (n_booms, n_particles, 2) positions, velocities and forces."""
+    nl = pos.shape[0]
+    size = pos.shape[1] * nl
+    X, Y, VX, VY = np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size)
+    FX, FY = np.zeros(size), np.zeros(size)
+    to_lanes(pos, nl, X, Y)
+    to_lanes(vel, nl, VX, VY)
+    to_lanes(F, nl, FX, FY)
+    return X, Y, VX, VY, FX, FY
+
+
+@kernel
 def lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, h):
     """The per-call constant rows K (K_* layout), clamp particles and their hub-frame directions per lane;
     h is half the step, s."""
@@ -415,16 +428,8 @@ def lane_boom_forces(pos, vel, free_start, clamp_dir, r_stow, stow, mass, params
     zero on riding particles; table padded): the lane kernel's forces where the reference's are defined.
     Returns the hub torque, N m."""
     nl, n = pos.shape[0], pos.shape[1]
-    size = n * nl
     K, clamp, cdx, cdy = lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, 0.0)
-    X = np.zeros(size)
-    Y = np.zeros(size)
-    VX = np.zeros(size)
-    VY = np.zeros(size)
-    FX = np.zeros(size)
-    FY = np.zeros(size)
-    to_lanes(pos, nl, X, Y)
-    to_lanes(vel, nl, VX, VY)
+    X, Y, VX, VY, FX, FY = lane_state(pos, vel, np.zeros_like(pos))
     S = _scratch(n, nl)
     out = np.zeros(2)
     tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, clamp, cdx, cdy, clamp.min(),
@@ -487,15 +492,7 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
     h = 0.5 * dt
     K, clamp, cdx, cdy = lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, h)
     S = _scratch(n, nl)
-    X = np.zeros(size)
-    Y = np.zeros(size)
-    VX = np.zeros(size)
-    VY = np.zeros(size)
-    FX = np.zeros(size)
-    FY = np.zeros(size)
-    to_lanes(pos, nl, X, Y)
-    to_lanes(vel, nl, VX, VY)
-    to_lanes(F, nl, FX, FY)
+    X, Y, VX, VY, FX, FY = lane_state(pos, vel, F)
     hk = K[K_HALF_KICK]
     free_ = K[K_FREE]
     tf = tip_force
@@ -594,24 +591,10 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
             mech = energies[E_KINETIC] + energies[E_AXIAL] + energies[E_BENDING] + energies[E_CONTACT]
             if mech > params[P_ENERGY_LIMIT] * (e_ref + max(w_ext, 0.0)) + 1e-12:
                 status = DIVERGED_ENERGY
-                vmax = -1.0
-                for b in range(nb):
-                    for i in range(free_start[b], n):
-                        v2 = vel[b, i, 0] ** 2 + vel[b, i, 1] ** 2
-                        if v2 > vmax:
-                            vmax = v2
-                            diag[D_FAIL_BOOM] = b
-                            diag[D_FAIL_ITEM] = i
+                flag_fastest(vel, free_start, diag)
                 break
-            out_t[n_samples] = (k0 + done) * dt
-            out_hub[n_samples, 0] = theta
-            out_hub[n_samples, 1] = omega
-            out_hub[n_samples, 2] = accel
-            for b in range(nb):
-                out_tip[n_samples, b, 0] = pos[b, n - 1, 0]
-                out_tip[n_samples, b, 1] = pos[b, n - 1, 1]
-            for k in range(N_ENERGY):
-                out_e[n_samples, k] = energies[k]
+            write_sample(n_samples, (k0 + done) * dt, theta, omega, accel, pos, energies, out_t, out_hub, out_tip,
+                         out_e)
             n_samples += 1
     from_lanes(X, Y, nl, pos)
     from_lanes(VX, VY, nl, vel)
@@ -619,10 +602,5 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
     if status == OK:
         place_fixed(pos, vel, stow, free_start, ct, st, omega, False)  # the whole coil where the hub has it
     diag[D_POWER] = fout[1]
-    hub[H_ANGLE] = theta
-    hub[H_RATE] = omega
-    hub[H_DISSIPATED] = w_diss
-    hub[H_EXTERNAL] = w_ext
-    hub[H_ACCEL] = accel
-    hub[H_TORQUE] = tau
+    store_hub(hub, theta, omega, w_diss, w_ext, accel, tau)
     return status, done, n_samples

@@ -136,6 +136,45 @@ def _first_nonfinite(pos, vel, free_start):
 
 
 @kernel
+def flag_fastest(vel, free_start, diag):
+    """Name the fastest free particle in diag (D_FAIL_BOOM, D_FAIL_ITEM): where an energy overrun points."""
+    vmax = -1.0
+    for b in range(vel.shape[0]):
+        for i in range(free_start[b], vel.shape[1]):
+            v2 = vel[b, i, 0] ** 2 + vel[b, i, 1] ** 2
+            if v2 > vmax:
+                vmax = v2
+                diag[D_FAIL_BOOM] = b
+                diag[D_FAIL_ITEM] = i
+
+
+@kernel
+def write_sample(k, t, theta, omega, accel, pos, energies, out_t, out_hub, out_tip, out_e):
+    """Sample k: time s, hub angle rad, rate rad/s, acceleration rad/s^2, tip positions m, energy columns."""
+    n = pos.shape[1]
+    out_t[k] = t
+    out_hub[k, 0] = theta
+    out_hub[k, 1] = omega
+    out_hub[k, 2] = accel
+    for b in range(pos.shape[0]):
+        out_tip[k, b, 0] = pos[b, n - 1, 0]
+        out_tip[k, b, 1] = pos[b, n - 1, 1]
+    for j in range(N_ENERGY):
+        out_e[k, j] = energies[j]
+
+
+@kernel
+def store_hub(hub, theta, omega, w_diss, w_ext, accel, tau):
+    """The hub state a call hands to the next (layout H_*)."""
+    hub[H_ANGLE] = theta
+    hub[H_RATE] = omega
+    hub[H_DISSIPATED] = w_diss
+    hub[H_EXTERNAL] = w_ext
+    hub[H_ACCEL] = accel
+    hub[H_TORQUE] = tau
+
+
+@kernel
 def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table, ei_boom,
                tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag, W, bvec, mem, mdiag, con,
                out_t, out_hub, out_tip, out_e):
@@ -302,29 +341,10 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                     + energies[E_MEMBRANE])
             if mech > params[P_ENERGY_LIMIT] * (e_ref + max(w_ext, 0.0)) + 1e-12:
                 status = DIVERGED_ENERGY
-                vmax = -1.0
-                for b in range(nb):
-                    for i in range(free_start[b], n):
-                        v2 = vel[b, i, 0] ** 2 + vel[b, i, 1] ** 2
-                        if v2 > vmax:
-                            vmax = v2
-                            diag[D_FAIL_BOOM] = b
-                            diag[D_FAIL_ITEM] = i
+                flag_fastest(vel, free_start, diag)
                 break
-            out_t[n_samples] = (k0 + done) * dt
-            out_hub[n_samples, 0] = theta
-            out_hub[n_samples, 1] = omega
-            out_hub[n_samples, 2] = accel
-            for b in range(nb):
-                out_tip[n_samples, b, 0] = pos[b, n - 1, 0]
-                out_tip[n_samples, b, 1] = pos[b, n - 1, 1]
-            for k in range(N_ENERGY):
-                out_e[n_samples, k] = energies[k]
+            write_sample(n_samples, (k0 + done) * dt, theta, omega, accel, pos, energies, out_t, out_hub, out_tip,
+                         out_e)
             n_samples += 1
-    hub[H_ANGLE] = theta
-    hub[H_RATE] = omega
-    hub[H_DISSIPATED] = w_diss
-    hub[H_EXTERNAL] = w_ext
-    hub[H_ACCEL] = accel
-    hub[H_TORQUE] = tau
+    store_hub(hub, theta, omega, w_diss, w_ext, accel, tau)
     return status, done, n_samples
