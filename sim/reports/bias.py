@@ -35,6 +35,7 @@ class Config:
     particles: int = 32
     cases: tuple[str, ...] = ("case_a", "case_b", "case_c")
     replicas: int | None = None  # None: the study's
+    youngs_scale: float = 1.0  # booms.youngs_modulus x this: axial stiffness scaling (longer stable steps)
 
 
 REFERENCE = Config("reference: verlet cfl 0.45", cfl=0.45)
@@ -45,14 +46,17 @@ CONFIGS = (
     Config("rattle cfl 0.6", stepper="rattle", cfl=0.6),
     Config("verlet cfl 0.9, 64 particles", particles=64),
     Config("verlet cfl 0.9, 128 particles", particles=128, cases=("case_c",), replicas=8),
+    Config("verlet_lanes cfl 0.9, E x0.1 (3.1x step)", stepper="verlet_lanes", youngs_scale=0.1),
 )
 QUICK = (CONFIGS[1], CONFIGS[2])
 
 
 def _peaks_full(cfg: Config, case: str, replicas: int, seed: int, t_end: float, scene: str,
                 progress: bool) -> np.ndarray:
-    ens = ensemble(scene, case, replicas=replicas, seed=seed, t_end=t_end, progress=progress,
-                   **{"run.stepper": cfg.stepper, "run.cfl": cfg.cfl, "booms.particles": cfg.particles})
+    fields = {"run.stepper": cfg.stepper, "run.cfl": cfg.cfl, "booms.particles": cfg.particles}
+    if cfg.youngs_scale != 1.0:
+        fields["booms.youngs_modulus"] = cfg.youngs_scale * load_scene(scene).booms.youngs_modulus
+    ens = ensemble(scene, case, replicas=replicas, seed=seed, t_end=t_end, progress=progress, **fields)
     rows = [r.step_peaks if r.status == "ok" else np.full(3, np.nan) for r in ens.runs]
     return np.array(rows)
 
@@ -218,7 +222,9 @@ cyclic stepper (which cannot carry per-boom imperfections: its replicas scale th
 with more particles compare a finer mesh with the 32-particle reference: their difference is the
 discretization's effect on the statistics, not a stepper's error. `verlet_lanes` (what `auto` runs for booms and
 hub) is the reference's scheme and forces on the lane kernel: its trajectories leave the reference's within ~40 ms
-by the growth of round-off alone, so this comparison is the only one that can say it is the same model.
+by the growth of round-off alone, so this comparison is the only one that can say it is the same model. The `E x0.1`
+row scales the booms' axial stiffness down tenfold, a common way to lengthen an explicit step (here 3.1x): it is
+a different model, and this table is where it shows whether the answer changes.
 
 ![bias](ensemble_bias.png)
 
