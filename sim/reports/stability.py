@@ -68,7 +68,7 @@ CASES = (
     Case("EI x0.1", {"booms.ei_scale": 0.1}),
     Case("no axial dashpot", {"booms.axial_damping_ratio": 0.0}),
     Case("axial dashpot ratio 1", {"booms.axial_damping_ratio": 1.0}),
-    Case("stowed thickness x0.1", {"booms.stowed_thickness": 0.00055}),
+    Case("stowed thickness x0.1", {"booms.stowed_thickness": 0.00055, "imperfections.radius_sd": 1e-5}),
     Case("hub radius x0.5", {"hub.radius": 0.0325}),
     Case("12 booms", {"booms.count": 12}),
     Case("in-plane gravity 9.81 m/s^2", {"loads.gravity": (9.81, 0.0, 0.0)}),
