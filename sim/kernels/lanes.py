@@ -149,16 +149,15 @@ def _ei_lanes(x, x1, x2, x3, a0, b0, c0, a1, b1, c1, a2, b2, c2, a3, b3, c3):
 
 # Rows of the per-call constant masks and coefficients, each of n_particles * lanes values (k = i * lanes + b):
 K_ACT = 0  # chord i (from particle i to i + 1) is evaluated: i >= clamp of lane b
-K_CLAMP = 1  # particle i is lane b's clamp (chord i is the root chord, hinge i the root half-hinge)
-K_FREE = 2  # particle i is free
-K_IHL = 3  # l0 / hinge length of hinge i: 2 at the root half-hinge, 1 elsewhere
-K_EI_SCALE = 4  # the lane's EI scale (imperfections)
-K_MASS = 5  # particle mass, kg
-K_HALF_KICK = 6  # dt / (2 m) on free particles, 0 elsewhere, s/kg
-K_R_STOW = 7  # stowed radius: hub contact below it, m
-K_STOW_X = 8  # stowed position in the hub frame, m
-K_STOW_Y = 9
-N_K = 10
+K_FREE = 1  # particle i is free
+K_IHL = 2  # l0 / hinge length of hinge i: 2 at the root half-hinge, 1 elsewhere
+K_EI_SCALE = 3  # the lane's EI scale (imperfections)
+K_MASS = 4  # particle mass, kg
+K_HALF_KICK = 5  # dt / (2 m) on free particles, 0 elsewhere, s/kg
+K_R_STOW = 6  # stowed radius: hub contact below it, m
+K_STOW_X = 7  # stowed position in the hub frame, m
+K_STOW_Y = 8
+N_K = 9
 # Rows of the per-step scratch: chords are shifted by one lane row (chord i at (i + 1) * lanes + b) so the row
 # before the root chord holds the rotated clamp direction and the row after the tip chord stays zero.
 S_QX = 0  # unit chord, shifted
@@ -187,7 +186,7 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
     """Forces on the free particles of every lane into FX, FY (exactly zero elsewhere); returns the hub torque,
     N m. out receives [chords beyond the strain limit (NaN counts), damper power W]. Arrays are flat,
     k = i * lanes + b; K holds the call's constants (K_* rows), S is a tuple of N_S scratch arrays (S_*
-    order, (n + 1) * lanes long, zero where never written; separate allocations, so LLVM can tell them apart);
+    order, (n + 1) * lanes long, as _scratch makes them; separate allocations, so LLVM can tell them apart);
     clamp[b] is lane b's clamp particle, cdx, cdy its clamp direction in the hub frame; rows from particle lo
     (the lowest clamp) on are evaluated.
 
@@ -409,7 +408,6 @@ def lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, h):
         for i in range(n):
             k = i * nl + b
             K[K_ACT, k] = 1.0 if i >= c else 0.0
-            K[K_CLAMP, k] = 1.0 if i == c else 0.0
             K[K_FREE, k] = 1.0 if i >= fs else 0.0
             K[K_IHL, k] = 2.0 if i == c else 1.0
             K[K_EI_SCALE, k] = ei_boom[b]
@@ -440,7 +438,8 @@ def lane_boom_forces(pos, vel, free_start, clamp_dir, r_stow, stow, mass, params
 
 @kernel
 def _scratch(n, nl):
-    """The N_S scratch arrays of lane_forces (separate allocations; S_TINV's tip row is 1)."""
+    """The N_S scratch arrays of lane_forces: separate allocations, zero but S_LEN (1) and S_TINV's tip row (1,
+    the tip's tangent is one unit chord)."""
     size = (n + 1) * nl
     tinv = np.zeros(size)
     tinv[(n - 1) * nl:] = 1.0
@@ -495,7 +494,6 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
     X, Y, VX, VY, FX, FY = lane_state(pos, vel, F)
     hk = K[K_HALF_KICK]
     free_ = K[K_FREE]
-    tf = tip_force
     lo = clamp.min()
     i_free = lo + 1  # the lowest free particle
     hub_free = flags[F_HUB_FREE] != 0
@@ -520,8 +518,8 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
     diag[D_BAD_BOOM] = -1
     diag[D_BAD_PARTICLE] = -1
     if fresh:
-        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, ei_table, tf, clamp, cdx, cdy, lo, ct, st,
-                          omega, fout)
+        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, ei_table, tip_force, clamp, cdx, cdy, lo,
+                          ct, st, omega, fout)
     else:
         tau = hub[H_TORQUE]
     n_samples = 0
@@ -546,8 +544,8 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
             st = math.sin(theta)
             w_diss += dt * tau_f * abs(omega) if friction else 0.0
             _place_lanes(X, Y, VX, VY, K, k_place, k_place_end, ct, st, omega)
-        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, ei_table, tf, clamp, cdx, cdy, lo, ct, st,
-                          omega, fout)
+        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, ei_table, tip_force, clamp, cdx, cdy, lo,
+                          ct, st, omega, fout)
         w_diss += dt * fout[1]
         if gravity or tip:
             p = 0.0
@@ -557,7 +555,7 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
             if tip:
                 for b in range(nl):
                     k = (n - 1) * nl + b
-                    p += tf[b, 0] * VX[k] + tf[b, 1] * VY[k] if free_[k] != 0.0 else 0.0
+                    p += tip_force[b, 0] * VX[k] + tip_force[b, 1] * VY[k] if free_[k] != 0.0 else 0.0
             w_ext += dt * p
         for k in range(kf, ke):
             VX[k] += hk[k] * FX[k]
