@@ -184,7 +184,8 @@ N_S = 15
 def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, clamp, cdx, cdy, lo, cos_t, sin_t,
                 omega, out):
     """Forces on the free particles of every lane into FX, FY (exactly zero elsewhere); returns the hub torque,
-    N m. out receives [chords beyond the strain limit (NaN counts), damper power W]. Arrays are flat,
+    N m. out receives [chords beyond the strain limit (NaN counts), damper power W, power of
+    gravity and tip forces W]. Arrays are flat,
     k = i * lanes + b; K holds the call's constants (K_* rows), S is a tuple of N_S scratch arrays (S_*
     order, (n + 1) * lanes long, as _scratch makes them; separate allocations, so LLVM can tell them apart);
     clamp[b] is lane b's clamp particle, cdx, cdy its clamp direction in the hub frame; rows from particle lo
@@ -352,8 +353,18 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
             k = (n - 1) * nb_lanes + b
             FX[k] += tip_force[b, 0] if free_[k] != 0.0 else 0.0
             FY[k] += tip_force[b, 1] if free_[k] != 0.0 else 0.0
+    p_ext = 0.0  # power of gravity and tip forces on the free particles, W
+    if gravity or flags[F_TIP_FORCE] != 0:
+        for k in range(k0 + nl, k2):
+            pg = mass_[k] * (gx * VX[k] + gy * VY[k]) if gravity else 0.0
+            p_ext += pg if free_[k] != 0.0 else 0.0
+        if flags[F_TIP_FORCE] != 0:
+            for b in range(nb_lanes):
+                k = (n - 1) * nb_lanes + b
+                p_ext += tip_force[b, 0] * VX[k] + tip_force[b, 1] * VY[k] if free_[k] != 0.0 else 0.0
     out[0] = n_bad
     out[1] = power
+    out[2] = p_ext
     return tau
 
 
@@ -429,7 +440,7 @@ def lane_boom_forces(pos, vel, free_start, clamp_dir, r_stow, stow, mass, params
     K, clamp, cdx, cdy = lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, 0.0)
     X, Y, VX, VY, FX, FY = lane_state(pos, vel, np.zeros_like(pos))
     S = _scratch(n, nl)
-    out = np.zeros(2)
+    out = np.zeros(3)
     tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, clamp, cdx, cdy, clamp.min(),
                       cos_t, sin_t, omega, out)
     from_lanes(FX, FY, nl, F)
@@ -504,17 +515,13 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
     inertia = hub[H_INERTIA]
     w_diss = hub[H_DISSIPATED]
     w_ext = hub[H_EXTERNAL]
-    gravity = flags[F_GRAVITY] != 0
-    tip = flags[F_TIP_FORCE] != 0
-    gx = params[P_GX]
-    gy = params[P_GY]
     ct = math.cos(theta)
     st = math.sin(theta)
     for k in range(size):  # carried forces on riding particles are not kicked
         FX[k] = FX[k] if free_[k] != 0.0 else 0.0
         FY[k] = FY[k] if free_[k] != 0.0 else 0.0
     energies = np.zeros(N_ENERGY)
-    fout = np.zeros(2)
+    fout = np.zeros(3)
     diag[D_BAD_BOOM] = -1
     diag[D_BAD_PARTICLE] = -1
     if fresh:
@@ -547,16 +554,7 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
         tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, ei_table, tip_force, clamp, cdx, cdy, lo,
                           ct, st, omega, fout)
         w_diss += dt * fout[1]
-        if gravity or tip:
-            p = 0.0
-            for k in range(kf, ke):
-                pg = K[K_MASS, k] * (gx * VX[k] + gy * VY[k]) if gravity else 0.0
-                p += pg if free_[k] != 0.0 else 0.0
-            if tip:
-                for b in range(nl):
-                    k = (n - 1) * nl + b
-                    p += tip_force[b, 0] * VX[k] + tip_force[b, 1] * VY[k] if free_[k] != 0.0 else 0.0
-            w_ext += dt * p
+        w_ext += dt * fout[2]
         for k in range(kf, ke):
             VX[k] += hk[k] * FX[k]
             VY[k] += hk[k] * FY[k]
