@@ -252,8 +252,9 @@ class StepwiseDeploymentEnv(gym.Env):
             info["error"] = str(exc)
         rates = np.concatenate(self._rates) if self._rates else np.zeros(0)
         rates = rates[np.isfinite(rates)]
-        if rates.size:
-            self._step_history = (float(np.abs(rates).max()), float(np.sqrt(np.mean(rates * rates))))
+        # a step that covered no sample (no delay before a release) has no history: 0, as info's peak
+        self._step_history = ((float(np.abs(rates).max()), float(np.sqrt(np.mean(rates * rates))))
+                              if rates.size else (0.0, 0.0))
         interval = self.sim.t - t_start
         terms = reward_terms(self.vibration_weight, cost, self.time_penalty, interval, self.divergence_penalty,
                              info["diverged"])

@@ -284,3 +284,18 @@ def test_history_terms_see_the_previous_step():
         assert 0.0 <= obs[k["step_rms_rate"]] <= obs[k["step_peak_rate"]]
         assert obs[k["episode_peak_rate"]] == pytest.approx(running / RATE_SCALE, rel=1e-6)
     assert obs[k["step_rms_rate"]] > 0.0
+
+
+def test_history_of_a_step_without_samples_is_zero():
+    """A release with no delay covers no sample: its history terms are 0 (like its info["peak_hub_rate"]), not
+    the values of the step before."""
+    env = StepwiseDeploymentEnv(scene=sim.load_scene("booms_rotatable_hub").replace(**{"booms.particles": 8}),
+                                max_releases=4, delay_min=0.0, delay_max=0.05, settle_time=0.05)
+    env.reset(seed=0)
+    k = [OBS_NAMES.index(name) for name in ("step_peak_rate", "step_rms_rate")]
+    env.step(np.array([-0.6, 1.0], np.float32))  # wait 0.05 s, then release part
+    obs, _, _, _, info = env.step(np.array([-0.6, 1.0], np.float32))  # the booms move during this wait
+    assert info["dt"] > 0.0 and obs[k[0]] > 0.0 and obs[k[1]] > 0.0
+    obs, _, _, _, info = env.step(np.array([-0.6, -1.0], np.float32))  # no delay, not the last release
+    assert info["dt"] == 0.0 and info["peak_hub_rate"] == 0.0
+    assert obs[k[0]] == 0.0 and obs[k[1]] == 0.0
