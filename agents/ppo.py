@@ -145,6 +145,37 @@ def load_sb3(out: Path, zip_path: Path, pkl_path: Path, venv, trust_foreign: boo
     return PPO.load(str(zip_path), env=venv), venv
 
 
+def evaluation_seeds(seed: int, episodes: int) -> list[int]:
+    """The episode seeds every evaluation of a training run uses: replica_seed(seed + 1000, k), k < episodes."""
+    from sim.ensembles import replica_seed
+
+    return [replica_seed(seed + 1000, k) for k in range(episodes)]
+
+
+def _common_draws(env, seeds: list[int], inner=None, inner_kwargs: dict | None = None):
+    """make_vec_env's wrapper for the evaluation environment: the training's own wrapper (if any), then
+    CommonDraws."""
+    from .vec_env import CommonDraws
+
+    return CommonDraws(env if inner is None else inner(env, **(inner_kwargs or {})), seeds)
+
+
+def evaluation_env(env_kwargs: dict, seed: int, episodes: int, gamma: float, wrap: dict | None = None):
+    """The training's evaluation environment: one environment whose k-th episode of every evaluation is
+    reset(seed=evaluation_seeds(seed, episodes)[k]) (same imperfections and randomized parameters each time),
+    under VecNormalize in evaluation mode. With common draws the evaluations differ only by the policy, so
+    best/ is the policy that scored best on the same episodes, not the one that met the easiest draws."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    wrap = wrap or {}
+    kwargs = {"seeds": evaluation_seeds(seed, episodes), "inner": wrap.get("wrapper_class"),
+              "inner_kwargs": wrap.get("wrapper_kwargs")}
+    venv = make_vec_env(MAKE_ID, n_envs=1, seed=seed + 1000, env_kwargs=env_kwargs, wrapper_class=_common_draws,
+                        wrapper_kwargs=kwargs)
+    return VecNormalize(venv, training=False, norm_reward=False, gamma=gamma)
+
+
 def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None, resume: bool = False,
           seed: int = 0, progress: bool = True, residual: tuple[Schedule, float] | None = None) -> Path:
     """Train (or resume) a PPO policy; writes checkpoints, best/, final/, policy.npz; returns out.
@@ -181,8 +212,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
                 "wrapper_kwargs": {"schedule": residual[0], "scale": check_scale(residual[1])}}
     venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
                         vec_env_cls=ThreadedVecEnv, **wrap)
-    eval_env = VecNormalize(make_vec_env(MAKE_ID, n_envs=1, seed=seed + 1000, env_kwargs=env_kwargs, **wrap),
-                            training=False, norm_reward=False, gamma=hp["gamma"])
+    eval_env = evaluation_env(env_kwargs, seed, eval_episodes, hp["gamma"], wrap)
     described = venv.envs[0].residual.describe() if residual is not None else None
     if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
         raise TrainingError(f"--timesteps = {timesteps!r}: an integer >= 1 (decisions to train on)")
@@ -210,6 +240,14 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         model = PPO(policy, venv, seed=seed, verbose=0, tensorboard_log=tb,
                     policy_kwargs={"net_arch": net_arch, "log_std_init": log_std_init}, **hp)
         done = 0
+
+    class CommonDrawEval(EvalCallback):
+        """EvalCallback whose every evaluation starts at the first of the evaluation seeds."""
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.env_method("restart")
+            return super()._on_step()
 
     class SaveNormalization(BaseCallback):
         def _on_step(self) -> bool:
@@ -271,7 +309,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         CheckpointCallback(max(1, ckpt_freq // n_envs), str(out / "checkpoints"), name_prefix="rl_model",
                            save_vecnormalize=True),
         RecordCheckpoints(),
-        EvalCallback(eval_env, best_model_save_path=str(out / "best"), log_path=str(out / "eval"),
+        CommonDrawEval(eval_env, best_model_save_path=str(out / "best"), log_path=str(out / "eval"),
                      eval_freq=max(1, eval_freq // n_envs), n_eval_episodes=eval_episodes, deterministic=True,
                      callback_on_new_best=SaveNormalization(), verbose=0),
     ]
@@ -298,7 +336,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
 
 def plot_learning_curve(out: Path) -> Path | None:
     """learning_curve.png: training episodes' returns (points and a running mean over 50) and the evaluations'
-    mean with their spread (EvalCallback, deterministic policy, fresh draws) against decisions trained."""
+    mean with their spread (deterministic policy, the same draws at every evaluation) against decisions trained."""
     import matplotlib
 
     matplotlib.use("Agg")

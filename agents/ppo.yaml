@@ -15,5 +15,5 @@ max_grad_norm: 0.5
 net_arch: [64, 64]
 log_std_init: -0.5
 eval_freq: 480       # timesteps (summed over envs) between evaluations
-eval_episodes: 1     # the environment is deterministic without randomization
+eval_episodes: 1     # on the same imperfection draw at every evaluation (best/ is chosen on common draws)
 checkpoint_freq: 480

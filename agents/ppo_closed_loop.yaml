@@ -16,5 +16,5 @@ max_grad_norm: 0.5
 net_arch: [64, 64]
 log_std_init: -0.5
 eval_freq: 1536      # decisions (summed over envs) between evaluations
-eval_episodes: 8     # each on its own imperfection and parameter draw
+eval_episodes: 8     # 8 draws, the same 8 at every evaluation (common random numbers)
 checkpoint_freq: 1536

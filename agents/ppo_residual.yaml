@@ -17,5 +17,5 @@ max_grad_norm: 0.5
 net_arch: [64, 64]
 log_std_init: -1.0   # exploration std 0.37 x the residual scale: small steps around a sharp optimum
 eval_freq: 1536      # decisions (summed over envs) between evaluations
-eval_episodes: 8     # each on its own imperfection and parameter draw
+eval_episodes: 8     # 8 draws, the same 8 at every evaluation (common random numbers)
 checkpoint_freq: 1536

@@ -1,4 +1,5 @@
-"""A vector of deployment environments in one process, stepped concurrently on threads.
+"""A vector of deployment environments in one process, stepped concurrently on threads; and CommonDraws, the
+wrapper that gives every evaluation of a training run the same episodes.
 
 ``ThreadedVecEnv`` is stable-baselines3's ``DummyVecEnv`` (same buffers, auto-reset, ``terminal_observation``,
 seeding, ``get_attr``/``env_method``) whose ``step_wait`` runs the environments' steps at the same time on a
@@ -18,6 +19,28 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
+
+
+class CommonDraws(gym.Wrapper):
+    """An environment whose k-th reset after restart() is reset(seed=seeds[k % len(seeds)]): every round of
+    episodes meets the same imperfection and parameter draws (common random numbers), so rounds that score a
+    changing policy differ by the policy only. A seed passed to reset is ignored (the list decides)."""
+
+    def __init__(self, env: gym.Env, seeds: list[int]):
+        if not seeds:
+            raise ValueError("seeds: at least one episode seed")
+        super().__init__(env)
+        self.seeds = [int(s) for s in seeds]
+        self.k = 0
+
+    def restart(self) -> None:
+        """The next reset takes the first seed again."""
+        self.k = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        draw = self.seeds[self.k % len(self.seeds)]
+        self.k += 1
+        return self.env.reset(seed=draw, options=options)
 
 
 class ThreadedVecEnv(DummyVecEnv):

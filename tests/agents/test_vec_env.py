@@ -53,3 +53,25 @@ def test_thread_count_is_validated():
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="threads"):
             ThreadedVecEnv([], threads=bad)
+
+
+def test_every_evaluation_of_a_training_meets_the_same_draws():
+    """The evaluation environment's k-th episode is the same imperfection and parameter draw at every evaluation
+    (restart), and its episodes differ from one another."""
+    from agents.ppo import evaluation_env
+
+    kw = env_kwargs(SCENE, True, max_releases=2, delay_max=0.2, settle_time=0.2)
+    venv = evaluation_env(kw, seed=0, episodes=3, gamma=0.99)
+
+    def round_of_scenes() -> list:
+        venv.env_method("restart")
+        scenes = []
+        for _ in range(4):  # as evaluate_policy: one reset more than episodes (the auto-reset after the last)
+            venv.reset()
+            scenes.append(venv.get_attr("scene")[0])
+        return scenes[:3]
+
+    first, second = round_of_scenes(), round_of_scenes()
+    venv.close()
+    assert first == second
+    assert len({s.imperfections.seed for s in first}) == 3 and len({s.hub.inertia for s in first}) == 3
