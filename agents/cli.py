@@ -227,7 +227,7 @@ def _run(args) -> int:
         from .ppo import policy_environment, shipped_policy
 
         kw = policy_environment(shipped_policy("booms_rotatable_hub"))
-        print(f"\n3/3: the shipped closed-loop PPO policy against the best open-loop schedule, paired on "
+        print(f"\n3/3: the shipped closed-loop PPO policy against the CMA-ES schedule it corrects, paired on "
               f"{DEMO_POLICY_DRAWS} draws of imperfections and +-20 % parameters ({kw['max_releases']} decisions, "
               f"delays up to {kw['delay_max']} s)")
         best = f"file:{EXAMPLES / 'best_schedule.toml'}"

@@ -83,6 +83,25 @@ the deployment than at the end.
 """
 
 
+def machine() -> str:
+    """The processor, core count and compiler target the timings were taken on (ratios travel between
+    machines, microseconds do not)."""
+    import os
+
+    import llvmlite.binding as llvm
+    import numba
+
+    model = "unknown processor"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, LLVM target {llvm.get_host_cpu_name()}, numba {numba.__version__}"
+
+
 def speed(out: Path | None = None) -> list[dict]:
     """Time every speed case once (kernels compiled beforehand); print and optionally write a table."""
     rows = [_time_run(*case) for case in tqdm(SPEED_CASES, desc="speed", leave=False)]
@@ -101,11 +120,42 @@ def speed(out: Path | None = None) -> list[dict]:
     ens_text = markdown(["workers", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],
                         [[r["workers"], r["replicas"], f"{r['wall_s']:.2f}", f"{r['replicas_per_s']:.3f}",
                           f"{r['speedup']:.2f}x"] for r in scaling])
-    print(text + "\n\n" + ens_text)
+    lanes = lane_scaling()
+    lane_text = markdown(["booms per call", "ns per boom-step", "vs 6 booms"],
+                         [[r["booms"], f"{r['ns_per_boom_step']:.0f}", f"{r['vs_first']:.2f}x"] for r in lanes])
+    print(text + "\n\n" + ens_text + "\n\n" + lane_text)
     if out is not None:
-        write_atomic(out, "# Speed\n\n" + text + "\n\n" + SPEED_NOTE
-                     + "\n## Ensembles over worker processes\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE)
+        write_atomic(out, "# Speed\n\nMeasured on " + machine() + ".\n\n" + text + "\n\n" + SPEED_NOTE
+                     + "\n## Ensembles over worker processes\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE
+                     + "\n## Booms per kernel call\n\n" + lane_text + "\n\n" + LANE_NOTE)
     return rows
+
+
+LANE_COUNTS = (6, 12, 24)  # booms per kernel call of the lane-count table
+
+
+def lane_scaling(counts: tuple[int, ...] = LANE_COUNTS, t_end: float = 0.3) -> list[dict]:
+    """Cost per boom-step of ``verlet_lanes`` with 6, 12 and 24 booms in one call (the paper scene with more
+    booms, all released at 0): what putting several systems' booms into one call could save at most, since the
+    per-step work that does not grow with the lanes is all it shares."""
+    rows = []
+    for nb in counts:
+        r = _time_run("booms_rotatable_hub", "verlet_lanes", "0:0.826", t_end, {"booms.count": nb})
+        rows.append({"booms": nb, "ns_per_boom_step": 1e3 * r["us_per_step"] / nb})
+    base = rows[0]["ns_per_boom_step"]
+    for r in rows:
+        r["vs_first"] = base / r["ns_per_boom_step"]
+    return rows
+
+
+LANE_NOTE = """The lane kernel's cost per boom and step when one call carries 6, 12 or 24 booms (the paper scene with more
+booms, everything released at 0, 0.3 s; best of three). A call of R six-boom systems would have 6 R lanes, so the
+last column bounds what batching systems (replicas of an ensemble, environments of a vector) into one call can
+gain per core: the per-step work that does not grow with the lanes is all they would share. Each system still
+needs its own hub, sums, guard and samples; a prototype that carried them (bit-identical to single runs) cost
+15 % more than this kernel for one system and broke even at eight, so systems are stepped one per call and the
+cores are used by worker processes (ensembles) and threads (`agents.vec_env.ThreadedVecEnv`).
+"""
 
 
 def ensemble_scaling(replicas: int = 16, t_end: float = 4.0) -> list[dict]:
