@@ -148,7 +148,8 @@ def lane_scaling(counts: tuple[int, ...] = LANE_COUNTS, t_end: float = 0.3) -> l
     return rows
 
 
-LANE_NOTE = """The lane kernel's cost per boom and step when one call carries 6, 12 or 24 booms (the paper scene with more
+LANE_NOTE = """\
+The lane kernel's cost per boom and step when one call carries 6, 12 or 24 booms (the paper scene with more
 booms, everything released at 0, 0.3 s; best of three). A call of R six-boom systems would have 6 R lanes, so the
 last column bounds what batching systems (replicas of an ensemble, environments of a vector) into one call can
 gain per core: the per-step work that does not grow with the lanes is all they would share. Each system still
