@@ -310,8 +310,8 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
                            save_vecnormalize=True),
         RecordCheckpoints(),
         CommonDrawEval(eval_env, best_model_save_path=str(out / "best"), log_path=str(out / "eval"),
-                     eval_freq=max(1, eval_freq // n_envs), n_eval_episodes=eval_episodes, deterministic=True,
-                     callback_on_new_best=SaveNormalization(), verbose=0),
+                       eval_freq=max(1, eval_freq // n_envs), n_eval_episodes=eval_episodes, deterministic=True,
+                       callback_on_new_best=SaveNormalization(), verbose=0),
     ]
     try:
         model.learn(total_timesteps=max(0, timesteps - done), callback=callbacks, progress_bar=False,
