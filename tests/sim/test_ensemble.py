@@ -174,12 +174,16 @@ def test_cli_writes_the_ensemble_files(tmp_path):
 def test_auto_is_unbiased_against_the_fine_step_reference():
     """The deployment is chaotic, so only statistics are defined: case C, 8 replicas to 2.5 s, the default path
     (auto = full Verlet on the lane kernel at cfl 0.9) against the reference kernel at half its step, on the same
-    draws. Every per-step
-    mean agrees within max(2 %, 3 SE of the paired difference) (3 SE: a 0.3 % false-alarm rate per step)."""
+    draws. Every per-step mean agrees within max(2 %, t SE of the paired difference), t the Student quantile of a
+    0.3 % two-sided false-alarm rate per step for 7 degrees of freedom (4.44; 3 SE would be 2 %). With 8 draws
+    this catches a bias of roughly 12 % or more (the cyclic stepper's is 23 % on step 2, ensemble_bias.md); the
+    default step's smaller effect on this step, +4 % on 32 draws (README, Steppers), needs more draws than a test
+    affords."""
     kw = {"replicas": 8, "seed": 3, "t_end": 2.5}
     fast = ensemble(SCENE, "case_c", **kw)
     ref = ensemble(SCENE, "case_c", **kw, **{"run.cfl": 0.45, "run.stepper": "verlet"})
     assert fast.summary()["stepper"] == "verlet_lanes"
+    t = t_quantile(0.997, kw["replicas"] - 1)
     for k in range(3):
         d = paired_difference(fast.peaks()[:, k], ref.peaks()[:, k])
-        assert abs(d.mean) <= max(0.02 * ref.peaks()[:, k].mean(), 3 * d.se), (k, d)
+        assert abs(d.mean) <= max(0.02 * ref.peaks()[:, k].mean(), t * d.se), (k, d)
