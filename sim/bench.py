@@ -135,9 +135,9 @@ LANE_COUNTS = (6, 12, 24)  # booms per kernel call of the lane-count table
 
 
 def lane_scaling(counts: tuple[int, ...] = LANE_COUNTS, t_end: float = 0.3) -> list[dict]:
-    """Cost per boom-step of ``verlet_lanes`` with 6, 12 and 24 booms in one call (the paper scene with more
-    booms, all released at 0): what putting several systems' booms into one call could save at most, since the
-    per-step work that does not grow with the lanes is all it shares."""
+    """Cost per boom-step of ``verlet_lanes`` with ``counts`` booms in one call (the paper scene with more booms,
+    all released at 0): what putting several systems' booms into one call could save at most, since the per-step
+    work that does not grow with the lanes is all it shares."""
     rows = []
     for nb in counts:
         r = _time_run("booms_rotatable_hub", "verlet_lanes", "0:0.826", t_end, {"booms.count": nb})
@@ -152,10 +152,9 @@ LANE_NOTE = """\
 The lane kernel's cost per boom and step when one call carries 6, 12 or 24 booms (the paper scene with more
 booms, everything released at 0, 0.3 s; best of three). A call of R six-boom systems would have 6 R lanes, so the
 last column bounds what batching systems (replicas of an ensemble, environments of a vector) into one call can
-gain per core: the per-step work that does not grow with the lanes is all they would share. Each system still
-needs its own hub, sums, guard and samples; a prototype that carried them (bit-identical to single runs) cost
-15 % more than this kernel for one system and broke even at eight, so systems are stepped one per call and the
-cores are used by worker processes (ensembles) and threads (`agents.vec_env.ThreadedVecEnv`).
+gain per core: the per-step work that does not grow with the lanes is all they would share, and each system
+would still need its own hub, sums, guard and samples. Systems are therefore stepped one per call, and the cores
+are used by worker processes (ensembles) and threads (`agents.vec_env.ThreadedVecEnv`).
 """
 
 
