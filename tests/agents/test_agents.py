@@ -73,14 +73,14 @@ def test_agents_answer_like_sb3(env):
         assert batch.shape == (2, 2)
 
 
-def test_cmaes_saves_a_schedule_that_replays_to_its_fresh_score(tmp_path):
+def test_cmaes_saves_a_schedule_that_replays_to_its_fresh_score(tmp_path, coarse_env):
     """The file holds the final search mean; replayed on the fresh draws it gives the re-scored returns, and
     those draws are none of the generations' (the search never saw them)."""
-    res = optimize(FAST_ENV, budget=12, seed=0, out=tmp_path / "best.toml", progress=False, rescore=2, workers=1)
+    res = optimize(coarse_env, budget=12, seed=0, out=tmp_path / "best.toml", progress=False, rescore=2, workers=1)
     assert (tmp_path / "best.toml").exists() and len(res.schedule.releases) >= 1
     assert res.generations == 2 and res.fresh_return.n == 2
-    agent = schedules.from_file(EnvFacts.of(StepwiseDeploymentEnv(**FAST_ENV)), tmp_path / "best.toml")
-    env = StepwiseDeploymentEnv(**FAST_ENV)
+    agent = schedules.from_file(EnvFacts.of(StepwiseDeploymentEnv(**coarse_env)), tmp_path / "best.toml")
+    env = StepwiseDeploymentEnv(**coarse_env)
     fresh = fresh_seeds(0, 2)
     replay = [run_episode(env, agent, s).ret for s in fresh]
     assert np.mean(replay) == pytest.approx(res.fresh_return.mean, abs=1e-6)
@@ -90,11 +90,11 @@ def test_cmaes_saves_a_schedule_that_replays_to_its_fresh_score(tmp_path):
 
 
 @pytest.mark.slow
-def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
+def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path, coarse_env):
     hp = load_hyperparams()
     hp.update(n_steps=16, batch_size=16, eval_freq=32, checkpoint_freq=32)
     out = tmp_path / "ppo"
-    train(FAST_ENV, 64, out, hyper=hp, progress=False)
+    train(coarse_env, 64, out, hyper=hp, progress=False)
     first = latest_checkpoint(out)
     # a file the trainer did not write, dropped among the checkpoints, is never hashed nor resumed from
     foreign_zip, foreign_pkl = (out / "checkpoints" / "rl_model_999_steps.zip",
@@ -105,7 +105,7 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
         point = resume_point(out)
     assert point[2] >= 64 and "999" not in point[0].name
     with pytest.warns(UserWarning, match="not written by this trainer"):
-        train(FAST_ENV, 128, out, hyper=hp, resume=True, progress=False)
+        train(coarse_env, 128, out, hyper=hp, resume=True, progress=False)
     manifest = json.loads((out / "manifest.json").read_text())
     assert "checkpoints/rl_model_999_steps.zip" not in manifest["files"] and manifest["final_steps"] >= 128
     with pytest.warns(UserWarning):
@@ -118,7 +118,7 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
     with np.load(out / "policy.npz", allow_pickle=False) as z:
         assert {"w0", "b0", "w_out", "obs_mean", "obs_var"} <= set(z.files)
     assert json.loads((out / "policy.json").read_text())["format"].startswith("stepwise-deploy policy")
-    env = StepwiseDeploymentEnv(**FAST_ENV)
+    env = StepwiseDeploymentEnv(**coarse_env)
     ep = run_episode(env, PolicyAgent(EnvFacts.of(env), out), 0)
     assert np.isfinite(ep.ret)
     # a checkpoint not listed in the manifest (or altered) is refused
@@ -128,7 +128,7 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path):
     from stable_baselines3.common.env_util import make_vec_env
 
     with pytest.raises(PermissionError, match="refusing to unpickle"):
-        load_sb3(out, zip_path, pkl_path, make_vec_env("deploy_env:StepwiseDeployment-v0", 1, env_kwargs=FAST_ENV))
+        load_sb3(out, zip_path, pkl_path, make_vec_env("deploy_env:StepwiseDeployment-v0", 1, env_kwargs=coarse_env))
     (out / "manifest.json").write_text('{"files": {"final/model.zip": "ab')  # half-written by hand
     with pytest.raises(TrainingError, match="unreadable"):
         resume_point(out)
@@ -145,21 +145,21 @@ def test_bad_training_and_evaluation_settings_are_one_line_errors(tmp_path, caps
 
 
 @pytest.mark.slow
-def test_resume_from_a_run_that_saved_only_its_final_model(tmp_path):
+def test_resume_from_a_run_that_saved_only_its_final_model(tmp_path, coarse_env):
     """A run shorter than the checkpoint interval leaves only final/: --resume continues from it (its step
     count from the manifest); asking for no more steps than it has, or for zero steps, is a clear error."""
     hp = load_hyperparams()
     hp.update(n_steps=16, batch_size=16, eval_freq=10_000, checkpoint_freq=10_000)
     out = tmp_path / "ppo"
     with pytest.raises(TrainingError, match="timesteps"):
-        train(FAST_ENV, 0, out, hyper=hp, progress=False)
+        train(coarse_env, 0, out, hyper=hp, progress=False)
     with pytest.raises(TrainingError, match="holds no model"):
-        train(FAST_ENV, 32, out, hyper=hp, resume=True, progress=False)
-    train(FAST_ENV, 32, out, hyper=hp, progress=False)
+        train(coarse_env, 32, out, hyper=hp, resume=True, progress=False)
+    train(coarse_env, 32, out, hyper=hp, progress=False)
     assert latest_checkpoint(out) is None and resume_point(out)[3] == "final model"
     with pytest.raises(TrainingError, match="steps already"):
-        train(FAST_ENV, 16, out, hyper=hp, resume=True, progress=False)
-    train(FAST_ENV, 64, out, hyper=hp, resume=True, progress=False)
+        train(coarse_env, 16, out, hyper=hp, resume=True, progress=False)
+    train(coarse_env, 64, out, hyper=hp, resume=True, progress=False)
     assert json.loads((out / "manifest.json").read_text())["final_steps"] >= 64
 
 
@@ -243,7 +243,7 @@ def test_bad_optimizer_settings_are_one_line_errors(tmp_path, capsys, argv):
 
 
 @pytest.mark.slow
-def test_training_killed_mid_run_resumes_from_its_last_checkpoint(tmp_path):
+def test_training_killed_mid_run_resumes_from_its_last_checkpoint(tmp_path, coarse_env):
     """SIGKILL a training process once it has listed a checkpoint; --resume continues from that checkpoint (and
     says so), and the run ends with the asked-for steps."""
     import signal
@@ -256,7 +256,8 @@ def test_training_killed_mid_run_resumes_from_its_last_checkpoint(tmp_path):
     hp = load_hyperparams() | {"n_steps": 16, "batch_size": 16, "checkpoint_freq": 32, "eval_freq": 100_000}
     (tmp_path / "hp.yaml").write_text(yaml.safe_dump(hp))
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "agents", "train", "--hyperparams", str(tmp_path / "hp.yaml"), "--out", str(out)]
+    cmd = [sys.executable, "-m", "agents", "train", "--scene", coarse_env["scene"], "--hyperparams",
+           str(tmp_path / "hp.yaml"), "--out", str(out)]
     proc = subprocess.Popen([*cmd, "--timesteps", "100000"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:

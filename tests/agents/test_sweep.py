@@ -148,19 +148,16 @@ def test_interrupted_sweep_resumes_without_loss_or_repeats(local_ray, tmp_path):
 
 
 @pytest.mark.slow
-def test_tiny_tune_run_writes_a_yaml_the_trainer_reads(local_ray, tmp_path):
+def test_tiny_tune_run_writes_a_yaml_the_trainer_reads(local_ray, tmp_path, coarse_scene):
     from ray import tune
 
     from agents.config import env_kwargs
     from agents.ppo import load_hyperparams
     from agents.tune import tune_ppo
 
-    scene = tmp_path / "coarse.toml"  # 8 particles per boom: a cheap environment for the test
-    scene.write_text((sim.config.scene.SCENE_DIR / "booms_rotatable_hub.toml").read_text().replace("particles = 32",
-                                                                                          "particles = 8"))
     space = {"n_steps": tune.choice([8, 16]), "batch_size": 8, "learning_rate": tune.loguniform(1e-4, 1e-3),
              "net_arch": "tiny", "n_epochs": 1}
-    path = tune_ppo(env_kwargs(str(scene), max_releases=2), trials=2, timesteps=16, out=tmp_path, space=space)
+    path = tune_ppo(env_kwargs(coarse_scene, max_releases=2), trials=2, timesteps=16, out=tmp_path, space=space)
     hp = load_hyperparams(path)
     assert hp["net_arch"] == [64] and hp["batch_size"] == 8 and hp["n_steps"] in (8, 16)
     assert set(load_hyperparams()) <= set(hp)  # complete: the train command needs nothing else

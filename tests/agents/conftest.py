@@ -1,0 +1,31 @@
+"""A coarse copy of the bundled scene for tests of training, search and sweep mechanics."""
+
+from pathlib import Path
+
+import pytest
+
+from agents.config import env_kwargs
+from sim.config.scene import SCENE_DIR
+
+
+def write_coarse_scene(directory: Path, particles: int = 8) -> str:
+    """booms_rotatable_hub with ``particles`` per boom, written to ``directory``; its path. The same model at a
+    quarter of the resolution runs about 10x faster (a longer stable step on fewer particles). For tests whose
+    outcome is a mechanism (saving, resuming, replaying, joining a cluster), not a number of the physics."""
+    text = (SCENE_DIR / "booms_rotatable_hub.toml").read_text()
+    assert text.count("particles = 32") == 1
+    path = directory / "coarse_booms.toml"
+    path.write_text(text.replace("particles = 32", f"particles = {particles}"))
+    return str(path)
+
+
+@pytest.fixture(scope="session")
+def coarse_scene(tmp_path_factory) -> str:
+    """Path of the coarse scene (8 particles per boom)."""
+    return write_coarse_scene(tmp_path_factory.mktemp("scene"))
+
+
+@pytest.fixture(scope="session")
+def coarse_env(coarse_scene) -> dict:
+    """The test environment (settle 0.3 s) on the coarse scene."""
+    return env_kwargs(coarse_scene, settle_time=0.3)
