@@ -24,8 +24,8 @@ def _print_table(out: Path) -> None:
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 DEMO_SCHEDULES = ("case_c", "case_a", "case_b", "paper", *(str(EXAMPLES / f) for f in (
-    "schedule_even.toml", "cmaes_3_releases.toml", "cmaes_12_releases.toml")))
-DEMO_REPLICAS = 24
+    "best_schedule.toml", "ppo_open_loop.toml")))
+DEMO_REPLICAS = 12
 DEMO_AGENT_DRAWS = 4
 DEMO_POLICY_DRAWS = 12
 
@@ -50,6 +50,7 @@ def build_parser() -> Parser:
                    "and env seed seed + k: another seed, fresh draws")
     e.add_argument("--randomize", action="store_true", help="+-20 %% damping, friction, EI and hub inertia")
     e.add_argument("--cmaes-budget", type=int, default=40, help="evaluations if cmaes must optimize first")
+    e.add_argument("--workers", type=int, help="processes for an agent's episodes (default: one per core)")
     e.add_argument("--out", type=Path, default=Path("out/eval"), help="folder for report.md, report.csv and figures")
     o = sub.add_parser("optimize", help="CMA-ES over open-loop schedules; writes the best as a schedule file")
     o.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
@@ -165,7 +166,7 @@ def _run(args) -> int:
         if isinstance(args.seed, bool) or not 0 <= args.seed < 2**31:
             raise SceneError("--seed", args.seed, "an integer in [0, 2^31)")
         evaluate(kw, specs, args.episodes, args.out, seed=args.seed,
-                 cmaes_budget=args.cmaes_budget, baseline=args.baseline)
+                 cmaes_budget=args.cmaes_budget, baseline=args.baseline, workers=args.workers)
         _print_table(args.out)
     elif args.cmd == "optimize":
         from .optimize import optimize

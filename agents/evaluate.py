@@ -10,6 +10,7 @@ import numpy as np
 from tqdm import tqdm
 
 from deploy_env import StepwiseDeploymentEnv
+from sim.ensembles import check_workers, default_workers, parallel_map
 from sim.model.imperfections import replica_seed
 from sim.results import Results
 from sim.stats import cvar, estimate, paired_cvar_difference, paired_difference
@@ -69,23 +70,32 @@ def run_episode(env, agent: Agent, seed: int, imperfection_seed: int | None = No
                    float(sim.releases[-1].time) if sim.releases else 0.0, float(res.hub_angle[-1]), res)
 
 
+def _episode_task(env_kwargs: dict, agent: Agent, seed: int, imperfection_seed: int) -> Episode:
+    """One episode in a fresh environment (a worker's task): every agent resets its own state at an episode's
+    first decision, so this equals the episode played in a long-lived environment."""
+    return run_episode(StepwiseDeploymentEnv(**env_kwargs), agent, seed, imperfection_seed)
+
+
 def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: Path = Path("out/eval"),
              seed: int = 0, progress: bool = True, cmaes_budget: int = 40,
-             baseline: str = "case_c") -> list[AgentReport]:
+             baseline: str = "case_c", workers: int | None = None) -> list[AgentReport]:
     """Every agent on the same episodes: episode k has env seed seed + k and imperfection draw
     ``replica_seed(seed, k)``, the draw of replica k of ``sim run SCENE --replicas K --seed seed`` (the same
     booms for every agent and in both tools); writes report.md (with CIs and paired differences to ``baseline``
-    when there are two episodes or more), report.csv, statistics.csv and figures."""
+    when there are two episodes or more), report.csv, statistics.csv and figures. An agent's episodes run on
+    ``workers`` processes (default: one per core), with the same results as on one."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = StepwiseDeploymentEnv(**env_kwargs)
     facts = EnvFacts.of(env)
+    check_workers(workers)
+    workers = workers or default_workers(episodes)
     reports = []
     for spec in tqdm(agent_specs, desc="agents", disable=not progress, leave=False):
         agent = make_agent(spec, env, facts, out, seed, cmaes_budget, env_kwargs)
         rep = AgentReport(spec if spec.startswith(("file:", "ppo:")) else spec.split(":")[0])
-        for k in range(episodes):
-            rep.episodes.append(run_episode(env, agent, seed + k, replica_seed(seed, k)))
+        tasks = [(env_kwargs, agent, seed + k, replica_seed(seed, k)) for k in range(episodes)]
+        rep.episodes = parallel_map(_episode_task, tasks, workers, rep.name if progress else None)
         reports.append(rep)
     write_report(reports, env_kwargs, episodes, out, baseline, seed)
     plot_report(reports, out)

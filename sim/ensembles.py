@@ -78,6 +78,12 @@ def default_workers(replicas: int) -> int:
     return max(1, min(replicas, os.cpu_count() or 1))
 
 
+def check_workers(workers: int | None) -> None:
+    """None (one per core) or an integer >= 1, else a SceneError naming --workers."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise SceneError("workers", workers, "an integer >= 1")
+
+
 @dataclass
 class Ensemble:
     """The replicas of one scene and schedule (in replica order) and their statistics."""
@@ -190,8 +196,7 @@ def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replica
         raise SceneError("replicas", replicas, "an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise SceneError("seed", seed, "an integer in [0, 2^63)")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise SceneError("workers", workers, "an integer >= 1")
+    check_workers(workers)
     if scene.imperfections.ideal:
         raise SceneError("imperfections", "all zero", "a nonzero tolerance for an ensemble (ideal replicas are "
                          "identical runs); the bundled scenes have [imperfections]")

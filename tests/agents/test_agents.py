@@ -325,3 +325,21 @@ def test_decision_spread_is_zero_open_loop_and_positive_for_a_reacting_agent(tmp
     agent = Reacting(EnvFacts.of(env))
     rep = AgentReport("reacting", [run_episode(env, agent, k, 1000 + k) for k in range(2)])
     assert decision_spread(rep)[1] > 0.0
+
+
+def test_episodes_on_two_workers_equal_the_serial_episodes(tmp_path, coarse_env):
+    """evaluate plays an agent's episodes in worker processes, each in a fresh environment; they equal, bit for
+    bit, the episodes played one after another in one environment, for a schedule and for a heuristic that keeps
+    state between its decisions."""
+    from sim.model.imperfections import replica_seed
+
+    specs = ["case_c", "settle_then_release"]
+    reps = evaluate(coarse_env, specs, episodes=3, out=tmp_path, progress=False, workers=2)
+    env = StepwiseDeploymentEnv(**coarse_env)
+    for spec, rep in zip(specs, reps, strict=True):
+        agent = make_agent(spec, env, EnvFacts.of(env), tmp_path)
+        serial = [run_episode(env, agent, k, replica_seed(0, k)) for k in range(3)]
+        assert [e.ret for e in rep.episodes] == [e.ret for e in serial]
+        assert [e.step_peaks for e in rep.episodes] == [e.step_peaks for e in serial]
+    with pytest.raises(SceneError, match="workers"):
+        evaluate(coarse_env, ["case_c"], episodes=1, out=tmp_path, progress=False, workers=0)
