@@ -28,6 +28,7 @@ DEMO_SCHEDULES = ("case_c", "case_a", "case_b", "paper", *(str(EXAMPLES / f) for
 DEMO_REPLICAS = 12
 DEMO_AGENT_DRAWS = 4
 DEMO_POLICY_DRAWS = 12
+DEMO_CMAES_BUDGET = 27  # episodes of the short CMA-ES search in part 2: three generations of nine
 
 
 def build_parser() -> Parser:
@@ -223,7 +224,8 @@ def _run(args) -> int:
         print(f"\n2/3: every open-loop agent (the paper's, heuristics, CMA-ES) on the same {DEMO_AGENT_DRAWS} "
               "imperfection draws: a look at the agents, too few draws to rank them (rank schedules with "
               "`python -m sim compare`)")
-        evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), DEMO_AGENT_DRAWS, out, cmaes_budget=40)
+        evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), DEMO_AGENT_DRAWS, out,
+                 cmaes_budget=DEMO_CMAES_BUDGET)
         _print_table(out)
         from .ppo import policy_environment, shipped_policy
 
