@@ -84,11 +84,11 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
     booms for every agent and in both tools); writes report.md (with CIs and paired differences to ``baseline``
     when there are two episodes or more), report.csv, statistics.csv and figures. An agent's episodes run on
     ``workers`` processes (default: one per core), with the same results as on one."""
+    check_workers(workers)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = StepwiseDeploymentEnv(**env_kwargs)
     facts = EnvFacts.of(env)
-    check_workers(workers)
     workers = workers or default_workers(episodes)
     reports = []
     for spec in tqdm(agent_specs, desc="agents", disable=not progress, leave=False):

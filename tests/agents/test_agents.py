@@ -135,7 +135,8 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path, coarse_env):
 
 
 @pytest.mark.parametrize("argv", [["train", "--residual-on", "examples/best_schedule.toml", "--residual-scale", "5"],
-                                  ["evaluate", "--agents", "case_c", "--seed", "-1"]])
+                                  ["evaluate", "--agents", "case_c", "--seed", "-1"],
+                                  ["evaluate", "--agents", "case_c", "--workers", "0"]])
 def test_bad_training_and_evaluation_settings_are_one_line_errors(tmp_path, capsys, argv):
     from agents.cli import main
 
