@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from sim.cliutil import Parser
+from sim.ensembles import check_workers
 from sim.errors import SceneError
 
 from .config import env_kwargs
@@ -166,6 +167,7 @@ def _run(args) -> int:
             raise SceneError("--episodes", args.episodes, "an integer >= 1")
         if isinstance(args.seed, bool) or not 0 <= args.seed < 2**31:
             raise SceneError("--seed", args.seed, "an integer in [0, 2^31)")
+        check_workers(args.workers, "--workers")
         evaluate(kw, specs, args.episodes, args.out, seed=args.seed,
                  cmaes_budget=args.cmaes_budget, baseline=args.baseline, workers=args.workers)
         _print_table(args.out)

@@ -78,10 +78,10 @@ def default_workers(replicas: int) -> int:
     return max(1, min(replicas, os.cpu_count() or 1))
 
 
-def check_workers(workers: int | None) -> None:
-    """None (one per core) or an integer >= 1, else a SceneError naming --workers."""
+def check_workers(workers: int | None, name: str = "workers") -> None:
+    """None (one per core) or an integer >= 1, else a SceneError naming ``name``."""
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise SceneError("workers", workers, "an integer >= 1")
+        raise SceneError(name, workers, "an integer >= 1")
 
 
 @dataclass
