@@ -26,10 +26,10 @@ def _print_table(out: Path) -> None:
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 DEMO_SCHEDULES = ("case_c", "case_a", "case_b", "paper", *(str(EXAMPLES / f) for f in (
     "best_schedule.toml", "ppo_open_loop.toml")))
-DEMO_REPLICAS = 12
-DEMO_AGENT_DRAWS = 4
-DEMO_POLICY_DRAWS = 12
-DEMO_CMAES_BUDGET = 27  # episodes of the short CMA-ES search in part 2: three generations of nine
+DEMO_REPLICAS = 8
+DEMO_AGENT_DRAWS = 3
+DEMO_POLICY_DRAWS = 8
+DEMO_CMAES_BUDGET = 18  # episodes of the short CMA-ES search in part 2: two generations of nine
 
 
 def build_parser() -> Parser:
