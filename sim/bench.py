@@ -37,40 +37,53 @@ PROTOTYPE_US_PER_STEP = 3.8  # throwaway explicit prototype of the six-boom scen
 PROTOTYPE_MEMBRANE_US_PER_STEP = 56.0  # the same prototype with the Table 3 membrane
 
 
-def _time_run(scene_name: str, stepper: str, schedule: str | None, t_end: float, fields: dict | None = None,
-              repeats: int = 3) -> dict:
-    """Best of ``repeats`` runs (kernels compiled or loaded from the cache beforehand); ``fields`` overrides
-    scene fields (``{"booms.ei_law": "smooth"}``)."""
-    name = scene_name.split(" ")[0]
-    scene = load_scene(name).replace(**(fields or {}))
-    if stepper.endswith("_cyclic"):  # the reduction runs the ideal geometry only
-        scene = scene.ideal()
-    Simulator(scene, stepper=stepper).advance(1e-4)
-    if name.startswith("membrane"):
-        repeats = 1  # 30 s each
-    best = None
-    for _ in range(repeats):
-        sim = Simulator(scene, stepper=stepper)
-        sched = parse_schedule(schedule, sim.scene.schedule)
-        t0 = time.perf_counter()
-        for t, s in sched.releases:
-            sim.advance(t)
-            sim.release(s)
-        sim.advance(t_end)
-        wall = time.perf_counter() - t0
-        if best is None or wall < best[0]:
-            best = (wall, sim)
-    wall, sim = best
-    return {"case": scene_name, "stepper": stepper, "sim_s": t_end, "steps": sim.steps, "dt": sim.dt,
-            "wall_s": wall,
-            "wall_per_sim_s": wall / t_end, "us_per_step": 1e6 * sim.wall_time / sim.steps,
-            "particles": sim.model.n_booms * sim.model.n_particles * sim.model.copies
-            + (0 if sim.model.membrane is None else len(sim.model.membrane.mass))}
+def _run_once(scene, stepper: str, schedule: str | None, t_end: float) -> tuple[float, Simulator]:
+    """Wall seconds of one run of the scene to t_end with the schedule's releases, and its simulator."""
+    sim = Simulator(scene, stepper=stepper)
+    sched = parse_schedule(schedule, sim.scene.schedule)
+    t0 = time.perf_counter()
+    for t, s in sched.releases:
+        sim.advance(t)
+        sim.release(s)
+    sim.advance(t_end)
+    return time.perf_counter() - t0, sim
+
+
+def _time_cases(cases, repeats: int = 3, progress: str | None = None) -> list[dict]:
+    """Best of ``repeats`` rounds for every case (scene name, stepper, schedule, simulated s, scene overrides; one
+    round for the membrane scenes, 30 s a run), kernels compiled or loaded from the cache beforehand. A round runs
+    every case once, so the runs a ratio divides are taken side by side in each round: a slow phase of a shared
+    host slows both sides of a ratio, not one."""
+    scenes = []
+    for scene_name, stepper, _, _, fields in cases:
+        scene = load_scene(scene_name.split(" ")[0]).replace(**(fields or {}))
+        if stepper.endswith("_cyclic"):  # the reduction runs the ideal geometry only
+            scene = scene.ideal()
+        Simulator(scene, stepper=stepper).advance(1e-4)
+        scenes.append(scene)
+    rounds = [[k for k, c in enumerate(cases) if r == 0 or not c[0].startswith("membrane")] for r in range(repeats)]
+    best: dict[int, tuple[float, Simulator]] = {}
+    with tqdm(total=sum(map(len, rounds)), desc=progress, disable=progress is None, leave=False) as bar:
+        for ks in rounds:
+            for k in ks:
+                wall, sim = _run_once(scenes[k], cases[k][1], cases[k][2], cases[k][3])
+                if k not in best or wall < best[k][0]:
+                    best[k] = (wall, sim)
+                bar.update()
+    rows = []
+    for k, (scene_name, stepper, _, t_end, _) in enumerate(cases):
+        wall, sim = best[k]
+        rows.append({"case": scene_name, "stepper": stepper, "sim_s": t_end, "steps": sim.steps, "dt": sim.dt,
+                     "wall_s": wall, "wall_per_sim_s": wall / t_end, "us_per_step": 1e6 * sim.wall_time / sim.steps,
+                     "particles": sim.model.n_booms * sim.model.n_particles * sim.model.copies
+                     + (0 if sim.model.membrane is None else len(sim.model.membrane.mass))})
+    return rows
 
 
 SPEED_NOTE = """\
-Best of three runs (one for the membrane scenes), kernels compiled beforehand; wall time of the stepping kernel
-only. "vs verlet" divides the wall time of the explicit `verlet` row of the same case, measured in the same run
+Best of three rounds (one for the membrane scenes), each round running every row once, so the two sides of a
+ratio are timed side by side in every round; kernels compiled beforehand; wall time of the stepping kernel only.
+"vs verlet" divides the wall time of the explicit `verlet` row of the same case, measured in the same run
 (above 1: faster). `verlet_lanes` is the same scheme and forces as `verlet` with the booms as SIMD lanes
 (kernels/lanes.py), unbiased by construction (docs/ensemble_bias.md); a 4 s run of it is a different realization
 of the chaotic deployment, so its step count is the same and its trajectory is not. `rattle` runs the `smooth` law
@@ -104,7 +117,7 @@ def machine() -> str:
 
 def speed(out: Path | None = None) -> list[dict]:
     """Time every speed case once (kernels compiled beforehand); print and optionally write a table."""
-    rows = [_time_run(*case) for case in tqdm(SPEED_CASES, desc="speed", leave=False)]
+    rows = _time_cases(SPEED_CASES, progress="speed")
     reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
 
     def proto(r):
@@ -138,10 +151,9 @@ def lane_scaling(counts: tuple[int, ...] = LANE_COUNTS, t_end: float = 0.3) -> l
     """Cost per boom-step of ``verlet_lanes`` with ``counts`` booms in one call (the paper scene with more booms,
     all released at 0): what putting several systems' booms into one call could save at most, since the per-step
     work that does not grow with the lanes is all it shares."""
-    rows = []
-    for nb in counts:
-        r = _time_run("booms_rotatable_hub", "verlet_lanes", "0:0.826", t_end, {"booms.count": nb})
-        rows.append({"booms": nb, "ns_per_boom_step": 1e3 * r["us_per_step"] / nb})
+    cases = [("booms_rotatable_hub", "verlet_lanes", "0:0.826", t_end, {"booms.count": nb}) for nb in counts]
+    rows = [{"booms": nb, "ns_per_boom_step": 1e3 * r["us_per_step"] / nb}
+            for nb, r in zip(counts, _time_cases(cases, progress="booms per call"), strict=True)]
     base = rows[0]["ns_per_boom_step"]
     for r in rows:
         r["vs_first"] = base / r["ns_per_boom_step"]
@@ -150,8 +162,8 @@ def lane_scaling(counts: tuple[int, ...] = LANE_COUNTS, t_end: float = 0.3) -> l
 
 LANE_NOTE = """\
 The lane kernel's cost per boom and step when one call carries 6, 12 or 24 booms (the paper scene with more
-booms, everything released at 0, 0.3 s; best of three). A call of R six-boom systems would have 6 R lanes, so the
-last column bounds what batching systems (replicas of an ensemble, environments of a vector) into one call can
+booms, everything released at 0, 0.3 s; best of three rounds). A call of R six-boom systems would have 6 R lanes,
+so the last column bounds what batching systems (replicas of an ensemble, environments of a vector) into one call can
 gain per core: the per-step work that does not grow with the lanes is all they would share, and each system
 would still need its own hub, sums, guard and samples. Systems are therefore stepped one per call, and the cores
 are used by worker processes (ensembles) and threads (`agents.vec_env.ThreadedVecEnv`).
