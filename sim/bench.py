@@ -6,6 +6,7 @@ Speed targets are reported here as numbers and ratios, never asserted in timed t
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from tqdm import tqdm
@@ -49,7 +50,7 @@ def _run_once(scene, stepper: str, schedule: str | None, t_end: float) -> tuple[
     return time.perf_counter() - t0, sim
 
 
-def _time_cases(cases, repeats: int = 3, progress: str | None = None) -> list[dict]:
+def _time_cases(cases: Sequence[tuple], repeats: int = 3, progress: str | None = None) -> list[dict]:
     """Best of ``repeats`` rounds for every case (scene name, stepper, schedule, simulated s, scene overrides; one
     round for the membrane scenes, 30 s a run), kernels compiled or loaded from the cache beforehand. A round runs
     every case once, so the runs a ratio divides are taken side by side in each round: a slow phase of a shared
@@ -116,7 +117,8 @@ def machine() -> str:
 
 
 def speed(out: Path | None = None) -> list[dict]:
-    """Time every speed case once (kernels compiled beforehand); print and optionally write a table."""
+    """Time every speed case (best of three rounds, kernels compiled beforehand), the ensembles over workers and
+    the booms per kernel call; print and optionally write the tables."""
     rows = _time_cases(SPEED_CASES, progress="speed")
     reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
 

@@ -1,4 +1,4 @@
-"""A coarse copy of the bundled scene for tests of training, search and sweep mechanics."""
+"""A coarse copy of the bundled scene for tests of training, search and tuning mechanics."""
 
 from pathlib import Path
 
@@ -11,7 +11,7 @@ from sim.config.scene import SCENE_DIR
 def write_coarse_scene(directory: Path, particles: int = 8) -> str:
     """booms_rotatable_hub with ``particles`` per boom, written to ``directory``; its path. The same model at a
     quarter of the resolution runs about 10x faster (a longer stable step on fewer particles). For tests whose
-    outcome is a mechanism (saving, resuming, replaying, joining a cluster), not a number of the physics."""
+    outcome is a mechanism (saving, resuming, replaying, tuning), not a number of the physics."""
     text = (SCENE_DIR / "booms_rotatable_hub.toml").read_text()
     assert text.count("particles = 32") == 1
     path = directory / "coarse_booms.toml"
