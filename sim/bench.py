@@ -34,8 +34,6 @@ SPEED_CASES = (  # (case: its first word is the scene, stepper, schedule, simula
     ("membrane_fixed_hub", "verlet", "paper", 4.0, {}),
     ("membrane_rotatable_hub", "verlet", "paper", 4.0, {}),
 )
-PROTOTYPE_US_PER_STEP = 3.8  # throwaway explicit prototype of the six-boom scene, measured here
-PROTOTYPE_MEMBRANE_US_PER_STEP = 56.0  # the same prototype with the Table 3 membrane
 
 
 def _run_once(scene, stepper: str, schedule: str | None, t_end: float) -> tuple[float, Simulator]:
@@ -90,10 +88,8 @@ ratio are timed side by side in every round; kernels compiled beforehand; wall t
 of the chaotic deployment, so its step count is the same and its trajectory is not. `rattle` runs the `smooth` law
 at cfl 0.5: on the measured `paper` law the guard stops it (its moment jumps make the long step's energy error
 exceed the 25 % limit), so it is timed against `verlet` on the same smooth law, which is a different model from
-the paper's. "vs prototype" divides by the throwaway explicit prototype measured on this machine before the
-simulator was written: 3.8 us per step for the six-boom scene, 56 us per step with the Table 3 membrane (1386
-particles). The membrane scenes skip springs whose two ends still ride on the hub, so a step costs less early in
-the deployment than at the end.
+the paper's. The membrane scenes skip springs whose two ends still ride on the hub, so a step costs less early in
+the deployment than at the end (the next table has the end).
 """
 
 
@@ -122,14 +118,11 @@ def speed(out: Path | None = None) -> list[dict]:
     rows = _time_cases(SPEED_CASES, progress="speed")
     reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
 
-    def proto(r):
-        return PROTOTYPE_MEMBRANE_US_PER_STEP if r["case"].startswith("membrane") else PROTOTYPE_US_PER_STEP
-
     text = markdown(["case", "stepper", "particles", "dt [s]", "steps", "wall [s]", "wall s / sim s", "us / step",
-                     "vs verlet", "vs prototype"],
+                     "vs verlet"],
                     [[r["case"], r["stepper"], r["particles"], f"{r['dt']:.3e}", r["steps"], f"{r['wall_s']:.2f}",
                       f"{r['wall_per_sim_s']:.3f}", f"{r['us_per_step']:.2f}",
-                      f"{reference[r['case']] / r['wall_s']:.2f}x", f"{r['us_per_step'] / proto(r):.2f}x"]
+                      f"{reference[r['case']] / r['wall_s']:.2f}x"]
                      for r in rows])
     scaling = ensemble_scaling()
     ens_text = markdown(["workers", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],
@@ -138,9 +131,18 @@ def speed(out: Path | None = None) -> list[dict]:
     lanes = lane_scaling()
     lane_text = markdown(["booms per call", "ns per boom-step", "vs 6 booms"],
                          [[r["booms"], f"{r['ns_per_boom_step']:.0f}", f"{r['vs_first']:.2f}x"] for r in lanes])
-    print(text + "\n\n" + ens_text + "\n\n" + lane_text)
+    mp = membrane_parts()
+    mem_text = markdown(["part", "us / step", "share of the step"],
+                        [["whole step", f"{mp['step_us']:.1f}", "100 %"],
+                         [f"membrane forces ({mp['active']} of {mp['springs']} springs active, "
+                          f"{mp['ns_per_spring']:.1f} ns each)", f"{mp['force_us']:.1f}",
+                          f"{100 * mp['force_us'] / mp['step_us']:.0f} %"],
+                         ["booms, kicks, riding nodes, contact", f"{mp['step_us'] - mp['force_us']:.1f}",
+                          f"{100 * (1 - mp['force_us'] / mp['step_us']):.0f} %"]])
+    print(text + "\n\n" + mem_text + "\n\n" + ens_text + "\n\n" + lane_text)
     if out is not None:
         write_atomic(out, "# Speed\n\nMeasured on " + machine() + ".\n\n" + text + "\n\n" + SPEED_NOTE
+                     + "\n## Where a membrane step goes\n\n" + mem_text + "\n\n" + MEMBRANE_NOTE
                      + "\n## Ensembles over worker processes\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE
                      + "\n## Booms per kernel call\n\n" + lane_text + "\n\n" + LANE_NOTE)
     return rows
@@ -169,6 +171,43 @@ so the last column bounds what batching systems (replicas of an ensemble, enviro
 gain per core: the per-step work that does not grow with the lanes is all they would share, and each system
 would still need its own hub, sums, guard and samples. Systems are therefore stepped one per call, and the cores
 are used by worker processes (ensembles) and threads (`agents.vec_env.ThreadedVecEnv`).
+"""
+
+
+def membrane_parts(scene: str = "membrane_rotatable_hub", t_run: float = 0.02, calls: int = 500) -> dict:
+    """Where a membrane step goes once every boom and node is free (everything released at 0): the step, the
+    membrane force kernel alone (springs, ties, gravity) and its cost per active spring, best of three rounds."""
+    from .kernels import layout as L
+    from .kernels.membrane import membrane_forces
+
+    sim = Simulator(scene)
+    sim.release(sim.model.element_length * sim.model.n_particles)
+    sim.advance(0.01)  # past the release delays
+    m, mem = sim.model, sim._mem
+    free, edges = mem[L.M_FREE], mem[L.M_EDGES]
+    active = int(((free[edges[:, 0]] != 0) | (free[edges[:, 1]] != 0)).sum())
+    force, diag = sim.pos * 0.0, sim._mdiag.copy()
+    step_us, force_us = float("inf"), float("inf")
+    for _ in range(3):
+        w0, n0 = sim.wall_time, sim.steps
+        sim.advance(sim.t + t_run)
+        step_us = min(step_us, 1e6 * (sim.wall_time - w0) / (sim.steps - n0))
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            membrane_forces(mem, sim.pos, sim.vel, sim.free_start, force, m.params, diag)
+        force_us = min(force_us, 1e6 * (time.perf_counter() - t0) / calls)
+    return {"step_us": step_us, "force_us": force_us, "active": active, "springs": len(edges),
+            "nodes": int(free.sum()), "ns_per_spring": 1e3 * force_us / active}
+
+
+MEMBRANE_NOTE = """\
+The membrane scene with every boom particle and membrane node free, the end state of a deployment: microseconds
+per step of the whole step and of the membrane force kernel alone (`kernels/membrane.py`, called on that state),
+best of three rounds. Each active spring gathers the positions and velocities of two nodes at irregular indices,
+pays a square root and a division, and scatters its force into both nodes, so consecutive springs write to
+overlapping nodes: the loop stays scalar, and the membrane's cost is its spring count times the per-spring cost.
+Its time step is close to the boom scenes' (first table): the membrane's springs are about as stiff as the booms'
+axial chords, so a longer step would have to remove the stiff modes of both.
 """
 
 

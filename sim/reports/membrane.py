@@ -125,8 +125,8 @@ def membrane_report(out_dir: Path = Path("docs"), gif: bool = True) -> dict:
         "",
         "## Deployment, fixed hub, paper schedule",
         f"- Runs to 4 s without divergence: {mem.steps} steps of {mem.dt:.3e} s in {mem.wall_time:.1f} s of "
-        f"kernel time ({1e6 * mem.wall_time / mem.steps:.1f} us per step; the prototype's 56 us). Energy balance "
-        f"error {mem.energy_error():.2e}.",
+        f"kernel time ({1e6 * mem.wall_time / mem.steps:.1f} us per step; docs/speed.md has where it goes). Energy "
+        f"balance error {mem.energy_error():.2e}.",
         f"- At 4 s the corners are at {info['corner_radius_mean_m'] * 1e3:.1f} mm on average "
         f"({info['corner_radius_mean_m'] / info['outer_radius_m']:.1%} of the 844 mm outer radius; minimum "
         f"{info['corner_radius_min_m'] * 1e3:.1f} mm); mean tip radius {mem.tip_radius[-1].mean() * 1e3:.1f} mm "
