@@ -13,6 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from sim.bench import machine
 from sim.cliutil import Parser
 from sim.config.scene import load_scene
 from sim.tables import markdown, write_atomic
@@ -136,7 +137,7 @@ def main_vec(args, parser: Parser) -> int:
     kw = env_kwargs(None, True, max_releases=args.max_releases, delay_max=args.delay_max)
     share = kernel_share(kw, 2 * args.max_releases, 0)
     rows = bench_vec(kw, args.envs, args.steps, args.rounds)
-    lines = ["# Vector environments", "",
+    lines = ["# Vector environments", "", f"Measured on {machine()}.", "",
              f"`python -m agents.bench vec`: {args.envs} environments of `{kw['scene']}` (full six-boom model, "
              f"imperfections and +-20 % randomization, {args.max_releases} decisions per episode, delays up to "
              f"{args.delay_max} s), random actions, {args.steps} vector steps per timing, best of {args.rounds} "
@@ -161,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.cmd == "vec":
         return main_vec(args, parser)
     rows, n_sched, n_items = bench_sweep(args.scene, args.schedules, args.replicas)
-    lines = ["# Sweep throughput (Ray)", "",
+    lines = ["# Sweep throughput (Ray)", "", f"Measured on {machine()}.", "",
              f"`python -m agents.bench sweep`: {n_sched} schedules x {args.replicas} imperfection draws = {n_items} "
              f"episode evaluations on `{args.scene}` (`{args.schedules}`). Wall time includes starting the local Ray "
              "instance; the overhead compares the time after start-up with the same evaluations in one process. It is "
