@@ -160,19 +160,40 @@ def _common_draws(env, seeds: list[int], inner=None, inner_kwargs: dict | None =
     return CommonDraws(env if inner is None else inner(env, **(inner_kwargs or {})), seeds)
 
 
-def evaluation_env(env_kwargs: dict, seed: int, episodes: int, gamma: float, wrap: dict | None = None):
-    """The training's evaluation environment: one environment whose k-th episode of every evaluation is
-    reset(seed=evaluation_seeds(seed, episodes)[k]) (same imperfections and randomized parameters each time),
-    under VecNormalize in evaluation mode. With common draws the evaluations differ only by the policy, so
-    best/ is the policy that scored best on the same episodes, not the one that met the easiest draws."""
+def evaluation_blocks(seeds: list[int], n_envs: int) -> list[list[int]]:
+    """The evaluation seeds split into one contiguous block per environment, block i as long as the number of
+    episodes stable-baselines3's evaluate_policy asks of environment i ((episodes + i) // n_envs), so the
+    environments together play every seed once."""
+    blocks, start = [], 0
+    for i in range(n_envs):
+        size = (len(seeds) + i) // n_envs
+        blocks.append(seeds[start:start + size])
+        start += size
+    return blocks
+
+
+def evaluation_env(env_kwargs: dict, seed: int, episodes: int, gamma: float, wrap: dict | None = None,
+                   envs: int | None = None):
+    """The training's evaluation environments: ``envs`` of them (default one per core, at most ``episodes``) on
+    threads, under VecNormalize in evaluation mode, whose episodes of every evaluation are reset(seed=s) for each
+    s of evaluation_seeds(seed, episodes) once (same imperfections and randomized parameters each time; each
+    environment plays its block of evaluation_blocks). With common draws the evaluations differ only by the policy,
+    so best/ is the policy that scored best on the same episodes, not the one that met the easiest draws."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from sim.ensembles import default_workers
+
+    from .vec_env import ThreadedVecEnv
+
     wrap = wrap or {}
-    kwargs = {"seeds": evaluation_seeds(seed, episodes), "inner": wrap.get("wrapper_class"),
-              "inner_kwargs": wrap.get("wrapper_kwargs")}
-    venv = make_vec_env(MAKE_ID, n_envs=1, seed=seed + 1000, env_kwargs=env_kwargs, wrapper_class=_common_draws,
-                        wrapper_kwargs=kwargs)
+    seeds = evaluation_seeds(seed, episodes)
+    n = default_workers(episodes) if envs is None else max(1, min(envs, episodes))
+    kwargs = {"seeds": seeds, "inner": wrap.get("wrapper_class"), "inner_kwargs": wrap.get("wrapper_kwargs")}
+    venv = make_vec_env(MAKE_ID, n_envs=n, seed=seed + 1000, env_kwargs=env_kwargs, wrapper_class=_common_draws,
+                        wrapper_kwargs=kwargs, vec_env_cls=ThreadedVecEnv)
+    for i, block in enumerate(evaluation_blocks(seeds, n)):
+        venv.env_method("use_seeds", block, indices=[i])
     return VecNormalize(venv, training=False, norm_reward=False, gamma=gamma)
 
 

@@ -37,6 +37,13 @@ class CommonDraws(gym.Wrapper):
         """The next reset takes the first seed again."""
         self.k = 0
 
+    def use_seeds(self, seeds: list[int]) -> None:
+        """Play these seeds from now on (from the first): one environment's share of an evaluation's episodes."""
+        if not seeds:
+            raise ValueError("seeds: at least one episode seed")
+        self.seeds = [int(s) for s in seeds]
+        self.k = 0
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         draw = self.seeds[self.k % len(self.seeds)]
         self.k += 1

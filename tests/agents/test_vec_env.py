@@ -61,7 +61,7 @@ def test_every_evaluation_of_a_training_meets_the_same_draws():
     from agents.ppo import evaluation_env
 
     kw = env_kwargs(SCENE, True, max_releases=2, delay_max=0.2, settle_time=0.2)
-    venv = evaluation_env(kw, seed=0, episodes=3, gamma=0.99)
+    venv = evaluation_env(kw, seed=0, episodes=3, gamma=0.99, envs=1)
 
     def round_of_scenes() -> list:
         venv.env_method("restart")
@@ -75,3 +75,36 @@ def test_every_evaluation_of_a_training_meets_the_same_draws():
     venv.close()
     assert first == second
     assert len({s.imperfections.seed for s in first}) == 3 and len({s.hub.inertia for s in first}) == 3
+
+
+class _ObsPolicy:
+    """A deterministic policy whose actions depend on the (normalized) observation, for evaluate_policy."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.tanh(0.5 * obs[:, :2]).astype(np.float32), None
+
+
+def test_an_evaluation_on_two_environments_plays_the_episodes_of_one():
+    """Split over environments on threads, an evaluation plays every evaluation seed once: the per-episode
+    returns and lengths of 3 episodes on 2 environments (blocks of 1 and 2 seeds) are those on one environment,
+    bit for bit, at two evaluations in a row (restart)."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from agents.ppo import evaluation_blocks, evaluation_env, evaluation_seeds
+
+    seeds = evaluation_seeds(0, 3)
+    assert evaluation_blocks(seeds, 2) == [seeds[:1], seeds[1:]]
+    assert [len(b) for b in evaluation_blocks(list(range(8)), 3)] == [2, 3, 3]
+    kw = env_kwargs(SCENE, True, max_releases=2, delay_max=0.2, settle_time=0.2)
+    results = {}
+    for n in (1, 2):
+        venv = evaluation_env(kw, seed=0, episodes=3, gamma=0.99, envs=n)
+        assert venv.num_envs == n
+        rounds = []
+        for _ in range(2):
+            venv.env_method("restart")
+            rounds.append(evaluate_policy(_ObsPolicy(), venv, n_eval_episodes=3, return_episode_rewards=True))
+        venv.close()
+        results[n] = [sorted(zip(*r, strict=True)) for r in rounds]
+    assert results[1][0] == results[1][1] == results[2][0] == results[2][1]
+    assert len({r for r, _ in results[1][0]}) == 3  # three different draws
