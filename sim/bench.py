@@ -35,6 +35,12 @@ SPEED_CASES = (  # (case: its first word is the scene, stepper, schedule, simula
     ("membrane_rotatable_hub", "verlet", "paper", 4.0, {}),
 )
 
+QUICK_CASES = (  # --quick: the paper scene's explicit steppers over 0.2 s, everything released at 0
+    ("booms_rotatable_hub (all released at 0)", "verlet", "0:0.826", 0.2, {}),
+    ("booms_rotatable_hub (all released at 0)", "verlet_lanes", "0:0.826", 0.2, {}),
+    ("booms_rotatable_hub (all released at 0)", "verlet_cyclic", "0:0.826", 0.2, {}),
+)
+
 
 def _run_once(scene, stepper: str, schedule: str | None, t_end: float) -> tuple[float, Simulator]:
     """Wall seconds of one run of the scene to t_end with the schedule's releases, and its simulator."""
@@ -49,8 +55,8 @@ def _run_once(scene, stepper: str, schedule: str | None, t_end: float) -> tuple[
 
 
 def _time_cases(cases: Sequence[tuple], repeats: int = 3, progress: str | None = None) -> list[dict]:
-    """Best of ``repeats`` rounds for every case (scene name, stepper, schedule, simulated s, scene overrides; one
-    round for the membrane scenes, 30 s a run), kernels compiled or loaded from the cache beforehand. A round runs
+    """Best of ``repeats`` rounds for every case (scene name, stepper, schedule, simulated s, scene overrides; two
+    rounds for the membrane scenes, a minute a run), kernels compiled or loaded from the cache beforehand. A round runs
     every case once, so the runs a ratio divides are taken side by side in each round: a slow phase of a shared
     host slows both sides of a ratio, not one."""
     scenes = []
@@ -60,7 +66,7 @@ def _time_cases(cases: Sequence[tuple], repeats: int = 3, progress: str | None =
             scene = scene.ideal()
         Simulator(scene, stepper=stepper).advance(1e-4)
         scenes.append(scene)
-    rounds = [[k for k, c in enumerate(cases) if r == 0 or not c[0].startswith("membrane")] for r in range(repeats)]
+    rounds = [[k for k, c in enumerate(cases) if r < 2 or not c[0].startswith("membrane")] for r in range(repeats)]
     best: dict[int, tuple[float, Simulator]] = {}
     with tqdm(total=sum(map(len, rounds)), desc=progress, disable=progress is None, leave=False) as bar:
         for ks in rounds:
@@ -80,7 +86,7 @@ def _time_cases(cases: Sequence[tuple], repeats: int = 3, progress: str | None =
 
 
 SPEED_NOTE = """\
-Best of three rounds (one for the membrane scenes), each round running every row once, so the two sides of a
+Best of three rounds (two for the membrane scenes), each round running every row once, so the two sides of a
 ratio are timed side by side in every round; kernels compiled beforehand; wall time of the stepping kernel only.
 "vs verlet" divides the wall time of the explicit `verlet` row of the same case, measured in the same run
 (above 1: faster). `verlet_lanes` is the same scheme and forces as `verlet` with the booms as SIMD lanes
@@ -91,6 +97,9 @@ exceed the 25 % limit), so it is timed against `verlet` on the same smooth law, 
 the paper's. The membrane scenes skip springs whose two ends still ride on the hub, so a step costs less early in
 the deployment than at the end (the next table has the end).
 """
+
+QUICK_NOTE = (" A quick run (`--quick`): three steppers on 0.2 s of the paper scene, the membrane, ensemble and lane "
+              "tables from runs of milliseconds; the ratios are rough, and the tables' notes describe the full run.")
 
 
 def machine() -> str:
@@ -112,10 +121,12 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} cores, LLVM target {llvm.get_host_cpu_name()}, numba {numba.__version__}"
 
 
-def speed(out: Path | None = None) -> list[dict]:
-    """Time every speed case (best of three rounds, kernels compiled beforehand), the ensembles over workers and
-    the booms per kernel call; print and optionally write the tables."""
-    rows = _time_cases(SPEED_CASES, progress="speed")
+def speed(out: Path | None = None, quick: bool = False) -> tuple[list[dict], Path | None]:
+    """Time every speed case (best of three rounds, kernels compiled beforehand), where a membrane step goes, the
+    ensembles over workers and the booms per kernel call; print and optionally write the tables. ``quick``: the
+    same tables from short runs (a check of the command and a first look at a machine, seconds). Returns the
+    rows of the first table and the file written."""
+    rows = _time_cases(QUICK_CASES if quick else SPEED_CASES, progress="speed")
     reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
 
     text = markdown(["case", "stepper", "particles", "dt [s]", "steps", "wall [s]", "wall s / sim s", "us / step",
@@ -124,14 +135,14 @@ def speed(out: Path | None = None) -> list[dict]:
                       f"{r['wall_per_sim_s']:.3f}", f"{r['us_per_step']:.2f}",
                       f"{reference[r['case']] / r['wall_s']:.2f}x"]
                      for r in rows])
-    scaling = ensemble_scaling()
+    scaling = ensemble_scaling(replicas=2, t_end=0.2) if quick else ensemble_scaling()
     ens_text = markdown(["workers", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],
                         [[r["workers"], r["replicas"], f"{r['wall_s']:.2f}", f"{r['replicas_per_s']:.3f}",
                           f"{r['speedup']:.2f}x"] for r in scaling])
-    lanes = lane_scaling()
+    lanes = lane_scaling(t_end=0.02) if quick else lane_scaling()
     lane_text = markdown(["booms per call", "ns per boom-step", "vs 6 booms"],
                          [[r["booms"], f"{r['ns_per_boom_step']:.0f}", f"{r['vs_first']:.2f}x"] for r in lanes])
-    mp = membrane_parts()
+    mp = membrane_parts(t_run=0.005, calls=50) if quick else membrane_parts()
     mem_text = markdown(["part", "us / step", "share of the step"],
                         [["whole step", f"{mp['step_us']:.1f}", "100 %"],
                          [f"membrane forces ({mp['active']} of {mp['springs']} springs active, "
@@ -141,11 +152,12 @@ def speed(out: Path | None = None) -> list[dict]:
                           f"{100 * (1 - mp['force_us'] / mp['step_us']):.0f} %"]])
     print(text + "\n\n" + mem_text + "\n\n" + ens_text + "\n\n" + lane_text)
     if out is not None:
-        write_atomic(out, "# Speed\n\nMeasured on " + machine() + ".\n\n" + text + "\n\n" + SPEED_NOTE
+        head = "# Speed\n\nMeasured on " + machine() + "." + (QUICK_NOTE if quick else "") + "\n\n"
+        write_atomic(out, head + text + "\n\n" + SPEED_NOTE
                      + "\n## Where a membrane step goes\n\n" + mem_text + "\n\n" + MEMBRANE_NOTE
                      + "\n## Ensembles over worker processes\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE
                      + "\n## Booms per kernel call\n\n" + lane_text + "\n\n" + LANE_NOTE)
-    return rows
+    return rows, out
 
 
 LANE_COUNTS = (6, 12, 24)  # booms per kernel call of the lane-count table
@@ -174,9 +186,11 @@ are used by worker processes (ensembles) and threads (`agents.vec_env.ThreadedVe
 """
 
 
-def membrane_parts(scene: str = "membrane_rotatable_hub", t_run: float = 0.02, calls: int = 500) -> dict:
+def membrane_parts(scene: str = "membrane_rotatable_hub", t_run: float = 0.02, calls: int = 500,
+                   rounds: int = 10) -> dict:
     """Where a membrane step goes once every boom and node is free (everything released at 0): the step, the
-    membrane force kernel alone (springs, ties, gravity) and its cost per active spring, best of three rounds."""
+    membrane force kernel alone (springs, ties, gravity; called from Python) and its cost per active spring. The
+    steps and the calls alternate in ``rounds`` slices, so a slow phase of a shared host slows both."""
     from .kernels import layout as L
     from .kernels.membrane import membrane_forces
 
@@ -187,27 +201,30 @@ def membrane_parts(scene: str = "membrane_rotatable_hub", t_run: float = 0.02, c
     free, edges = mem[L.M_FREE], mem[L.M_EDGES]
     active = int(((free[edges[:, 0]] != 0) | (free[edges[:, 1]] != 0)).sum())
     force, diag = sim.pos * 0.0, sim._mdiag.copy()
-    step_us, force_us = float("inf"), float("inf")
-    for _ in range(3):
-        w0, n0 = sim.wall_time, sim.steps
-        sim.advance(sim.t + t_run)
-        step_us = min(step_us, 1e6 * (sim.wall_time - w0) / (sim.steps - n0))
+    membrane_forces(mem, sim.pos, sim.vel, sim.free_start, force, m.params, diag)  # load the kernel
+    w0, n0, force_s = sim.wall_time, sim.steps, 0.0
+    per_round = max(1, calls // rounds)
+    for _ in range(rounds):
+        sim.advance(sim.t + t_run / rounds)
         t0 = time.perf_counter()
-        for _ in range(calls):
+        for _ in range(per_round):
             membrane_forces(mem, sim.pos, sim.vel, sim.free_start, force, m.params, diag)
-        force_us = min(force_us, 1e6 * (time.perf_counter() - t0) / calls)
+        force_s += time.perf_counter() - t0
+    step_us = 1e6 * (sim.wall_time - w0) / (sim.steps - n0)
+    force_us = 1e6 * force_s / (per_round * rounds)
     return {"step_us": step_us, "force_us": force_us, "active": active, "springs": len(edges),
             "nodes": int(free.sum()), "ns_per_spring": 1e3 * force_us / active}
 
 
 MEMBRANE_NOTE = """\
 The membrane scene with every boom particle and membrane node free, the end state of a deployment: microseconds
-per step of the whole step and of the membrane force kernel alone (`kernels/membrane.py`, called on that state),
-best of three rounds. Each active spring gathers the positions and velocities of two nodes at irregular indices,
-pays a square root and a division, and scatters its force into both nodes, so consecutive springs write to
-overlapping nodes: the loop stays scalar, and the membrane's cost is its spring count times the per-spring cost.
-Its time step is close to the boom scenes' (first table): the membrane's springs are about as stiff as the booms'
-axial chords, so a longer step would have to remove the stiff modes of both.
+per step of the whole step and of the membrane force kernel alone (`kernels/membrane.py`, called on that state
+from Python, a few microseconds of call included), the steps and the calls taken in alternating slices. Each
+active spring gathers the positions and velocities of two nodes at irregular indices, pays a square root and a
+division, and scatters its force into both nodes, so consecutive springs write to overlapping nodes: the loop
+stays scalar, and the membrane's cost is its spring count times the per-spring cost. Its time step is close to
+the boom scenes' (first table): the membrane's springs are about as stiff as the booms' axial chords, so a longer
+step would have to remove the stiff modes of both.
 """
 
 
@@ -243,7 +260,7 @@ def build_parser() -> Parser:
     p = Parser(prog="python -m sim.bench", description="Benchmarks of the simulator.")
     sub = p.add_subparsers(dest="cmd", required=True)
     sp = sub.add_parser("speed", help="wall seconds per simulated second of the bundled scenes")
-    sp.add_argument("--out", type=Path, help="also write the table as markdown here")
+    _report_out(sp, "short runs of every table: seconds, rough ratios")
     wp = sub.add_parser("work-precision", help="error against run time of every stepper (docs/work_precision.md)")
     wp.add_argument("--scene", default="booms_rotatable_hub",
                     help="scene; a membrane scene runs the membrane report's section")
@@ -312,7 +329,8 @@ def main(argv: list[str] | None = None) -> int:
         membrane_report(args.out, gif=not args.no_gif)
         print(f"wrote {args.out / 'membrane.md'}, membrane.csv and {args.out / 'membrane'}/")
     if args.cmd == "speed":
-        speed(args.out)
+        path = speed(args.out / "speed.md", quick=args.quick)[1]
+        print(f"wrote {path}")
     elif args.cmd == "work-precision" and load_scene(args.scene).membrane is not None:
         from .reports.membrane import membrane_report
 

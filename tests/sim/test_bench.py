@@ -1,0 +1,28 @@
+"""The speed benchmark's command writes every table it documents (a quick run: the numbers are not checked,
+timings belong to the benchmark, not to tests)."""
+
+import re
+
+from sim.bench import QUICK_CASES, membrane_parts, speed
+
+
+def test_quick_speed_run_writes_every_table(tmp_path):
+    out = tmp_path / "speed.md"
+    rows, path = speed(out, quick=True)
+    assert path == out
+    text = out.read_text()
+    assert text.startswith("# Speed\n\nMeasured on ")
+    for heading in ("## Where a membrane step goes", "## Ensembles over worker processes", "## Booms per kernel call"):
+        assert heading in text
+    assert [(r["case"], r["stepper"]) for r in rows] == [(c[0], c[1]) for c in QUICK_CASES]
+    # every ratio is to the verlet row of the same case, so that row reads 1.00x
+    verlet_rows = [line for line in text.splitlines() if line.startswith("| booms") and "| verlet |" in line]
+    assert len(verlet_rows) == 1 and verlet_rows[0].endswith("| 1.00x |")
+    assert len(re.findall(r"^\| (6|12|24) \| \d+ \| [\d.]+x \|$", text, flags=re.M)) == 3
+
+
+def test_membrane_parts_count_the_springs_of_free_nodes():
+    """Released whole, the membrane rides on the hub only where it is fixed to it: nearly every spring is
+    active."""
+    r = membrane_parts(t_run=0.002, calls=4, rounds=2)
+    assert 0.9 * r["springs"] < r["active"] <= r["springs"]
