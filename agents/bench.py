@@ -161,6 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.cmd == "vec":
         return main_vec(args, parser)
+    if args.replicas < 1:
+        parser.error(f"--replicas = {args.replicas}: an integer >= 1")
     rows, n_sched, n_items = bench_sweep(args.scene, args.schedules, args.replicas)
     lines = ["# Sweep throughput (Ray)", "", f"Measured on {machine()}.", "",
              f"`python -m agents.bench sweep`: {n_sched} schedules x {args.replicas} imperfection draws = {n_items} "

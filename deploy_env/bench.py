@@ -8,6 +8,8 @@ import numpy as np
 from tqdm import tqdm
 
 from sim.cliutil import Parser
+from sim.config.scene import load_scene
+from sim.errors import SceneError
 from sim.steppers import NAMES as STEPPERS
 from sim.tables import markdown
 
@@ -46,8 +48,17 @@ def build_parser() -> Parser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    rows = [bench(scene, args.episodes, args.stepper) for scene in tqdm(args.scenes.split(","), leave=False)]
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes = {args.episodes}: an integer >= 1")
+    scenes = args.scenes.split(",")
+    for scene in scenes:  # every name checked before any work
+        try:
+            load_scene(scene)
+        except SceneError as exc:
+            parser.error(f"--scenes: {exc}")
+    rows = [bench(scene, args.episodes, args.stepper) for scene in tqdm(scenes, leave=False)]
     print(markdown(["scene", "stepper", "decisions", "wall [s]", "decisions / s", "sim s / wall s"],
                    [[r["scene"], r["stepper"], r["decisions"], f"{r['wall_s']:.2f}", f"{r['decisions_per_s']:.2f}",
                      f"{r['sim_s_per_wall_s']:.2f}"] for r in rows]))

@@ -292,8 +292,30 @@ def build_parser() -> Parser:
     return p
 
 
+def _check_args(args, parser: Parser) -> None:
+    """Counts, seeds and worker numbers checked before any work: one line and exit code 2 when one is out of
+    range. The reports' statistics (spreads, CIs) need two draws at least."""
+    from .ensembles import check_workers
+    from .errors import SceneError
+
+    replicas, pairs = getattr(args, "replicas", None), getattr(args, "pairs", None)
+    if replicas is not None and replicas < 2:
+        parser.error(f"--replicas = {replicas}: an integer >= 2 (a spread needs two draws)")
+    if pairs is not None and pairs < 1:
+        parser.error(f"--pairs = {pairs}: an integer >= 1")
+    seed = getattr(args, "seed", None)
+    if seed is not None and not 0 <= seed < 2**63:
+        parser.error(f"--seed = {seed}: an integer in [0, 2^63)")
+    try:
+        check_workers(getattr(args, "workers", None), "--workers")
+    except SceneError as exc:
+        parser.error(str(exc))
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _check_args(args, parser)
     if getattr(args, "docs", False):
         args.out = Path("docs")
     if args.cmd == "sensitivity":

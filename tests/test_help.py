@@ -12,8 +12,10 @@ from sim.cliutil import iter_actions
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMANDS = [["sim"], ["sim", "run"], ["sim", "compare"], ["sim.bench"], ["sim.bench", "membrane"],
-            ["sim.bench", "peers"], ["sim.bench", "bias"], ["sim.bench", "sensitivity"], ["deploy_env.bench"],
-            ["agents"], ["agents", "sweep"], ["agents", "tune"], ["agents.bench"], ["agents.bench", "sweep"]]
+            ["sim.bench", "peers"], ["sim.bench", "bias"], ["sim.bench", "sensitivity"], ["sim.bench", "speed"],
+            ["sim.bench", "contact"], ["sim.bench", "stability"], ["sim.bench", "work-precision"],
+            ["deploy_env.bench"], ["agents"], ["agents", "sweep"], ["agents", "tune"], ["agents.bench"],
+            ["agents.bench", "sweep"], ["agents.bench", "vec"]]
 PARSERS = ["sim.cli", "sim.bench", "agents.cli", "agents.bench", "deploy_env.bench"]
 
 
@@ -38,15 +40,22 @@ def test_every_flag_has_help_with_its_default_and_choices(module):
             assert str(choice) in text
 
 
-@pytest.mark.parametrize("argv", [["sim", "run", "booms_rotatable_hub", "--particles", "many"],
-                                  ["sim", "run", "no_such_scene"],
-                                  ["sim", "run", "booms_rotatable_hub", "--set", "hub.contact=False"],
-                                  ["sim", "run", "booms_rotatable_hub", "--stepper", "euler"]])
+@pytest.mark.parametrize("argv", [["sim", "run", "booms_rotatable_hub", "--particles", "many", "--out", "OUT"],
+                                  ["sim", "run", "no_such_scene", "--out", "OUT"],
+                                  ["sim", "run", "booms_rotatable_hub", "--set", "hub.contact=False", "--out", "OUT"],
+                                  ["sim", "run", "booms_rotatable_hub", "--stepper", "euler", "--out", "OUT"],
+                                  ["sim.bench", "bias", "--replicas", "0", "--out", "OUT"],
+                                  ["sim.bench", "sensitivity", "--workers", "0", "--out", "OUT"],
+                                  ["sim.bench", "contact", "--seed", "-1", "--out", "OUT"],
+                                  ["deploy_env.bench", "--scenes", "booms_rotatable_hub,no_such_scene"],
+                                  ["deploy_env.bench", "--episodes", "0"],
+                                  ["agents.bench", "sweep", "--replicas", "0", "--out", "OUT"]])
 def test_bad_input_is_one_line_and_exit_code_2(argv, tmp_path):
-    out = subprocess.run([sys.executable, "-m", *argv, "--out", str(tmp_path)], capture_output=True, text=True,
-                         timeout=120)
+    argv = [str(tmp_path) if a == "OUT" else a for a in argv]
+    out = subprocess.run([sys.executable, "-m", *argv], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert "unrecognized arguments" not in out.stderr, out.stderr
 
 
 def test_a_benchmark_run_leaves_the_repository_unchanged(tmp_path):

@@ -3,7 +3,11 @@ timings belong to the benchmark, not to tests)."""
 
 import re
 
-from sim.bench import QUICK_CASES, membrane_parts, speed
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sim.bench import QUICK_CASES, main, membrane_parts, speed
 
 
 def test_quick_speed_run_writes_every_table(tmp_path):
@@ -26,3 +30,19 @@ def test_membrane_parts_count_the_springs_of_free_nodes():
     active."""
     r = membrane_parts(t_run=0.002, calls=4, rounds=2)
     assert 0.9 * r["springs"] < r["active"] <= r["springs"]
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.one_of(
+    st.tuples(st.sampled_from(["bias", "sensitivity", "contact"]), st.just("--replicas"),
+              st.integers(max_value=1)),
+    st.tuples(st.sampled_from(["sensitivity", "contact"]), st.just("--workers"), st.integers(max_value=0)),
+    st.tuples(st.sampled_from(["bias", "contact"]), st.just("--seed"),
+              st.one_of(st.integers(max_value=-1), st.integers(min_value=2**63))),
+    st.tuples(st.just("sensitivity"), st.just("--pairs"), st.integers(max_value=0))))
+def test_out_of_range_counts_stop_before_any_work(case):
+    """A count, worker number or seed out of range is exit code 2 before a simulator is built."""
+    cmd, flag, value = case
+    with pytest.raises(SystemExit) as stop:
+        main([cmd, flag, str(value), "--out", "/nonexistent/never-written"])
+    assert stop.value.code == 2
