@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
@@ -154,7 +155,22 @@ def _environment_of(specs: list[str], scene: str) -> tuple[int, float]:
     return max([3, *(len(f.releases) for f in files)]), 2.0
 
 
+def _check_flags(args) -> None:
+    """The environment's and the cluster's numbers, checked before any work (SceneError naming the flag): the
+    environment would refuse them only once built, Ray would start with them."""
+    counts = {"max_releases": "decisions per episode", "num_cpus": "CPUs", "chunk": "evaluations per task",
+              "trials": "configurations"}
+    for name, what in counts.items():
+        v = getattr(args, name, None)
+        if v is not None and v < 1:
+            raise SceneError("--" + name.replace("_", "-"), v, f"an integer >= 1 ({what})")
+    delay = getattr(args, "delay_max", None)
+    if delay is not None and not (math.isfinite(delay) and 0.0 <= delay <= 1e3):
+        raise SceneError("--delay-max", delay, "a delay in [0, 1000] s")
+
+
 def _run(args) -> int:
+    _check_flags(args)
     if hasattr(args, "out"):
         _check_out(args.out, is_file=args.cmd == "optimize")
     if args.cmd == "evaluate":

@@ -1,0 +1,34 @@
+"""The agents command line refuses out-of-range environment and cluster numbers before any work: exit code 2 and
+one line naming the flag (property tests over the invalid ranges)."""
+
+import contextlib
+import io
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.cli import main
+
+NEEDS = {"evaluate": ["--agents", "case_c"], "sweep": ["--schedules", "case_c"]}
+OUT = {"optimize": "/tmp/stepwise-deploy-never-written/s.toml"}
+
+bad_delay = st.one_of(st.floats(max_value=-1e-9), st.floats(min_value=1000.001), st.just(float("nan")),
+                      st.just(float("inf")))
+cases = st.one_of(
+    st.tuples(st.sampled_from(["train", "evaluate", "optimize", "tune"]), st.just("--max-releases"),
+              st.integers(max_value=0)),
+    st.tuples(st.sampled_from(["train", "evaluate", "optimize"]), st.just("--delay-max"), bad_delay),
+    st.tuples(st.just("sweep"), st.sampled_from(["--num-cpus", "--chunk"]), st.integers(max_value=0)),
+    st.tuples(st.just("tune"), st.sampled_from(["--trials", "--num-cpus"]), st.integers(max_value=0)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(cases)
+def test_out_of_range_numbers_are_one_line_errors(case):
+    cmd, flag, value = case
+    out = OUT.get(cmd, "/tmp/stepwise-deploy-never-written/out")
+    stderr = io.StringIO()
+    with contextlib.redirect_stderr(stderr):
+        assert main([cmd, *NEEDS.get(cmd, []), f"{flag}={value}", "--out", out]) == 2
+    err = stderr.getvalue()
+    assert flag in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
