@@ -187,6 +187,11 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.cmd == "demo":
             return demo(Path(args.out))
+        from .ensembles import check_workers
+
+        check_workers(args.workers, "--workers")
+        if args.replicas is not None and args.replicas < 1:
+            raise SceneError("--replicas", args.replicas, "an integer >= 1")
         if args.cmd == "compare":
             return _cmd_compare(args)
         return _cmd_run(args)

@@ -44,6 +44,8 @@ def test_every_flag_has_help_with_its_default_and_choices(module):
                                   ["sim", "run", "no_such_scene", "--out", "OUT"],
                                   ["sim", "run", "booms_rotatable_hub", "--set", "hub.contact=False", "--out", "OUT"],
                                   ["sim", "run", "booms_rotatable_hub", "--stepper", "euler", "--out", "OUT"],
+                                  ["sim", "run", "booms_rotatable_hub", "--replicas", "2", "--workers", "0", "--out",
+                                   "OUT"],
                                   ["sim.bench", "bias", "--replicas", "0", "--out", "OUT"],
                                   ["sim.bench", "sensitivity", "--workers", "0", "--out", "OUT"],
                                   ["sim.bench", "contact", "--seed", "-1", "--out", "OUT"],
