@@ -16,6 +16,7 @@ from sim.results import Results
 from sim.stats import cvar, estimate, paired_cvar_difference, paired_difference
 from sim.tables import markdown, write_atomic, write_csv
 
+from . import registry
 from .base import Agent, EnvFacts
 from .registry import Context, make
 
@@ -85,6 +86,8 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
     when there are two episodes or more), report.csv, statistics.csv and figures. An agent's episodes run on
     ``workers`` processes (default: one per core), with the same results as on one."""
     check_workers(workers)
+    for spec in agent_specs:
+        registry.check(spec)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = StepwiseDeploymentEnv(**env_kwargs)

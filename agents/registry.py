@@ -31,6 +31,7 @@ class AgentSpecError(ValueError):
 
 Factory = Callable[[Context, str | None], Agent]
 REGISTRY: dict[str, tuple[Factory, str]] = {}
+TAKES_ARG: dict[str, bool] = {}
 
 
 def register(name: str, summary: str, takes_arg: bool = False):
@@ -47,18 +48,28 @@ def register(name: str, summary: str, takes_arg: bool = False):
             return fn(ctx, arg)
 
         REGISTRY[name] = (checked, summary)
+        TAKES_ARG[name] = takes_arg
         return fn
 
     return wrap
 
 
-def make(spec: str, ctx: Context) -> Agent:
-    """The agent of a spec (module docstring); ValueError naming the known agents for an unknown name."""
+def check(spec: str) -> None:
+    """AgentSpecError for a spec whose name is unknown or whose ':' argument its agent does not take: what
+    make would refuse, found before any episode is played."""
     from . import heuristics, optimize, ppo, schedules  # noqa: F401  (their @register lines fill REGISTRY)
 
     name, sep, arg = spec.partition(":")
     if name not in REGISTRY:
         raise AgentSpecError(f"unknown agent {spec!r}; known: {', '.join(sorted(REGISTRY))}")
+    if sep and not TAKES_ARG[name]:
+        raise AgentSpecError(f"agent {name!r} takes no ':' argument, got {arg!r}")
+
+
+def make(spec: str, ctx: Context) -> Agent:
+    """The agent of a spec (module docstring); AgentSpecError naming the known agents for an unknown name."""
+    check(spec)
+    name, sep, arg = spec.partition(":")
     return REGISTRY[name][0](ctx, arg if sep else None)
 
 

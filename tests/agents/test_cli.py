@@ -32,3 +32,13 @@ def test_out_of_range_numbers_are_one_line_errors(case):
         assert main([cmd, *NEEDS.get(cmd, []), f"{flag}={value}", "--out", out]) == 2
     err = stderr.getvalue()
     assert flag in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_unknown_agent_late_in_the_list_stops_before_any_episode(tmp_path, capsys):
+    """The agents are checked before the first one plays: nothing is written, the error names the agent."""
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--agents", "case_c,equal,no_such_agent", "--out", str(out)]) == 2
+    assert "no_such_agent" in capsys.readouterr().err
+    assert not out.exists()
+    assert main(["evaluate", "--agents", "case_c:extra", "--out", str(out)]) == 2
+    assert "takes no ':' argument" in capsys.readouterr().err
