@@ -12,7 +12,7 @@ from sim.ensembles import check_workers
 from sim.errors import SceneError
 
 from .config import env_kwargs
-from .evaluate import DEFAULT_AGENTS, evaluate
+from .evaluate import DEFAULT_AGENTS, evaluate, report_name
 from .parallel import RayUnavailable
 from .ppo import TrainingError
 from .registry import AgentSpecError
@@ -48,7 +48,7 @@ def build_parser() -> Parser:
                    "one_shot, random, ppo (the shipped policy), ppo:DIR, file:SCHEDULE.toml")
     e.add_argument("--episodes", "--replicas", type=int, default=8, dest="episodes",
                    help="episodes per agent, each one imperfection draw (the same draws for every agent)")
-    e.add_argument("--baseline", default="case_c", help="agent the others are compared with, paired")
+    e.add_argument("--baseline", help="agent the others are compared with, paired (default: case_c when it plays)")
     e.add_argument("--seed", type=int, default=0, help="episode k is imperfection draw replica_seed(seed, k) "
                    "and env seed seed + k: another seed, fresh draws")
     e.add_argument("--randomize", action="store_true", help="+-20 %% damping, friction, EI and hub inertia")
@@ -92,7 +92,8 @@ def build_parser() -> Parser:
                     "'t:len,...;t:len,...', or a grid 'grid:l1=0.1:0.4:4,l2=0.1:0.4:4,gap=0.4:1.6:4' (m, s)")
     sw.add_argument("--replicas", type=int, default=8, help="imperfection draws per schedule (the same for all)")
     sw.add_argument("--randomize", action="store_true", help="also +-20 %% damping, friction, EI, hub inertia")
-    sw.add_argument("--baseline", default="case_c", help="schedule the others are compared with, paired")
+    sw.add_argument("--baseline", help="schedule the others are compared with, paired (default: case_c when it "
+                    "is in the set)")
     sw.add_argument("--address", help="join this Ray cluster (default: start a local instance)")
     sw.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
     sw.add_argument("--chunk", type=int, default=1, help="evaluations per Ray task")
@@ -148,9 +149,10 @@ def _environment_of(specs: list[str], scene: str) -> tuple[int, float]:
         name, _, arg = spec.partition(":")
         if name == "ppo":
             path = Path(arg) if arg else shipped_policy(Path(scene).stem)
-            if policy_meta_path(path).exists():
-                kw = policy_environment(path)
-                return int(kw["max_releases"]), float(kw["delay_max"])
+            if not policy_meta_path(path).exists():
+                raise AgentSpecError(f"{spec}: no policy.json in {path} (a folder `agents train` wrote)")
+            kw = policy_environment(path)
+            return int(kw["max_releases"]), float(kw["delay_max"])
     files = [load_schedule_file(Path(a[5:])) for a in specs if a.startswith("file:")]
     return max([3, *(len(f.releases) for f in files)]), 2.0
 
@@ -169,6 +171,12 @@ def _check_flags(args) -> None:
         raise SceneError("--delay-max", delay, "a delay in [0, 1000] s")
 
 
+def _check_baseline(baseline: str | None, names: list[str], what: str) -> None:
+    """A --baseline given must be one of the names compared (the default, case_c, only when it is there)."""
+    if baseline is not None and baseline not in names:
+        raise SceneError("--baseline", baseline, f"one of {what}: {', '.join(names)}")
+
+
 def _run(args) -> int:
     _check_flags(args)
     if hasattr(args, "out"):
@@ -184,8 +192,9 @@ def _run(args) -> int:
         if isinstance(args.seed, bool) or not 0 <= args.seed < 2**31:
             raise SceneError("--seed", args.seed, "an integer in [0, 2^31)")
         check_workers(args.workers, "--workers")
+        _check_baseline(args.baseline, [report_name(s) for s in specs], "the agents")
         evaluate(kw, specs, args.episodes, args.out, seed=args.seed,
-                 cmaes_budget=args.cmaes_budget, baseline=args.baseline, workers=args.workers)
+                 cmaes_budget=args.cmaes_budget, baseline=args.baseline or "case_c", workers=args.workers)
         _print_table(args.out)
     elif args.cmd == "optimize":
         from .optimize import optimize
@@ -216,12 +225,17 @@ def _run(args) -> int:
                     load_hyperparams(args.hyperparams), resume=args.resume, seed=args.seed, residual=residual)
         print(f"wrote {out / 'policy.npz'} (weights and normalization; evaluate with --agents ppo:{out})")
     elif args.cmd == "sweep":
-        from .sweep import sweep
+        from sim.config.scene import load_scene
+
+        from .sweep import schedule_set, sweep
 
         if isinstance(args.replicas, int) and args.replicas < 1:
             raise SceneError("--replicas", args.replicas, "an integer >= 1")
+        booms = load_scene(args.scene).booms
+        names = [s.name for s in schedule_set(args.schedules, booms.length, booms.element_length)]
+        _check_baseline(args.baseline, names, "the schedules")
         r = sweep(args.scene, args.schedules, args.replicas, args.out, args.address, args.num_cpus, args.chunk,
-                  randomized=args.randomize, baseline=args.baseline)
+                  randomized=args.randomize, baseline=args.baseline or "case_c")
         print((args.out / "summary.md").read_text().rstrip())
         print(f"{r.evaluated} evaluated now, {r.items - r.evaluated} already in {args.out / 'results.csv'}; "
               f"{r.wall_s:.1f} s; wrote {args.out / 'summary.md'}, summary.csv")

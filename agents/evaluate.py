@@ -77,6 +77,12 @@ def _episode_task(env_kwargs: dict, agent: Agent, seed: int, imperfection_seed: 
     return run_episode(StepwiseDeploymentEnv(**env_kwargs), agent, seed, imperfection_seed)
 
 
+def report_name(spec: str) -> str:
+    """The name an agent's rows carry in a report (and a baseline is given by): a file: or ppo: spec whole, else
+    the agent's name without its argument."""
+    return spec if spec.startswith(("file:", "ppo:")) else spec.split(":")[0]
+
+
 def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: Path = Path("out/eval"),
              seed: int = 0, progress: bool = True, cmaes_budget: int = 40,
              baseline: str = "case_c", workers: int | None = None) -> list[AgentReport]:
@@ -96,7 +102,7 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
     reports = []
     for spec in tqdm(agent_specs, desc="agents", disable=not progress, leave=False):
         agent = make_agent(spec, env, facts, out, seed, cmaes_budget, env_kwargs)
-        rep = AgentReport(spec if spec.startswith(("file:", "ppo:")) else spec.split(":")[0])
+        rep = AgentReport(report_name(spec))
         tasks = [(env_kwargs, agent, seed + k, replica_seed(seed, k)) for k in range(episodes)]
         rep.episodes = parallel_map(_episode_task, tasks, workers, rep.name if progress else None)
         reports.append(rep)

@@ -25,15 +25,29 @@ from sim.errors import SceneError
 from sim.tables import write_atomic
 
 from .base import Agent, EnvFacts
-from .registry import register
+from .registry import AgentSpecError, register
 
 HYPERPARAMS = Path(__file__).with_name("ppo.yaml")
 SHIPPED = Path(__file__).parent / "policies"
 
 
+TRAINER_KEYS = ("n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "net_arch", "log_std_init", "policy")
+
+
 def load_hyperparams(path: Path | None = None) -> dict:
-    with Path(path or HYPERPARAMS).open() as fh:
-        return yaml.safe_load(fh)
+    """The PPO hyperparameters of a YAML file (default agents/ppo.yaml); TrainingError naming the file when it
+    cannot be read or lacks one of the trainer's own keys (TRAINER_KEYS; the rest go to PPO)."""
+    path = Path(path or HYPERPARAMS)
+    try:
+        hp = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise TrainingError(f"--hyperparams {path}: not a readable YAML file ({exc})") from exc
+    if not isinstance(hp, dict):
+        raise TrainingError(f"--hyperparams {path}: a mapping of hyperparameters, got {type(hp).__name__}")
+    missing = [k for k in TRAINER_KEYS if k not in hp]
+    if missing:
+        raise TrainingError(f"--hyperparams {path}: lacks {', '.join(missing)} (see agents/ppo.yaml)")
+    return hp
 
 
 def one_thread_per_worker() -> None:
@@ -429,10 +443,14 @@ class PolicyAgent(Agent):
         path = Path(path)
         if path.is_dir():
             path = path / "policy.npz"
-        with np.load(path, allow_pickle=False) as z:
-            self.arrays = {k: z[k] for k in z.files}
-        self.meta = json.loads(policy_meta_path(path).read_text())
-        self.n_hidden = int(self.meta["hidden_layers"])
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                self.arrays = {k: z[k] for k in z.files}
+            self.meta = json.loads(policy_meta_path(path).read_text())
+            self.n_hidden = int(self.meta["hidden_layers"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise AgentSpecError(f"ppo:{path.parent}: no policy this trainer exported there (policy.npz and "
+                                 f"policy.json; {exc})") from exc
         self._check_environment(path)
         self.residual = None
         if "residual" in self.meta:

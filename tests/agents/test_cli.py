@@ -4,6 +4,7 @@ one line naming the flag (property tests over the invalid ranges)."""
 import contextlib
 import io
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -42,3 +43,25 @@ def test_an_unknown_agent_late_in_the_list_stops_before_any_episode(tmp_path, ca
     assert not out.exists()
     assert main(["evaluate", "--agents", "case_c:extra", "--out", str(out)]) == 2
     assert "takes no ':' argument" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("argv", "named"), [
+    (["train", "--hyperparams", "/nonexistent/ppo.yaml", "--timesteps", "5"], "/nonexistent/ppo.yaml"),
+    (["evaluate", "--agents", "case_c,ppo:/nonexistent/run"], "ppo:/nonexistent/run"),
+    (["evaluate", "--agents", "case_c,equal", "--baseline", "case_b"], "--baseline"),
+    (["sweep", "--schedules", "case_c,case_a", "--baseline", "case_b"], "--baseline")])
+def test_missing_files_and_absent_baselines_stop_before_any_work(tmp_path, capsys, argv, named):
+    """A hyperparameter file or policy folder that is not there, or a baseline that is not compared: one error
+    line naming it, nothing written."""
+    out = tmp_path / "out"
+    assert main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_hyperparameter_file_without_the_trainer_keys_is_refused(tmp_path, capsys):
+    path = tmp_path / "hp.yaml"
+    path.write_text("learning_rate: 0.001\n")
+    assert main(["train", "--hyperparams", str(path), "--timesteps", "5", "--out", str(tmp_path / "run")]) == 2
+    assert "lacks n_envs" in capsys.readouterr().err
