@@ -36,18 +36,12 @@ TAKES_ARG: dict[str, bool] = {}
 
 def register(name: str, summary: str, takes_arg: bool = False):
     """Decorator: register ``fn(ctx, arg) -> Agent`` under ``name`` (``arg`` is the text after ``name:``, None
-    when the spec has none; a factory with takes_arg=False refuses one)."""
+    when the spec has none; check and make refuse one for an agent registered with takes_arg=False)."""
 
     def wrap(fn: Factory) -> Factory:
         if name in REGISTRY:
             raise ValueError(f"agent {name!r} registered twice")
-
-        def checked(ctx: Context, arg: str | None) -> Agent:
-            if arg is not None and not takes_arg:
-                raise AgentSpecError(f"agent {name!r} takes no ':' argument, got {arg!r}")
-            return fn(ctx, arg)
-
-        REGISTRY[name] = (checked, summary)
+        REGISTRY[name] = (fn, summary)
         TAKES_ARG[name] = takes_arg
         return fn
 
