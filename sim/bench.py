@@ -99,7 +99,7 @@ the deployment than at the end (the next table has the end).
 """
 
 QUICK_NOTE = (" A quick run (`--quick`): three steppers on 0.2 s of the paper scene, the membrane, ensemble and lane "
-              "tables from runs of milliseconds; the ratios are rough, and the tables' notes describe the full run.")
+              "tables from short runs; the ratios are rough, and the tables' notes describe the full run.")
 
 
 def machine() -> str:
@@ -121,11 +121,11 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} cores, LLVM target {llvm.get_host_cpu_name()}, numba {numba.__version__}"
 
 
-def speed(out: Path | None = None, quick: bool = False) -> tuple[list[dict], Path | None]:
+def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
     """Time every speed case (best of three rounds, kernels compiled beforehand), where a membrane step goes, the
     ensembles over workers and the booms per kernel call; print and optionally write the tables. ``quick``: the
     same tables from short runs (a check of the command and a first look at a machine, seconds). Returns the
-    rows of the first table and the file written."""
+    rows of the first table."""
     rows = _time_cases(QUICK_CASES if quick else SPEED_CASES, progress="speed")
     reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
 
@@ -157,7 +157,7 @@ def speed(out: Path | None = None, quick: bool = False) -> tuple[list[dict], Pat
                      + "\n## Where a membrane step goes\n\n" + mem_text + "\n\n" + MEMBRANE_NOTE
                      + "\n## Ensembles over worker processes\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE
                      + "\n## Booms per kernel call\n\n" + lane_text + "\n\n" + LANE_NOTE)
-    return rows, out
+    return rows
 
 
 LANE_COUNTS = (6, 12, 24)  # booms per kernel call of the lane-count table
@@ -351,8 +351,8 @@ def main(argv: list[str] | None = None) -> int:
         membrane_report(args.out, gif=not args.no_gif)
         print(f"wrote {args.out / 'membrane.md'}, membrane.csv and {args.out / 'membrane'}/")
     if args.cmd == "speed":
-        path = speed(args.out / "speed.md", quick=args.quick)[1]
-        print(f"wrote {path}")
+        speed(args.out / "speed.md", quick=args.quick)
+        print(f"wrote {args.out / 'speed.md'}")
     elif args.cmd == "work-precision" and load_scene(args.scene).membrane is not None:
         from .reports.membrane import membrane_report
 

@@ -12,8 +12,7 @@ from sim.bench import QUICK_CASES, main, membrane_parts, speed
 
 def test_quick_speed_run_writes_every_table(tmp_path):
     out = tmp_path / "speed.md"
-    rows, path = speed(out, quick=True)
-    assert path == out
+    rows = speed(out, quick=True)
     text = out.read_text()
     assert text.startswith("# Speed\n\nMeasured on ")
     for heading in ("## Where a membrane step goes", "## Ensembles over worker processes", "## Booms per kernel call"):
