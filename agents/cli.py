@@ -12,7 +12,7 @@ from sim.ensembles import check_workers
 from sim.errors import SceneError
 
 from .config import env_kwargs
-from .evaluate import DEFAULT_AGENTS, evaluate, report_name
+from .evaluate import DEFAULT_AGENTS, evaluate
 from .parallel import RayUnavailable
 from .ppo import TrainingError
 from .registry import AgentSpecError
@@ -171,12 +171,6 @@ def _check_flags(args) -> None:
         raise SceneError("--delay-max", delay, "a delay in [0, 1000] s")
 
 
-def _check_baseline(baseline: str | None, names: list[str], what: str) -> None:
-    """A --baseline given must be one of the names compared (the default, case_c, only when it is there)."""
-    if baseline is not None and baseline not in names:
-        raise SceneError("--baseline", baseline, f"one of {what}: {', '.join(names)}")
-
-
 def _run(args) -> int:
     _check_flags(args)
     if hasattr(args, "out"):
@@ -192,9 +186,8 @@ def _run(args) -> int:
         if isinstance(args.seed, bool) or not 0 <= args.seed < 2**31:
             raise SceneError("--seed", args.seed, "an integer in [0, 2^31)")
         check_workers(args.workers, "--workers")
-        _check_baseline(args.baseline, [report_name(s) for s in specs], "the agents")
         evaluate(kw, specs, args.episodes, args.out, seed=args.seed,
-                 cmaes_budget=args.cmaes_budget, baseline=args.baseline or "case_c", workers=args.workers)
+                 cmaes_budget=args.cmaes_budget, baseline=args.baseline, workers=args.workers)
         _print_table(args.out)
     elif args.cmd == "optimize":
         from .optimize import optimize
@@ -225,17 +218,12 @@ def _run(args) -> int:
                     load_hyperparams(args.hyperparams), resume=args.resume, seed=args.seed, residual=residual)
         print(f"wrote {out / 'policy.npz'} (weights and normalization; evaluate with --agents ppo:{out})")
     elif args.cmd == "sweep":
-        from sim.config.scene import load_scene
-
-        from .sweep import schedule_set, sweep
+        from .sweep import sweep
 
         if isinstance(args.replicas, int) and args.replicas < 1:
             raise SceneError("--replicas", args.replicas, "an integer >= 1")
-        booms = load_scene(args.scene).booms
-        names = [s.name for s in schedule_set(args.schedules, booms.length, booms.element_length)]
-        _check_baseline(args.baseline, names, "the schedules")
         r = sweep(args.scene, args.schedules, args.replicas, args.out, args.address, args.num_cpus, args.chunk,
-                  randomized=args.randomize, baseline=args.baseline or "case_c")
+                  randomized=args.randomize, baseline=args.baseline)
         print((args.out / "summary.md").read_text().rstrip())
         print(f"{r.evaluated} evaluated now, {r.items - r.evaluated} already in {args.out / 'results.csv'}; "
               f"{r.wall_s:.1f} s; wrote {args.out / 'summary.md'}, summary.csv")

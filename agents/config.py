@@ -14,6 +14,21 @@ EVAL_ENV = {
 RANDOMIZE_20 = {"damping": (0.8, 1.2), "friction": (0.8, 1.2), "ei_scale": (0.8, 1.2), "hub_inertia": (0.8, 1.2)}
 
 
+DEFAULT_BASELINE = "case_c"  # the paper's best schedule, what comparisons are paired against
+
+
+def resolve_baseline(baseline: str | None, names: list[str], what: str) -> str:
+    """The baseline of a comparison: one given must be among the names compared (SceneError naming --baseline);
+    none given is DEFAULT_BASELINE, used only when it is there."""
+    if baseline is None:
+        return DEFAULT_BASELINE
+    if baseline not in names:
+        from sim.errors import SceneError
+
+        raise SceneError("--baseline", baseline, f"one of {what}: {', '.join(names)}")
+    return baseline
+
+
 def env_kwargs(scene: str | None = None, randomize: bool = False, **extra) -> dict:
     """EVAL_ENV with the scene replaced and, with randomize, +-20 % parameter draws at every reset."""
     kw = dict(EVAL_ENV)

@@ -18,6 +18,7 @@ from sim.tables import markdown, write_atomic, write_csv
 
 from . import registry
 from .base import Agent, EnvFacts
+from .config import resolve_baseline
 from .registry import Context, make
 
 DEFAULT_AGENTS = "paper,case_a,case_b,case_c,equal,front_loaded,settle_then_release,zv_shaper,cmaes"
@@ -85,7 +86,7 @@ def report_name(spec: str) -> str:
 
 def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: Path = Path("out/eval"),
              seed: int = 0, progress: bool = True, cmaes_budget: int = 40,
-             baseline: str = "case_c", workers: int | None = None) -> list[AgentReport]:
+             baseline: str | None = None, workers: int | None = None) -> list[AgentReport]:
     """Every agent on the same episodes: episode k has env seed seed + k and imperfection draw
     ``replica_seed(seed, k)``, the draw of replica k of ``sim run SCENE --replicas K --seed seed`` (the same
     booms for every agent and in both tools); writes report.md (with CIs and paired differences to ``baseline``
@@ -94,6 +95,7 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
     check_workers(workers)
     for spec in agent_specs:
         registry.check(spec)
+    baseline = resolve_baseline(baseline, [report_name(s) for s in agent_specs], "the agents")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = StepwiseDeploymentEnv(**env_kwargs)

@@ -35,7 +35,7 @@ from sim.errors import SceneError
 from sim.stats import cvar, estimate, paired_difference
 from sim.tables import markdown, write_atomic, write_csv
 
-from .config import EVAL_ENV, RANDOMIZE_20
+from .config import DEFAULT_BASELINE, EVAL_ENV, RANDOMIZE_20, resolve_baseline
 from .parallel import start_ray
 
 COLUMNS = ("key", "schedule", "draw", "status", "return", "peak", "step_peaks", "rms_hub_rate",
@@ -267,8 +267,9 @@ class SweepResult:
 def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None = None,
           num_cpus: int | None = None, chunk: int = 1, progress: bool = True,
           on_rows: Callable[[list[dict]], None] | None = None, randomized: bool = False,
-          baseline: str = "case_c") -> SweepResult:
-    """Evaluate every schedule x draw as Ray tasks of ``chunk`` items; resume from out/results.csv."""
+          baseline: str | None = None) -> SweepResult:
+    """Evaluate every schedule x draw as Ray tasks of ``chunk`` items; resume from out/results.csv. Differences
+    are paired against ``baseline`` (config.resolve_baseline: one given must be in the set)."""
     from tqdm import tqdm
 
     from sim.config.scene import load_scene
@@ -279,7 +280,9 @@ def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None
     out = Path(out)
     booms = load_scene(scene).booms
     digest = configuration_digest(scene)
-    items = work_items(schedule_set(schedules, booms.length, booms.element_length), draws, digest, randomized)
+    scheds = schedule_set(schedules, booms.length, booms.element_length)
+    baseline = resolve_baseline(baseline, [s.name for s in scheds], "the schedules")
+    items = work_items(scheds, draws, digest, randomized)
     table = ResultTable(out / "results.csv")
     mine = {it.key for it in items}
     foreign = [k for k in table.rows if k not in mine]
@@ -328,7 +331,7 @@ def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None
     return SweepResult(out, len(items), evaluated, time.perf_counter() - t_start, ray_start)
 
 
-def write_summary(table: ResultTable, out: Path, baseline: str = "case_c") -> list[dict]:
+def write_summary(table: ResultTable, out: Path, baseline: str = DEFAULT_BASELINE) -> list[dict]:
     """Per schedule over its draws: the worst-step peak's mean, sd, 95 % CI, CVaR 20 % and worst, the mean
     return, and the paired difference to ``baseline`` (when it is in the table) over the draws both finished;
     summary.csv, summary.md, results.parquet."""
