@@ -106,7 +106,8 @@ def _keys(out):
     return rows, [r["key"] for r in rows.values()]
 
 
-def test_sweep_survives_a_killed_worker(local_ray, tmp_path):
+def test_sweep_survives_a_killed_worker(local_ray, tmp_path, coarse_scene):
+    """A mechanism, not a number of the physics: the coarse scene."""
     killed = []
 
     def kill_first_worker(rows):
@@ -115,10 +116,11 @@ def test_sweep_survives_a_killed_worker(local_ray, tmp_path):
             os.kill(pid, signal.SIGKILL)
             killed.append(pid)
 
-    res = sweep("booms_rotatable_hub", SCHEDULES, 2, tmp_path, progress=False, on_rows=kill_first_worker)
+    res = sweep(coarse_scene, SCHEDULES, 2, tmp_path, progress=False, on_rows=kill_first_worker)
     rows, keys = _keys(tmp_path)
-    expected = {it.key for it in work_items(schedule_set(SCHEDULES, L_BOOM, L_BOOM / 31), 2,
-                                            configuration_digest("booms_rotatable_hub"))}
+    booms = sim.load_scene(coarse_scene).booms
+    expected = {it.key for it in work_items(schedule_set(SCHEDULES, L_BOOM, booms.element_length), 2,
+                                            configuration_digest(coarse_scene))}
     assert killed and set(keys) == expected and len(keys) == len(expected) == 6
     assert res.evaluated == 6
     assert all(r["status"] == "ok" for r in rows.values())
@@ -127,7 +129,9 @@ def test_sweep_survives_a_killed_worker(local_ray, tmp_path):
     assert len(lines) == 7  # header + one line per evaluation, none twice
 
 
-def test_interrupted_sweep_resumes_without_loss_or_repeats(local_ray, tmp_path):
+def test_interrupted_sweep_resumes_without_loss_or_repeats(local_ray, tmp_path, coarse_scene):
+    """A mechanism, not a number of the physics: the coarse scene."""
+
     class Stop(Exception):
         pass
 
@@ -135,10 +139,10 @@ def test_interrupted_sweep_resumes_without_loss_or_repeats(local_ray, tmp_path):
         raise Stop
 
     with pytest.raises(Stop):
-        sweep("booms_rotatable_hub", SCHEDULES, 2, tmp_path, progress=False, on_rows=interrupt)
+        sweep(coarse_scene, SCHEDULES, 2, tmp_path, progress=False, on_rows=interrupt)
     first, keys = _keys(tmp_path)
     assert 1 <= len(keys) < 6
-    res = sweep("booms_rotatable_hub", SCHEDULES, 2, tmp_path, progress=False)
+    res = sweep(coarse_scene, SCHEDULES, 2, tmp_path, progress=False)
     rows, keys = _keys(tmp_path)
     assert len(keys) == len(set(keys)) == 6 and res.evaluated == 6 - len(first)
     for k, r in first.items():  # finished work was kept, not redone

@@ -176,20 +176,21 @@ def test_angular_momentum_conserved_with_membrane():
 
 
 @pytest.mark.slow
-def test_membrane_scene_deploys_in_4s():
-    """Paper schedule, fixed hub (Figs. 19-20): no divergence, corners beyond 90 % of the outer radius at 4 s,
-    and the start of step 3 shrinks the tip radius (Fig. 19 n), as it does without a membrane. (The paper finds
-    the drop severer with the membrane; here it is 69 mm against 77 mm: reported, not asserted.)"""
+def test_membrane_scene_deploys():
+    """Paper schedule, fixed hub (Figs. 19-20): no divergence, corners beyond 90 % of the outer radius 0.7 s after
+    the last release (2.3 s; the tips first reach full radius near 2.9 s, docs/membrane.md), and the start of
+    step 3 shrinks the tip radius (Fig. 19 n), as it does without a membrane. (The paper finds the drop severer
+    with the membrane; here it is 69 mm against 77 mm: reported, not asserted.) docs/membrane.md runs on to 4 s."""
     s = sim.Simulator("membrane_fixed_hub")
     for t, length in s.scene.schedule.releases:
         s.advance(t)
         s.release(length)
-    s.advance(4.0)
+    s.advance(3.0)
     res = s.results()
     info = res.summary()["membrane"]
     assert info["corner_radius_mean_m"] > 0.9 * 0.844
     assert res.energy_error() < 0.02
-    bare = sim.simulate("booms_fixed_hub")
+    bare = sim.simulate("booms_fixed_hub", t_end=3.0)
 
     def shrink(r):
         r_mean = r.tip_radius.mean(axis=1)
