@@ -13,9 +13,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from sim.bench import machine
 from sim.cliutil import Parser
 from sim.config.scene import load_scene
+from sim.reports.machine import machine
 from sim.tables import markdown, write_atomic
 
 from .config import env_kwargs

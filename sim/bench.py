@@ -14,6 +14,7 @@ from tqdm import tqdm
 from .cliutil import Parser
 from .config.scene import load_scene
 from .config.schedule import parse_schedule
+from .reports.machine import machine
 from .simulator import Simulator
 from .tables import markdown, write_atomic
 
@@ -100,25 +101,6 @@ the deployment than at the end (the next table has the end).
 
 QUICK_NOTE = (" A quick run (`--quick`): three steppers on 0.2 s of the paper scene, the membrane, ensemble and lane "
               "tables from short runs; the ratios are rough, and the tables' notes describe the full run.")
-
-
-def machine() -> str:
-    """The processor, core count and compiler target the timings were taken on (ratios travel between
-    machines, microseconds do not)."""
-    import os
-
-    import llvmlite.binding as llvm
-    import numba
-
-    model = "unknown processor"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} cores, LLVM target {llvm.get_host_cpu_name()}, numba {numba.__version__}"
 
 
 def speed(out: Path | None = None, quick: bool = False) -> list[dict]:

@@ -25,11 +25,13 @@ from ..errors import SimulationDiverged
 from ..results import Results
 from ..simulator import simulate
 from ..tables import markdown, write_atomic, write_csv
+from .machine import machine
 
 REFERENCE = ("verlet_cyclic", 0.225)  # explicit stepper at a quarter of its stable step (cfl 0.9 / 4)
 QUICK_SWEEP = {"verlet_cyclic": (0.9,), "rattle_cyclic": (0.4,)}
 SWEEP = {  # stepper -> cfl values
     "verlet": (0.9, 0.45),
+    "verlet_lanes": (0.9, 0.45),
     "verlet_cyclic": (0.9, 0.45),
     "rattle_cyclic": (0.9, 0.6, 0.4, 0.25, 0.1),
     "rattle": (0.6, 0.25),
@@ -195,7 +197,8 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
         f"Scene `{scene}`, paper schedule (Table 2), 4 s, 32 particles per boom unless stated. Reference: the "
         f"explicit velocity Verlet stepper (`{REFERENCE[0]}`, exact under the scene's six-fold symmetry) at a "
         f"quarter of its stable step (cfl {REFERENCE[1]}). Wall time is the integration time of one 4-s run "
-        "on one core (best of two), kernels compiled beforehand. Errors are relative L2 over time "
+        f"on one core (best of two), kernels compiled beforehand, measured on {machine()}. Errors are relative "
+        "L2 over time "
         f"(`first`: the first release step, 0-{first_end:g} s; `all`: 0-4 s) of the hub rate and of the six tip "
         "radii, and the largest relative error of the peak |hub rate| of a release step (the reward's measure).",
         "",
