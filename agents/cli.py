@@ -10,6 +10,7 @@ from pathlib import Path
 from sim.cliutil import Parser
 from sim.ensembles import check_workers
 from sim.errors import SceneError
+from sim.steppers import NAMES as STEPPERS
 
 from .config import env_kwargs
 from .evaluate import DEFAULT_AGENTS, evaluate
@@ -54,6 +55,8 @@ def build_parser() -> Parser:
     e.add_argument("--randomize", action="store_true", help="+-20 %% damping, friction, EI and hub inertia")
     e.add_argument("--cmaes-budget", type=int, default=40, help="evaluations if cmaes must optimize first")
     e.add_argument("--workers", type=int, help="processes for an agent's episodes (default: one per core)")
+    e.add_argument("--stepper", choices=STEPPERS, help="the scene's run.stepper for every episode, e.g. verlet, "
+                   "the reference (default: the scene's, auto)")
     e.add_argument("--out", type=Path, default=Path("out/eval"), help="folder for report.md, report.csv and figures")
     o = sub.add_parser("optimize", help="CMA-ES over open-loop schedules; writes the best as a schedule file")
     o.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
@@ -181,6 +184,8 @@ def _run(args) -> int:
         n_rel = args.max_releases if args.max_releases is not None else n_rel
         delay_max = args.delay_max if args.delay_max is not None else delay_max
         kw = env_kwargs(args.scene, args.randomize, max_releases=n_rel, delay_max=delay_max)
+        if args.stepper is not None:
+            kw["stepper"] = args.stepper
         if isinstance(args.episodes, int) and args.episodes < 1:
             raise SceneError("--episodes", args.episodes, "an integer >= 1")
         if isinstance(args.seed, bool) or not 0 <= args.seed < 2**31:

@@ -249,12 +249,15 @@ def write_report(reports: list[AgentReport], env_kwargs: dict, episodes: int, ou
               f"{r['peak_worst']:.2f}", *(f"{r[f'peak_step_{i + 1}']:.2f}" for i in range(n)),
               f"{r['rms_hub_rate']:.2f}", f"{r['deployment_time_s']:.2f}", f"{r['final_hub_angle_rad']:.2f}"]
              for r in rows]
+    stepper = env_kwargs.get("stepper", "auto")
+    stepper_flag = "" if stepper == "auto" else f" --stepper {stepper}"
     lines = [f"# Evaluation on `{env_kwargs['scene']}`", "",
              f"Environment: {', '.join(f'{k}={v}' for k, v in env_kwargs.items() if k != 'scene')}; "
              f"{episodes} episode(s) per agent" + (" with parameter randomization" if "randomize" in env_kwargs
                                                    else "") + ". Peaks are |hub rate| in rad/s.", "",
              f"Draws: episode k is imperfection draw `replica_seed({seed}, k)`, replica k of `python -m sim run "
-             f"{env_kwargs['scene']} --replicas {episodes} --seed {seed}`: the same booms in both tools, and the "
+             f"{env_kwargs['scene']}{stepper_flag} --replicas {episodes} --seed {seed}`: the same booms in both "
+             "tools, and the "
              "same per-step peaks for the same schedule, except that an episode ends `settle_time` after the last "
              "release where `sim run` ends at the scene's `run.t_end` (the last step's window differs when "
              "they differ).", "",

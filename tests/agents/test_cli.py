@@ -65,3 +65,13 @@ def test_a_hyperparameter_file_without_the_trainer_keys_is_refused(tmp_path, cap
     path.write_text("learning_rate: 0.001\n")
     assert main(["train", "--hyperparams", str(path), "--timesteps", "5", "--out", str(tmp_path / "run")]) == 2
     assert "lacks n_envs" in capsys.readouterr().err
+
+
+def test_evaluate_runs_on_the_stepper_it_is_given_and_says_so(tmp_path, coarse_scene, capsys):
+    """--stepper sets the environment's stepper for every episode; the report names it in the environment and
+    in the ``sim run`` command that reproduces the draws."""
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--scene", coarse_scene, "--agents", "case_c", "--episodes", "1", "--stepper",
+                 "verlet", "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "stepper=verlet" in report and "--stepper verlet --replicas 1" in report
