@@ -132,6 +132,12 @@ def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
                           f"{100 * mp['force_us'] / mp['step_us']:.0f} %"],
                          ["booms, kicks, riding nodes, contact", f"{mp['step_us'] - mp['force_us']:.1f}",
                           f"{100 * (1 - mp['force_us'] / mp['step_us']):.0f} %"]])
+    mem_text += "\n\n" + markdown(
+        ["step limit", "frequency bound [rad/s]", "step [s]", "wall s / sim s vs today"],
+        [["the scene (boom chords and ties, today's step)", f"{mp['omega']:.3g}", f"{mp['dt']:.3g}", "1.00x"],
+         ["the membrane's springs alone", f"{mp['omega_membrane']:.3g}", f"{mp['dt_membrane']:.3g}", ""],
+         ["two rates: membrane every second step (at most)", "", f"{mp['dt_two_rate']:.3g}",
+          f"{mp['two_rate_gain']:.2f}x"]])
     print(text + "\n\n" + mem_text + "\n\n" + ens_text + "\n\n" + lane_text)
     if out is not None:
         head = "# Speed\n\nMeasured on " + machine() + "." + (QUICK_NOTE if quick else "") + "\n\n"
@@ -194,8 +200,16 @@ def membrane_parts(scene: str = "membrane_rotatable_hub", t_run: float = 0.02, c
         force_s += time.perf_counter() - t0
     step_us = 1e6 * (sim.wall_time - w0) / (sim.steps - n0)
     force_us = 1e6 * force_s / (per_round * rounds)
+    # the step the membrane alone would allow (same cfl, its own frequency bound), and the most a two-rate
+    # scheme could gain: the membrane's forces every second step, on a step short enough for both
+    dt_membrane = sim.dt * m.omega_max / m.membrane.omega_max
+    dt_fast = min(sim.dt, 0.5 * dt_membrane)
+    force_part = min(force_us, step_us)  # short noisy runs can time the call above the step
+    two_rate = (step_us / sim.dt) / ((step_us - force_part) / dt_fast + force_part / (2.0 * dt_fast))
     return {"step_us": step_us, "force_us": force_us, "active": active, "springs": len(edges),
-            "nodes": int(free.sum()), "ns_per_spring": 1e3 * force_us / active}
+            "nodes": int(free.sum()), "ns_per_spring": 1e3 * force_us / active, "dt": sim.dt,
+            "omega": m.omega_max, "omega_membrane": m.membrane.omega_max, "dt_membrane": dt_membrane,
+            "dt_two_rate": dt_fast, "two_rate_gain": two_rate}
 
 
 MEMBRANE_NOTE = """\
@@ -204,9 +218,14 @@ per step of the whole step and of the membrane force kernel alone (`kernels/memb
 from Python, a few microseconds of call included), the steps and the calls taken in alternating slices. Each
 active spring gathers the positions and velocities of two nodes at irregular indices, pays a square root and a
 division, and scatters its force into both nodes, so consecutive springs write to overlapping nodes: the loop
-stays scalar, and the membrane's cost is its spring count times the per-spring cost. Its time step is close to
-the boom scenes' (first table): the membrane's springs are about as stiff as the booms' axial chords, so a longer
-step would have to remove the stiff modes of both.
+stays scalar, and the membrane's cost is its spring count times the per-spring cost.
+
+The second table bounds what stepping the membrane less often could save. The step is set by the booms' axial
+chords (and the ties on them); the membrane's springs alone have a frequency bound (Gershgorin, like the step
+itself) that allows a step about 1.5x longer. An integer ratio of steps (the membrane's forces every second boom
+step, impulse multiple time stepping) then needs a boom step short enough that two of them fit the membrane's
+limit, and the last row is the wall time per simulated second that would give at this table's costs, before any
+bias check: a ceiling, not a stepper this code has.
 """
 
 

@@ -29,6 +29,10 @@ def test_membrane_parts_count_the_springs_of_free_nodes():
     active."""
     r = membrane_parts(t_run=0.002, calls=4, rounds=2)
     assert 0.9 * r["springs"] < r["active"] <= r["springs"]
+    # the membrane's springs are softer than the boom chords that set the step (bounds 1.8e5 and 2.7e5 rad/s),
+    # so a membrane-only step is longer, and two of the shortened two-rate steps fit inside it
+    assert r["omega_membrane"] < r["omega"] and r["dt_membrane"] > r["dt"]
+    assert 2.0 * r["dt_two_rate"] <= r["dt_membrane"] * (1 + 1e-12) and r["dt_two_rate"] <= r["dt"]
 
 
 @settings(max_examples=25, deadline=None)
