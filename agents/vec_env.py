@@ -72,10 +72,13 @@ class ThreadedVecEnv(DummyVecEnv):
             obs, reset_info = self.envs[k].reset()
         return obs, rew, done, info, reset_info
 
-    def step_wait(self) -> VecEnvStepReturn:
+    def _step_all(self) -> list[tuple]:
         ks = range(self.num_envs)
         step = self._step_one
-        results = list(self._pool.map(step, ks)) if self._pool is not None else [step(k) for k in ks]
+        return list(self._pool.map(step, ks)) if self._pool is not None else [step(k) for k in ks]
+
+    def step_wait(self) -> VecEnvStepReturn:
+        results = self._step_all()
         for k, (obs, rew, done, info, reset_info) in enumerate(results):
             self.buf_rews[k] = rew
             self.buf_dones[k] = done
@@ -89,4 +92,28 @@ class ThreadedVecEnv(DummyVecEnv):
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
+        super().close()
+
+
+class BatchedVecEnv(ThreadedVecEnv):
+    """``DummyVecEnv`` whose step advances the simulators of all its environments together: each environment's
+    step (wrappers, release, observation, auto-reset) runs on a thread of its own, and every stretch of
+    integration the steps ask for is gathered by ``sim.batch.KernelBatch`` into one lane-kernel call per core
+    (``kernels/batch.py``). Observations, rewards and infos are those of ``DummyVecEnv`` on the same seeds, bit
+    for bit. The lane kernel (``verlet_lanes``, which ``auto`` picks) runs booms and hub only; a simulator on
+    another stepper steps by itself on its environment's thread, as in ``ThreadedVecEnv``.
+
+    cores: kernel calls per round (default: the cores present)."""
+
+    def __init__(self, env_fns: list[Callable[[], gym.Env]], cores: int | None = None):
+        from sim.batch import KernelBatch
+
+        self._batch = KernelBatch(cores)
+        super().__init__(env_fns, threads=1)
+
+    def _step_all(self) -> list[tuple]:
+        return self._batch.map(self._step_one, range(self.num_envs))
+
+    def close(self) -> None:
+        self._batch.close()
         super().close()

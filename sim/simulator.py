@@ -8,7 +8,7 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from . import steppers
+from . import batch, steppers
 from .config.scene import Scene, load_scene
 from .config.schedule import ReleaseReport, Schedule, parse_schedule, particles_to_free
 from .errors import SceneError, SimulationDiverged
@@ -347,10 +347,13 @@ class Simulator:
             self.energies()
         t0 = time.perf_counter()
         if self._lane_table is not None:
-            status, done, k = verlet_lanes_run(
-                self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
-                m.flags, self._lane_table, m.ei_boom, m.tip_force, self.dt, n_steps, self.stride, self.steps,
-                self._e_ref, self._fresh, self._F, self._diag, out_t, out_hub, out_tip, out_e)
+            args = dict(pos=self.pos, vel=self.vel, stow=m.stowed, clamp_dir=m.clamp_dir, r_stow=m.r_stow,
+                        mass=m.mass, free_start=self.free_start, hub=self.hub, params=m.params, flags=m.flags,
+                        ei_table=self._lane_table, ei_boom=m.ei_boom, tip_force=m.tip_force, dt=self.dt,
+                        n_steps=n_steps, stride=self.stride, k0=self.steps, e_ref=self._e_ref, fresh=self._fresh,
+                        F=self._F, diag=self._diag, out_t=out_t, out_hub=out_hub, out_tip=out_tip, out_e=out_e)
+            shared = batch.current()  # inside KernelBatch.map: the segment runs batched with the others
+            status, done, k = shared.run(args) if shared is not None else verlet_lanes_run(**args)
         else:
             status, done, k = verlet_run(
                 self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,

@@ -1,4 +1,5 @@
-"""ThreadedVecEnv: the environments step concurrently, and the vector is DummyVecEnv's on the same seeds."""
+"""ThreadedVecEnv and BatchedVecEnv: the environments step concurrently (BatchedVecEnv: their simulators in shared
+kernel calls), and the vector is DummyVecEnv's on the same seeds."""
 
 import numpy as np
 import pytest
@@ -7,15 +8,16 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sim
 from agents.config import env_kwargs
-from agents.vec_env import ThreadedVecEnv
+from agents.vec_env import BatchedVecEnv, ThreadedVecEnv
 from deploy_env import MAKE_ID
 
 SCENE = sim.load_scene("booms_rotatable_hub").replace(**{"booms.particles": 12})
 
 
-def _rollout(cls, n_envs: int, steps: int) -> tuple:
+def _rollout(cls, n_envs: int, steps: int, check=None) -> tuple:
     """Observations, rewards, dones and infos of a rollout with fixed random actions that ends episodes on the way
-    (randomized parameters and imperfection draws differ per environment and episode)."""
+    (randomized parameters and imperfection draws differ per environment and episode); check(venv) runs before
+    the vector is closed."""
     kw = env_kwargs(SCENE, True, max_releases=2, delay_max=0.2, settle_time=0.2)
     venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=11, env_kwargs=kw, vec_env_cls=cls)
     rng = np.random.default_rng(3)
@@ -26,16 +28,27 @@ def _rollout(cls, n_envs: int, steps: int) -> tuple:
         rews.append(r)
         dones.append(d)
         infos.append(i)
+    if check is not None:
+        check(venv)
     venv.close()
     return np.array(obs), np.array(rews), np.array(dones), infos
 
 
-def test_threaded_vector_is_dummy_vector_bit_for_bit():
+def _batched_many_per_call(venv) -> None:
+    """The batch ran the environments' segments together: more segments than rounds of kernel calls."""
+    batch = venv._batch
+    assert batch.segments > 2 * batch.rounds > 0
+
+
+@pytest.mark.parametrize("cls,check", [(ThreadedVecEnv, None), (BatchedVecEnv, _batched_many_per_call)],
+                         ids=["threaded", "batched"])
+def test_vector_is_dummy_vector_bit_for_bit(cls, check):
     """Same seeds and actions: every observation, reward, done flag, terminal observation and info value equal
-    (Monitor's episode wall time aside)
-    (each environment owns its simulator and generator, so running them on threads changes nothing)."""
+    (Monitor's episode wall time aside): each environment owns its simulator and generator, and a batched
+    simulator's segment is the same compiled kernel on the same arguments, so neither threads nor shared kernel
+    calls change anything."""
     a = _rollout(DummyVecEnv, 3, 5)
-    b = _rollout(ThreadedVecEnv, 3, 5)
+    b = _rollout(cls, 3, 5, check)
     assert a[2].any(), "the rollout must end episodes to test the auto-reset"
     for x, y in zip(a[:3], b[:3], strict=True):
         np.testing.assert_array_equal(x, y)
