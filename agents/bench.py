@@ -3,7 +3,7 @@
 ``python -m agents.bench sweep``: sweep throughput on Ray with 1 and 2 CPUs (evaluations and schedules per minute)
 and its overhead against the same evaluations in one process; writes docs/sweep.md.
 ``python -m agents.bench vec``: decisions per second of the vector environments PPO can train on (DummyVecEnv,
-SubprocVecEnv, ThreadedVecEnv), measured side by side on the same seeds and actions, and the share of a
+SubprocVecEnv, ThreadedVecEnv, BatchedVecEnv), measured side by side on the same seeds and actions, and the share of a
 decision spent in the simulator's kernels; writes docs/vec_env.md."""
 
 from __future__ import annotations
@@ -48,9 +48,10 @@ def bench_sweep(scene: str, schedules: str, draws: int, cpus: tuple[int, ...] = 
 def _vec_classes() -> dict:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    from .vec_env import ThreadedVecEnv
+    from .vec_env import BatchedVecEnv, ThreadedVecEnv
 
-    return {"DummyVecEnv": DummyVecEnv, "SubprocVecEnv": SubprocVecEnv, "ThreadedVecEnv": ThreadedVecEnv}
+    return {"DummyVecEnv": DummyVecEnv, "SubprocVecEnv": SubprocVecEnv, "ThreadedVecEnv": ThreadedVecEnv,
+            "BatchedVecEnv": BatchedVecEnv}
 
 
 def _vec_rate(cls, kw: dict, n_envs: int, steps: int, seed: int) -> float:
@@ -141,15 +142,21 @@ def main_vec(args, parser: Parser) -> int:
              f"`python -m agents.bench vec`: {args.envs} environments of `{kw['scene']}` (full six-boom model, "
              f"imperfections and +-20 % randomization, {args.max_releases} decisions per episode, delays up to "
              f"{args.delay_max} s), random actions, {args.steps} vector steps per timing, best of {args.rounds} "
-             "interleaved rounds; the three classes run the same seeds and actions. Per core divides by the cores "
-             "the class uses (DummyVecEnv one, the others one per environment up to the cores present).", "",
+             "interleaved rounds; the four classes run the same seeds and actions. Per core divides by the cores "
+             "the class uses (DummyVecEnv one, the others one per environment up to the cores present). "
+             "BatchedVecEnv advances its environments' simulators together, one lane-kernel call per core per "
+             "round (sim/batch.py); a round waits for its longest segment.", "",
              markdown(["vector env", "envs", "decisions / s", "per core", "vs SubprocVecEnv"],
                       [[r["vec_env"], r["envs"], f"{r['decisions_per_s']:.2f}", f"{r['per_core']:.2f}",
                         f"{r['vs_subproc']:.2f}x"] for r in rows]), "",
              f"Share of a decision's wall time inside the stepping kernel (one environment): {share:.1%}. The rest "
              "(building the episode's scene and simulator at reset, recording samples, the observation) is what a "
-             "vector environment could still save by batching; the kernel time itself is the same for every class, "
-             "so no vector environment can beat SubprocVecEnv per core by more than 1 / kernel share."]
+             "vector environment could still save by batching; the kernel time itself is the same for every class "
+             "(BatchedVecEnv runs each simulator's segment through the same compiled kernel, so its results are "
+             "DummyVecEnv's bit for bit), so no vector environment can beat SubprocVecEnv per core by more than "
+             f"1 / kernel share = {1 / share:.2f}x. Stepping many environments inside one SIMD kernel (lanes across "
+             "environments as well as booms) adds nothing measurable: the lane kernel already fills the vector "
+             "units across booms and particles (docs/speed.md)."]
     text = "\n".join(lines) + "\n"
     print(text)
     write_atomic(args.out, text)

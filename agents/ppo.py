@@ -1,4 +1,4 @@
-"""PPO schedule policies with stable-baselines3: training (ThreadedVecEnv, VecNormalize, evaluation and
+"""PPO schedule policies with stable-baselines3: training (BatchedVecEnv, VecNormalize, evaluation and
 checkpoint callbacks, resume), export to plain weights, and a pickle-free policy agent.
 
 A policy shared with users is ``policy.npz`` (weights and normalization statistics as arrays, loaded with
@@ -32,6 +32,7 @@ SHIPPED = Path(__file__).parent / "policies"
 
 
 TRAINER_KEYS = ("n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "net_arch", "log_std_init", "policy")
+DEFAULT_VEC_ENV = "batched"  # optional trainer key vec_env: a name of agents/vec_env.VEC_ENVS (same rollouts)
 
 
 def load_hyperparams(path: Path | None = None) -> dict:
@@ -223,13 +224,16 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from .vec_env import ThreadedVecEnv
+    from .vec_env import VEC_ENVS
 
     hp = dict(load_hyperparams() if hyper is None else hyper)
+    vec_name = hp.pop("vec_env", DEFAULT_VEC_ENV)
+    if not isinstance(vec_name, str) or vec_name not in VEC_ENVS:
+        raise TrainingError(f"vec_env = {vec_name!r} (hyperparameters): one of {', '.join(VEC_ENVS)}")
     out = Path(out)
     if progress:
         print(f"training PPO on {env_kwargs.get('scene')} for {timesteps} decisions into {out} "
-              f"({hp.get('n_envs')} environments on threads; compiling or loading the kernels first)", flush=True)
+              f"({hp.get('n_envs')} environments, {vec_name}; compiling or loading the kernels first)", flush=True)
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)
     warm_kernels(env_kwargs)
     n_envs = int(hp.pop("n_envs"))
@@ -246,7 +250,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         wrap = {"wrapper_class": ResidualAction,
                 "wrapper_kwargs": {"schedule": residual[0], "scale": check_scale(residual[1])}}
     venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs,
-                        vec_env_cls=ThreadedVecEnv, **wrap)
+                        vec_env_cls=VEC_ENVS[vec_name], **wrap)
     eval_env = evaluation_env(env_kwargs, seed, eval_episodes, hp["gamma"], wrap)
     described = venv.envs[0].residual.describe() if residual is not None else None
     if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:

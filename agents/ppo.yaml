@@ -1,6 +1,7 @@
 # PPO hyperparameters for StepwiseDeployment-v0 (stable-baselines3). Episodes are three decisions long, so
 # rollouts are short and gamma is high: every decision matters for the episode's worst peak.
 n_envs: 2
+vec_env: batched     # or threaded (agents/vec_env.py): the same rollouts, bit for bit
 policy: MlpPolicy
 n_steps: 96          # per environment and update: 32 episodes per env
 batch_size: 64

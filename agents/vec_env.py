@@ -117,3 +117,6 @@ class BatchedVecEnv(ThreadedVecEnv):
     def close(self) -> None:
         self._batch.close()
         super().close()
+
+
+VEC_ENVS = {"batched": BatchedVecEnv, "threaded": ThreadedVecEnv}  # what a training's ``vec_env`` key names

@@ -76,9 +76,10 @@ class KernelBatch:
             self._pool = ThreadPoolExecutor(self._threads, thread_name_prefix="kernel-batch")
         return self._pool
 
-    def map(self, fn: Callable, items: Sequence) -> list:
+    def map(self, fn: Callable, items: Sequence, on_done: Callable[[], object] | None = None) -> list:
         """[fn(item) for item in items], the tasks on threads and their lane-kernel segments batched; the first
-        exception a task raises is raised here once every task has ended."""
+        exception a task raises is raised here once every task has ended. on_done() is called as each task
+        finishes (a progress bar's update)."""
         n = len(items)
         if n == 0:
             return []
@@ -90,6 +91,8 @@ class KernelBatch:
             _local.batch = self
             try:
                 results[i] = fn(items[i])
+                if on_done is not None:
+                    on_done()
             except BaseException as exc:
                 errors[i] = exc
             finally:

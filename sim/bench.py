@@ -118,8 +118,8 @@ def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
                       f"{reference[r['case']] / r['wall_s']:.2f}x"]
                      for r in rows])
     scaling = ensemble_scaling(replicas=2, t_end=0.2) if quick else ensemble_scaling()
-    ens_text = markdown(["workers", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],
-                        [[r["workers"], r["replicas"], f"{r['wall_s']:.2f}", f"{r['replicas_per_s']:.3f}",
+    ens_text = markdown(["how", "processes or cores", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],
+                        [[r["how"], r["workers"], r["replicas"], f"{r['wall_s']:.2f}", f"{r['replicas_per_s']:.3f}",
                           f"{r['speedup']:.2f}x"] for r in scaling])
     lanes = lane_scaling(t_end=0.02) if quick else lane_scaling()
     lane_text = markdown(["booms per call", "ns per boom-step", "vs 6 booms"],
@@ -143,7 +143,7 @@ def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
         head = "# Speed\n\nMeasured on " + machine() + "." + (QUICK_NOTE if quick else "") + "\n\n"
         write_atomic(out, head + text + "\n\n" + SPEED_NOTE
                      + "\n## Where a membrane step goes\n\n" + mem_text + "\n\n" + MEMBRANE_NOTE
-                     + "\n## Ensembles over worker processes\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE
+                     + "\n## Ensembles over worker processes and batched\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE
                      + "\n## Booms per kernel call\n\n" + lane_text + "\n\n" + LANE_NOTE)
     return rows
 
@@ -169,8 +169,9 @@ The lane kernel's cost per boom and step when one call carries 6, 12 or 24 booms
 booms, everything released at 0, 0.3 s; best of three rounds). A call of R six-boom systems would have 6 R lanes,
 so the last column bounds what batching systems (replicas of an ensemble, environments of a vector) into one call can
 gain per core: the per-step work that does not grow with the lanes is all they would share, and each system
-would still need its own hub, sums, guard and samples. Systems are therefore stepped one per call, and the cores
-are used by worker processes (ensembles) and threads (`agents.vec_env.ThreadedVecEnv`).
+would still need its own hub, sums, guard and samples. A batch (`sim.batch.KernelBatch`: ensembles with
+`batched=True`, `agents.vec_env.BatchedVecEnv`) therefore gives each core one kernel call that steps its share of
+the systems one after another (`kernels/batch.py`), each in its own lanes, rather than widening the lanes.
 """
 
 
@@ -229,24 +230,32 @@ bias check: a ceiling, not a stepper this code has.
 """
 
 
+ENSEMBLE_MODES = (("processes", 1), ("processes", 2), ("batched", 2))  # (how, workers or cores)
+
+
 def ensemble_scaling(replicas: int = 16, t_end: float = 4.0) -> list[dict]:
-    """Replicas per second of a paper-scene ensemble on 1 and 2 workers, measured side by side in one run
-    (worker start-up included: it is part of what a user waits for)."""
+    """Replicas per second of a paper-scene ensemble on 1 and 2 worker processes and batched on 2 cores in this
+    process, measured side by side in one run (worker start-up included: it is part of what a user waits for)."""
     from .ensembles import ensemble
 
     rows = []
-    for workers in (1, 2, 1, 2):  # interleaved: a slow phase of a shared machine hits both
-        ens = ensemble("booms_rotatable_hub", "paper", replicas=replicas, workers=workers, t_end=t_end)
-        rows.append({"workers": workers, "replicas": replicas, "wall_s": ens.wall_time})
-    best = {w: min(r["wall_s"] for r in rows if r["workers"] == w) for w in (1, 2)}
-    return [{"workers": w, "replicas": replicas, "wall_s": best[w], "replicas_per_s": replicas / best[w],
-             "speedup": best[1] / best[w]} for w in (1, 2)]
+    for _ in range(2):  # interleaved: a slow phase of a shared machine hits every mode
+        for how, n in ENSEMBLE_MODES:
+            ens = ensemble("booms_rotatable_hub", "paper", replicas=replicas, workers=n, t_end=t_end,
+                           batched=how == "batched")
+            rows.append({"how": how, "workers": n, "replicas": replicas, "wall_s": ens.wall_time})
+    best = {m: min(r["wall_s"] for r in rows if (r["how"], r["workers"]) == m) for m in ENSEMBLE_MODES}
+    base = best[ENSEMBLE_MODES[0]]
+    return [{"how": m[0], "workers": m[1], "replicas": replicas, "wall_s": best[m],
+             "replicas_per_s": replicas / best[m], "speedup": base / best[m]} for m in ENSEMBLE_MODES]
 
 
 ENSEMBLE_NOTE = """\
 An ensemble of the paper scene (`auto`: full six-boom explicit Verlet on the lane kernel, paper schedule, 4 s,
 imperfections of the scene file): wall time of `sim.ensemble(...)` including the worker processes' start, best
-of two interleaved runs each.
+of two interleaved runs each. `batched` runs the replicas in one process on threads, their simulators advanced
+together by `sim.batch.KernelBatch` in one kernel call per core (`sim.ensemble(..., batched=True)`,
+`python -m sim run ... --replicas K --batched`): the same results, bit for bit, with no worker processes.
 """
 
 

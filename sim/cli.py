@@ -51,11 +51,11 @@ def _cmd_ensemble(args, scene, out: Path) -> int:
     from .ensembles import ensemble
 
     ens = ensemble(scene, args.schedule, replicas=args.replicas, seed=args.seed, workers=args.workers,
-                   progress=not args.quiet)
+                   progress=not args.quiet, batched=args.batched)
     paths = ens.save(out)
     s = ens.summary()
     print(f"{scene.name}: {s['finished']} of {s['replicas']} replicas ({s['stepper']}, seed {s['seed']}, "
-          f"{ens.workers} workers) in {ens.wall_time:.1f} s wall")
+          f"{ens.workers} {'cores, batched' if args.batched else 'workers'}) in {ens.wall_time:.1f} s wall")
     for k, (m, sd, ci) in enumerate(zip(s["peak_per_step_mean"], s["peak_per_step_sd"], s["peak_per_step_ci95"],
                                         strict=True)):
         print(f"  step {k + 1} peak |hub rate|: {m:.3f} +- {sd:.3f} rad/s (95 % CI {ci[0]:.3f} .. {ci[1]:.3f})")
@@ -152,6 +152,9 @@ def build_parser() -> Parser:
                    help="run an ensemble of K imperfection draws: ensemble.csv, summary.json, hub_rate_band.png")
     r.add_argument("--seed", type=int, default=0, help="seed of the ensemble's draws")
     r.add_argument("--workers", type=int, help="processes for the ensemble (default: one per core)")
+    r.add_argument("--batched", action="store_true",
+                   help="run the ensemble's replicas in this process, their simulators advanced together in one "
+                        "kernel call per core (--workers of them); same results")
     r.add_argument("--out", help="output folder, new or empty (default: a new out/SCENE-<time> folder)")
     r.add_argument("--force", action="store_true", help="write into a non-empty --out, replacing its result files")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -192,6 +195,8 @@ def main(argv: list[str] | None = None) -> int:
         check_workers(args.workers, "--workers")
         if args.replicas is not None and args.replicas < 1:
             raise SceneError("--replicas", args.replicas, "an integer >= 1")
+        if getattr(args, "batched", False) and args.replicas is None:
+            raise SceneError("--batched", True, "with --replicas K (it runs an ensemble's replicas together)")
         if args.cmd == "compare":
             return _cmd_compare(args)
         return _cmd_run(args)

@@ -184,11 +184,13 @@ class Ensemble:
 
 def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replicas: int = 16, seed: int = 0,
              workers: int | None = None, t_end: float | None = None, progress: bool = False,
-             **overrides) -> Ensemble:
+             batched: bool = False, **overrides) -> Ensemble:
     """Run ``replicas`` imperfection draws of a scene with a schedule (default: the scene's) to t_end (s).
 
-    workers: processes (default: one per core, at most one per replica); 1 runs in this process. The result
-    does not depend on it. The scene must have imperfections (an ideal scene gives identical replicas)."""
+    workers: processes (default: one per core, at most one per replica); 1 runs in this process. batched: all
+    replicas in this process instead, their simulators advanced together by sim.batch.KernelBatch, one kernel
+    call per worker (core) at a time. The result depends on neither. The scene must have imperfections (an
+    ideal scene gives identical replicas)."""
     scene = load_scene(scene)
     if overrides:
         scene = scene.replace(**overrides)
@@ -207,9 +209,13 @@ def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replica
     probe.advance(probe.dt * 2)
     seeds = [replica_seed(seed, r) for r in range(replicas)]
     workers = default_workers(replicas) if workers is None else min(workers, replicas)
+    if not isinstance(batched, bool):
+        raise SceneError("batched", batched, "true or false")
+    tasks = [(scene, sched, t_end, r, s) for r, s in enumerate(seeds)]
+    label = f"{scene.name} x{replicas}" if progress else None
     t0 = time.perf_counter()
-    runs = parallel_map(run_replica, [(scene, sched, t_end, r, s) for r, s in enumerate(seeds)], workers,
-                        f"{scene.name} x{replicas}" if progress else None)
+    runs = batched_map(run_replica, tasks, workers, label) if batched else parallel_map(run_replica, tasks,
+                                                                                         workers, label)
     return Ensemble(scene, sched, t_end, seed, runs, workers, time.perf_counter() - t0)
 
 
@@ -234,3 +240,16 @@ def parallel_map(fn, tasks: list[tuple], workers: int, progress: str | None = No
                 out[futures[fut]] = fut.result()
                 b.update()
     return out
+
+
+def batched_map(fn, tasks: list[tuple], cores: int, progress: str | None = None) -> list:
+    """[fn(*task) for task in tasks] in this process, the tasks on threads and their simulators advanced together
+    (sim.batch.KernelBatch, ``cores`` kernel calls at a time), with a progress bar labelled ``progress``."""
+    from .batch import KernelBatch
+
+    batch = KernelBatch(cores)
+    try:
+        with tqdm(total=len(tasks), unit="run", desc=progress, disable=progress is None) as bar:
+            return batch.map(lambda task: fn(*task), tasks, on_done=bar.update)
+    finally:
+        batch.close()

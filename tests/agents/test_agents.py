@@ -344,3 +344,20 @@ def test_episodes_on_two_workers_equal_the_serial_episodes(tmp_path, coarse_env)
         assert [e.step_peaks for e in rep.episodes] == [e.step_peaks for e in serial]
     with pytest.raises(SceneError, match="workers"):
         evaluate(coarse_env, ["case_c"], episodes=1, out=tmp_path, progress=False, workers=0)
+
+
+def test_training_on_the_batched_vector_is_training_on_threads(tmp_path, coarse_env):
+    """PPO from the same seed on BatchedVecEnv and on ThreadedVecEnv: the rollouts are the same bit for bit, so
+    the trained weights are identical; an unknown vec_env is a TrainingError naming the choices."""
+    hp = load_hyperparams()
+    hp.update(n_steps=16, batch_size=16, eval_freq=10_000, checkpoint_freq=10_000)
+    weights = {}
+    for name in ("batched", "threaded"):
+        train(coarse_env, 32, tmp_path / name, hyper={**hp, "vec_env": name}, progress=False)
+        with np.load(tmp_path / name / "policy.npz", allow_pickle=False) as z:
+            weights[name] = {k: z[k] for k in z.files}
+    assert weights["batched"].keys() == weights["threaded"].keys()
+    for k in weights["batched"]:
+        np.testing.assert_array_equal(weights["batched"][k], weights["threaded"][k])
+    with pytest.raises(TrainingError, match="batched, threaded"):
+        train(coarse_env, 32, tmp_path / "bad", hyper={**hp, "vec_env": "subproc"}, progress=False)

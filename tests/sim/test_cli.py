@@ -26,6 +26,8 @@ def test_run_writes_files(tmp_path):
 def test_bad_input_exit_code(tmp_path, capsys):
     assert main(["run", "booms_fixed_hub", "--schedule", "1:0.1,0.5:0.1", "--out", str(tmp_path)]) == 2
     assert "schedule.releases[1].time" in capsys.readouterr().err
+    assert main(["run", "booms_fixed_hub", "--batched", "--out", str(tmp_path / "b")]) == 2
+    assert "--batched" in capsys.readouterr().err
 
 
 def test_schedule_file_is_evaluated(tmp_path):

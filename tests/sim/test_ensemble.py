@@ -135,7 +135,8 @@ def test_ensemble_is_reproducible_whatever_the_worker_count(tmp_path):
     kw = {"replicas": 3, "seed": 11, "t_end": 0.4}
     one = ensemble(SCENE, "paper", workers=1, **kw)
     two = ensemble(SCENE, "paper", workers=2, **kw)
-    assert csv_text(*one.table()) == csv_text(*two.table())
+    batched = ensemble(SCENE, "paper", workers=2, batched=True, **kw)
+    assert csv_text(*one.table()) == csv_text(*two.table()) == csv_text(*batched.table())
     other = ensemble(SCENE, "paper", workers=2, **{**kw, "seed": 12})
     assert csv_text(*other.table()) != csv_text(*one.table())
     alone = run_replica(SCENE, one.schedule, 0.4, 1, one.runs[1].seed)  # one replica reruns from its seed
@@ -147,7 +148,8 @@ def test_ensemble_is_reproducible_whatever_the_worker_count(tmp_path):
 def test_ensemble_refuses_ideal_scenes_and_bad_arguments():
     with pytest.raises(sim.SceneError, match="imperfections"):
         ensemble(SCENE.ideal(), replicas=2)
-    for kw, field in (({"replicas": 0}, "replicas"), ({"seed": -1}, "seed"), ({"workers": 0}, "workers")):
+    for kw, field in (({"replicas": 0}, "replicas"), ({"seed": -1}, "seed"), ({"workers": 0}, "workers"),
+                      ({"batched": "yes"}, "batched")):
         with pytest.raises(sim.SceneError, match=field):
             ensemble(SCENE, **kw)
 
