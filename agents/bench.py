@@ -144,8 +144,8 @@ def main_vec(args, parser: Parser) -> int:
              f"{args.delay_max} s), random actions, {args.steps} vector steps per timing, best of {args.rounds} "
              "interleaved rounds; the four classes run the same seeds and actions. Per core divides by the cores "
              "the class uses (DummyVecEnv one, the others one per environment up to the cores present). "
-             "BatchedVecEnv advances its environments' simulators together, one lane-kernel call per core per "
-             "round (sim/batch.py); a round waits for its longest segment.", "",
+             "BatchedVecEnv advances its environments' simulators together: whenever a core is free it runs the "
+             "segments waiting (its share of them) in one lane-kernel call (sim/batch.py).", "",
              markdown(["vector env", "envs", "decisions / s", "per core", "vs SubprocVecEnv"],
                       [[r["vec_env"], r["envs"], f"{r['decisions_per_s']:.2f}", f"{r['per_core']:.2f}",
                         f"{r['vs_subproc']:.2f}x"] for r in rows]), "",

@@ -1,5 +1,6 @@
-"""A vector of deployment environments in one process, stepped concurrently on threads; and CommonDraws, the
-wrapper that gives every evaluation of a training run the same episodes.
+"""Vectors of deployment environments in one process, stepped concurrently on threads (``ThreadedVecEnv``) or
+with their simulators advanced together in one kernel call per core (``BatchedVecEnv``, what training uses); and
+CommonDraws, the wrapper that gives every evaluation of a training run the same episodes.
 
 ``ThreadedVecEnv`` is stable-baselines3's ``DummyVecEnv`` (same buffers, auto-reset, ``terminal_observation``,
 seeding, ``get_attr``/``env_method``) whose ``step_wait`` runs the environments' steps at the same time on a

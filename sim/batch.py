@@ -1,14 +1,15 @@
 """Batched stepping: tasks that each drive their own simulators (an environment's step, an ensemble replica) run
-on threads, and every stretch of integration they ask for is gathered into kernel calls that advance all of them
-at once (``kernels/batch.verlet_lanes_batch``), one call per core.
+on threads, and the stretches of integration they ask for are gathered into kernel calls that advance several of
+them at once (``kernels/batch.verlet_lanes_batch``), one call per core at a time.
 
 ``KernelBatch.map(fn, items)`` runs ``fn(item)`` for every item on a thread of its own. While a task runs, a
 ``Simulator`` on the lane kernel (``verlet_lanes``) does not step by itself: its segment (the arguments of its
-kernel call) is handed to the batch and the thread waits. When every unfinished task is waiting, the batch
-stacks the segments, splits them among the cores (longest first, each to the least loaded core) and runs one
-kernel call per core; then the tasks go on to their next segment or finish. A task's Python code, the events
-between segments and any exception are its own, exactly as if it ran alone, and each replica's arithmetic is
-that of its own call, so results are those of running the tasks one after another, bit for bit.
+kernel call) is queued with the batch and the thread waits. Each core has a thread that, whenever segments are
+queued, takes its share of them (the queue split among the idle cores, longest first to the least loaded), stacks
+them and runs them in one kernel call; the tasks whose segments it ran go on to their next one. So a core never
+idles while work waits, and the more tasks wait, the more segments a call carries. A task's Python code, the
+events between segments and any exception are its own, exactly as if it ran alone, and each segment's arithmetic
+is that of its own call, so results are those of running the tasks one after another, bit for bit.
 """
 
 from __future__ import annotations
@@ -52,9 +53,10 @@ class _Segment:
 
 
 class KernelBatch:
-    """Runs tasks on threads and their simulators' segments in one lane-kernel call per core (module docstring).
+    """Runs tasks on threads and their simulators' segments in lane-kernel calls, one core each (module
+    docstring).
 
-    cores: kernel calls run side by side per round (default: the cores present)."""
+    cores: kernel calls run side by side (default: the cores present)."""
 
     def __init__(self, cores: int | None = None):
         if cores is not None and (isinstance(cores, bool) or not isinstance(cores, int) or cores < 1):
@@ -62,18 +64,26 @@ class KernelBatch:
         self.cores = cores or os.cpu_count() or 1
         self._cv = threading.Condition()
         self._waiting: list[_Segment] = []
-        self._busy = 0
+        self._idle = 0  # core threads waiting for segments
+        self._closing = False
+        self._core_threads: list[threading.Thread] = []
         self._pool: ThreadPoolExecutor | None = None
         self._threads = 0
-        self.rounds = 0  # rounds of kernel calls so far
+        self.calls = 0  # kernel calls so far
         self.segments = 0  # segments run so far
 
-    def _ensure_pool(self, n: int) -> ThreadPoolExecutor:
-        if self._pool is None or self._threads < n + self.cores:
+    def _start(self, n: int) -> ThreadPoolExecutor:
+        if not self._core_threads:
+            self._closing = False
+            self._core_threads = [threading.Thread(target=self._core_loop, name=f"kernel-batch-core-{j}",
+                                                   daemon=True) for j in range(self.cores)]
+            for t in self._core_threads:
+                t.start()
+        if self._pool is None or self._threads < n:
             if self._pool is not None:
                 self._pool.shutdown()
-            self._threads = n + self.cores  # a thread per task (they block) and the kernel calls of a round
-            self._pool = ThreadPoolExecutor(self._threads, thread_name_prefix="kernel-batch")
+            self._threads = n  # a thread per task: they block while their segments run
+            self._pool = ThreadPoolExecutor(n, thread_name_prefix="kernel-batch-task")
         return self._pool
 
     def map(self, fn: Callable, items: Sequence, on_done: Callable[[], object] | None = None) -> list:
@@ -83,7 +93,7 @@ class KernelBatch:
         n = len(items)
         if n == 0:
             return []
-        pool = self._ensure_pool(n)
+        pool = self._start(n)
         results: list = [None] * n
         errors: list[BaseException | None] = [None] * n
 
@@ -97,25 +107,8 @@ class KernelBatch:
                 errors[i] = exc
             finally:
                 _local.batch = None
-                with self._cv:
-                    self._busy -= 1
-                    self._cv.notify_all()
 
-        with self._cv:
-            self._busy = n
-        futures = [pool.submit(task, i) for i in range(n)]
-        while True:
-            with self._cv:
-                self._cv.wait_for(lambda: self._busy == len(self._waiting))
-                segments, self._waiting = self._waiting, []
-            if not segments:
-                break
-            self._run_round(segments, pool)
-            with self._cv:
-                for s in segments:
-                    s.done = True
-                self._cv.notify_all()
-        for f in futures:
+        for f in [pool.submit(task, i) for i in range(n)]:
             f.result()
         for e in errors:
             if e is not None:
@@ -124,7 +117,7 @@ class KernelBatch:
 
     def run(self, args: dict) -> tuple[int, int, int]:
         """Called by a simulator in a task's thread: queue its kernel call (verlet_lanes_run's arguments by
-        name) and wait for the round that runs it; returns (status, steps done, samples written)."""
+        name) and wait until a core has run it; returns (status, steps done, samples written)."""
         seg = _Segment(args)
         with self._cv:
             self._waiting.append(seg)
@@ -134,30 +127,53 @@ class KernelBatch:
             raise seg.error
         return seg.result
 
-    def _run_round(self, segments: list[_Segment], pool: ThreadPoolExecutor) -> None:
-        """The segments split among the cores (longest first to the least loaded) and run, one call per core."""
-        groups: dict[tuple, list[_Segment]] = {}
-        for s in segments:  # one stack per array shape (simulators of different scenes)
-            groups.setdefault(tuple(np.shape(s.args[k]) for k in ARRAYS), []).append(s)
-        calls: list[list[_Segment]] = []
-        for group in groups.values():
-            shares: list[list[_Segment]] = [[] for _ in range(min(self.cores, len(group)))]
-            load = [0] * len(shares)
-            for s in sorted(group, key=lambda s: -int(s.args["n_steps"])):
-                j = load.index(min(load))
-                shares[j].append(s)
-                load[j] += int(s.args["n_steps"])
-            calls += [sh for sh in shares if sh]
-        for call, fut in [(c, pool.submit(_launch, c)) for c in calls]:
+    def _take(self) -> list[_Segment]:
+        """This core's share of the waiting segments (lock held): the waiting ones split among the idle cores,
+        longest first to the least loaded, and the first share taken; the others stay for the other cores."""
+        shares: list[list[_Segment]] = [[] for _ in range(max(1, min(self._idle, len(self._waiting))))]
+        load = [0] * len(shares)
+        shape = tuple(np.shape(self._waiting[0].args[k]) for k in ARRAYS)
+        for s in sorted(self._waiting, key=lambda s: -int(s.args["n_steps"])):
+            if tuple(np.shape(s.args[k]) for k in ARRAYS) != shape:
+                continue  # one stack per array shape: simulators of another scene go in a later call
+            j = load.index(min(load))
+            shares[j].append(s)
+            load[j] += int(s.args["n_steps"])
+        mine = shares[0]
+        self._waiting = [s for s in self._waiting if s not in mine]
+        return mine
+
+    def _core_loop(self) -> None:
+        """One core: whenever segments wait, take a share and run it in one kernel call."""
+        while True:
+            with self._cv:
+                self._idle += 1
+                self._cv.wait_for(lambda: self._waiting or self._closing)
+                if not self._waiting:
+                    self._idle -= 1
+                    return
+                mine = self._take()
+                self._idle -= 1
             try:
-                fut.result()
+                _launch(mine)
             except BaseException as exc:
-                for s in call:
+                for s in mine:
                     s.error = exc
-        self.rounds += 1
-        self.segments += len(segments)
+            with self._cv:
+                for s in mine:
+                    s.done = True
+                self.calls += 1
+                self.segments += len(mine)
+                self._cv.notify_all()
 
     def close(self) -> None:
+        """Stop the core threads and the task threads (a later map starts them again)."""
+        with self._cv:
+            self._closing = True
+            self._cv.notify_all()
+        for t in self._core_threads:
+            t.join()
+        self._core_threads = []
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None

@@ -14,12 +14,12 @@ from deploy_env import MAKE_ID
 SCENE = sim.load_scene("booms_rotatable_hub").replace(**{"booms.particles": 12})
 
 
-def _rollout(cls, n_envs: int, steps: int, check=None) -> tuple:
+def _rollout(cls, n_envs: int, steps: int, check=None, vec_kwargs: dict | None = None) -> tuple:
     """Observations, rewards, dones and infos of a rollout with fixed random actions that ends episodes on the way
     (randomized parameters and imperfection draws differ per environment and episode); check(venv) runs before
     the vector is closed."""
     kw = env_kwargs(SCENE, True, max_releases=2, delay_max=0.2, settle_time=0.2)
-    venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=11, env_kwargs=kw, vec_env_cls=cls)
+    venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=11, env_kwargs=kw, vec_env_cls=cls, vec_env_kwargs=vec_kwargs)
     rng = np.random.default_rng(3)
     obs, rews, dones, infos = [venv.reset()], [], [], []
     for _ in range(steps):
@@ -35,20 +35,23 @@ def _rollout(cls, n_envs: int, steps: int, check=None) -> tuple:
 
 
 def _batched_many_per_call(venv) -> None:
-    """The batch ran the environments' segments together: more segments than rounds of kernel calls."""
+    """The batch ran the environments' segments together: on one core, while a call runs the other environments
+    queue theirs, so there are more segments than kernel calls."""
     batch = venv._batch
-    assert batch.segments > 2 * batch.rounds > 0
+    assert batch.segments > batch.calls > 0
 
 
-@pytest.mark.parametrize("cls,check", [(ThreadedVecEnv, None), (BatchedVecEnv, _batched_many_per_call)],
-                         ids=["threaded", "batched"])
-def test_vector_is_dummy_vector_bit_for_bit(cls, check):
+@pytest.mark.parametrize("cls,check,vec_kwargs", [(ThreadedVecEnv, None, None),
+                                                  (BatchedVecEnv, _batched_many_per_call, {"cores": 1}),
+                                                  (BatchedVecEnv, None, None)],
+                         ids=["threaded", "batched-1-core", "batched"])
+def test_vector_is_dummy_vector_bit_for_bit(cls, check, vec_kwargs):
     """Same seeds and actions: every observation, reward, done flag, terminal observation and info value equal
     (Monitor's episode wall time aside): each environment owns its simulator and generator, and a batched
     simulator's segment is the same compiled kernel on the same arguments, so neither threads nor shared kernel
     calls change anything."""
     a = _rollout(DummyVecEnv, 3, 5)
-    b = _rollout(cls, 3, 5, check)
+    b = _rollout(cls, 3, 5, check, vec_kwargs)
     assert a[2].any(), "the rollout must end episodes to test the auto-reset"
     for x, y in zip(a[:3], b[:3], strict=True):
         np.testing.assert_array_equal(x, y)

@@ -35,15 +35,16 @@ SEEDS = [replica_seed(5, r) for r in range(5)]
 
 def test_batched_replicas_are_the_replicas_run_alone():
     """Five imperfection draws (different release delays, so different segment boundaries), batched on two cores
-    and on one: every sample and the end state equal the sequential runs exactly, and segments of several
-    replicas shared calls."""
+    and on one: every sample and the end state equal the sequential runs exactly, and on one core segments of
+    several replicas shared calls."""
     alone = [_run(s) for s in SEEDS]
     assert alone[0][0] == "verlet_lanes"
     for cores in (2, 1):
         kb = KernelBatch(cores)
         batched = kb.map(_run, SEEDS)
         kb.close()
-        assert kb.segments > kb.rounds
+        if cores == 1:  # while the one core runs a call, the other replicas queue their segments
+            assert kb.segments > kb.calls
         for a, b in zip(alone, batched, strict=True):
             assert a[0] == b[0] and a[-1] == b[-1] == 1
             for x, y in zip(a[1:-1], b[1:-1], strict=True):
