@@ -1,12 +1,12 @@
 """What ``stepper = "auto"`` runs.
 
 Without ``run.tolerance``: the explicit velocity Verlet on every boom, as ``verlet_lanes`` (the booms as SIMD lanes,
-2.9x faster on the paper scene) where it applies (booms and hub alone), else ``verlet``, the reference. Both are one
-scheme with the same forces; they differ in the order of floating-point sums only, and their ensembles agree within
-the sampling error (docs/ensemble_bias.md). Never the cyclic reduction: it is exact only on the six-fold symmetric
-solution, which is unstable after the first release, and on ensembles its later-step peaks are biased high by far
-more than their sampling error (docs/ensemble_bias.md). The cyclic steppers stay available by name for what they are
-exact for.
+2.6x faster on the paper scene in docs/speed.md) where it applies (booms and hub alone), else ``verlet``, the
+reference. Both are one scheme with the same forces; they differ in the order of floating-point sums only, and their
+ensembles agree within the sampling error (docs/ensemble_bias.md). Never the cyclic reduction: it is exact only on
+the six-fold symmetric solution, which is unstable after the first release, and on ensembles its later-step peaks
+are biased high by far more than their sampling error (docs/ensemble_bias.md). The cyclic steppers stay available by
+name for what they are exact for.
 
 With ``run.tolerance`` (accepted relative error of the peak |hub rate| of the first release step, the measure the
 environment's reward uses; with a fixed hub, of the peak tip radius): the fastest applicable stepper whose error on
