@@ -1,5 +1,5 @@
 """Vectors of deployment environments in one process, stepped concurrently on threads (``ThreadedVecEnv``) or
-with their simulators advanced together in one kernel call per core (``BatchedVecEnv``, what training uses); and
+with their simulators advanced together in shared kernel calls (``BatchedVecEnv``, what training uses); and
 CommonDraws, the wrapper that gives every evaluation of a training run the same episodes.
 
 ``ThreadedVecEnv`` is stable-baselines3's ``DummyVecEnv`` (same buffers, auto-reset, ``terminal_observation``,
@@ -97,14 +97,14 @@ class ThreadedVecEnv(DummyVecEnv):
 
 
 class BatchedVecEnv(ThreadedVecEnv):
-    """``DummyVecEnv`` whose step advances the simulators of all its environments together: each environment's
-    step (wrappers, release, observation, auto-reset) runs on a thread of its own, and every stretch of
-    integration the steps ask for is gathered by ``sim.batch.KernelBatch`` into one lane-kernel call per core
-    (``kernels/batch.py``). Observations, rewards and infos are those of ``DummyVecEnv`` on the same seeds, bit
-    for bit. The lane kernel (``verlet_lanes``, which ``auto`` picks) runs booms and hub only; a simulator on
-    another stepper steps by itself on its environment's thread, as in ``ThreadedVecEnv``.
+    """``DummyVecEnv`` whose step advances the simulators of all its environments together: each environment's step
+    (wrappers, release, observation, auto-reset) runs on a thread of its own, and every stretch of integration the
+    steps ask for is gathered by ``sim.batch.KernelBatch`` into lane-kernel calls, each core running the segments
+    waiting when it is free (``kernels/batch.py``). Observations, rewards and infos are those of ``DummyVecEnv`` on
+    the same seeds, bit for bit. The lane kernel (``verlet_lanes``, which ``auto`` picks) runs booms and hub only; a
+    simulator on another stepper steps by itself on its environment's thread, as in ``ThreadedVecEnv``.
 
-    cores: kernel calls per round (default: the cores present)."""
+    cores: kernel calls run side by side (default: the cores present)."""
 
     def __init__(self, env_fns: list[Callable[[], gym.Env]], cores: int | None = None):
         from sim.batch import KernelBatch

@@ -31,7 +31,8 @@ ARRAYS = ("pos", "vel", "stow", "clamp_dir", "r_stow", "mass", "free_start", "hu
           "ei_boom", "tip_force")
 SCALARS = (("dt", np.float64), ("n_steps", np.int64), ("stride", np.int64), ("k0", np.int64),
            ("e_ref", np.float64), ("fresh", np.bool_))
-OUTPUTS = ("F", "diag", "out_t", "out_hub", "out_tip", "out_e")
+SAMPLES = ("out_t", "out_hub", "out_tip", "out_e")  # sized per segment: stacked at the longest
+OUTPUTS = ("F", "diag", *SAMPLES)
 WRITTEN = ("pos", "vel", "hub", "F", "diag")  # inputs the kernel also updates
 
 
@@ -132,9 +133,9 @@ class KernelBatch:
         longest first to the least loaded, and the first share taken; the others stay for the other cores."""
         shares: list[list[_Segment]] = [[] for _ in range(max(1, min(self._idle, len(self._waiting))))]
         load = [0] * len(shares)
-        shape = tuple(np.shape(self._waiting[0].args[k]) for k in ARRAYS)
+        shape = _shape(self._waiting[0])
         for s in sorted(self._waiting, key=lambda s: -int(s.args["n_steps"])):
-            if tuple(np.shape(s.args[k]) for k in ARRAYS) != shape:
+            if _shape(s) != shape:
                 continue  # one stack per array shape: simulators of another scene go in a later call
             j = load.index(min(load))
             shares[j].append(s)
@@ -179,6 +180,11 @@ class KernelBatch:
             self._pool = None
 
 
+def _shape(seg: _Segment) -> tuple:
+    """The array shapes of a segment's system: segments of one shape stack into one call."""
+    return tuple(np.shape(seg.args[k]) for k in ARRAYS)
+
+
 def _launch(segments: list[_Segment]) -> None:
     """One verlet_lanes_batch call over the segments; results and written arrays go back to each simulator."""
     a = [s.args for s in segments]
@@ -186,7 +192,7 @@ def _launch(segments: list[_Segment]) -> None:
     scalars = {k: np.array([x[k] for x in a], dtype=t) for k, t in SCALARS}
     n_out = max(len(x["out_t"]) for x in a)
     outs = {"F": np.stack([x["F"] for x in a]), "diag": np.stack([x["diag"] for x in a])}
-    for k in ("out_t", "out_hub", "out_tip", "out_e"):
+    for k in SAMPLES:
         outs[k] = np.zeros((len(a), n_out, *a[0][k].shape[1:]))
     result = np.zeros((len(a), 3), dtype=np.int64)
     verlet_lanes_batch(*(stacked[k] for k in ARRAYS), *(scalars[k] for k, _ in SCALARS),
@@ -194,6 +200,6 @@ def _launch(segments: list[_Segment]) -> None:
     for r, (x, s) in enumerate(zip(a, segments, strict=True)):
         for k in WRITTEN:
             x[k][...] = stacked[k][r] if k in stacked else outs[k][r]
-        for k in ("out_t", "out_hub", "out_tip", "out_e"):
+        for k in SAMPLES:
             x[k][...] = outs[k][r, : len(x[k])]
         s.result = (int(result[r, 0]), int(result[r, 1]), int(result[r, 2]))

@@ -254,7 +254,7 @@ ENSEMBLE_NOTE = """\
 An ensemble of the paper scene (`auto`: full six-boom explicit Verlet on the lane kernel, paper schedule, 4 s,
 imperfections of the scene file): wall time of `sim.ensemble(...)` including the worker processes' start, best
 of two interleaved runs each. `batched` runs the replicas in one process on threads, their simulators advanced
-together by `sim.batch.KernelBatch` in one kernel call per core (`sim.ensemble(..., batched=True)`,
+together by `sim.batch.KernelBatch` in shared kernel calls, one core each (`sim.ensemble(..., batched=True)`,
 `python -m sim run ... --replicas K --batched`): the same results, bit for bit, with no worker processes.
 """
 

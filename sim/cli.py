@@ -153,8 +153,8 @@ def build_parser() -> Parser:
     r.add_argument("--seed", type=int, default=0, help="seed of the ensemble's draws")
     r.add_argument("--workers", type=int, help="processes for the ensemble (default: one per core)")
     r.add_argument("--batched", action="store_true",
-                   help="run the ensemble's replicas in this process, their simulators advanced together in one "
-                        "kernel call per core (--workers of them); same results")
+                   help="run the ensemble's replicas in this process, their simulators advanced together in shared "
+                        "kernel calls, one core each (--workers cores); same results")
     r.add_argument("--out", help="output folder, new or empty (default: a new out/SCENE-<time> folder)")
     r.add_argument("--force", action="store_true", help="write into a non-empty --out, replacing its result files")
     r.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -7,7 +7,7 @@ and no locking. Workers are forked where the platform can (they inherit the comp
 milliseconds and need no ``if __name__ == "__main__"`` guard in a user's script), else spawned (they load the
 kernels from numba's disk cache, compiled once in the parent). The workers are started before the progress bar,
 so no thread of this process is forked. ``batched=True`` runs the replicas in this process instead, on threads,
-their simulators advanced together by ``sim.batch.KernelBatch`` (one kernel call per core at a time), with the
+their simulators advanced together by ``sim.batch.KernelBatch`` (shared kernel calls, one core each), with the
 same results.
 """
 
