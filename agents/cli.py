@@ -180,6 +180,8 @@ def _run(args) -> int:
         _check_out(args.out, is_file=args.cmd == "optimize")
     if args.cmd == "evaluate":
         specs = [a.strip() for a in args.agents.split(",") if a.strip()]
+        if not specs:
+            raise SceneError("--agents", args.agents, "at least one agent name (see --help)")
         n_rel, delay_max = _environment_of(specs, args.scene)
         n_rel = args.max_releases if args.max_releases is not None else n_rel
         delay_max = args.delay_max if args.delay_max is not None else delay_max

@@ -14,6 +14,7 @@ import math
 import os
 import re
 import warnings
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -48,7 +49,43 @@ def load_hyperparams(path: Path | None = None) -> dict:
     missing = [k for k in TRAINER_KEYS if k not in hp]
     if missing:
         raise TrainingError(f"--hyperparams {path}: lacks {', '.join(missing)} (see agents/ppo.yaml)")
+    check_hyperparams(hp, f"--hyperparams {path}")
     return hp
+
+
+POSITIVE_INTS = ("n_envs", "n_steps", "batch_size", "n_epochs", "eval_freq", "eval_episodes", "checkpoint_freq")
+POSITIVE_REALS = ("learning_rate", "clip_range", "max_grad_norm")
+UNIT_REALS = ("gamma", "gae_lambda")  # (0, 1]
+NON_NEGATIVE_REALS = ("ent_coef", "vf_coef")
+
+
+def check_hyperparams(hp: dict, where: str = "hyperparameters") -> None:
+    """Every key known (the trainer's, vec_env, or an argument of stable-baselines3's PPO) and every value of the
+    type and range it needs; a TrainingError naming the key, before any folder is made or model built."""
+    import inspect
+
+    from stable_baselines3 import PPO
+
+    known = set(TRAINER_KEYS) | {"vec_env"} | (set(inspect.signature(PPO.__init__).parameters) - {"self", "env"})
+    if unknown := sorted(set(hp) - known):
+        raise TrainingError(f"{where}: unknown keys {unknown} (the trainer's {list(TRAINER_KEYS)}, vec_env, or "
+                            "arguments of stable_baselines3.PPO)")
+
+    def real(x) -> bool:
+        return not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x)
+
+    for key, ok, need in [*((k, lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1,
+                             "an integer >= 1") for k in POSITIVE_INTS),
+                          *((k, lambda v: real(v) and v > 0, "a number > 0") for k in POSITIVE_REALS),
+                          *((k, lambda v: real(v) and 0 < v <= 1, "a number in (0, 1]") for k in UNIT_REALS),
+                          *((k, lambda v: real(v) and v >= 0, "a number >= 0") for k in NON_NEGATIVE_REALS),
+                          ("log_std_init", real, "a finite number"),
+                          ("net_arch", lambda v: isinstance(v, list) and v and all(
+                              isinstance(x, int) and not isinstance(x, bool) and x >= 1 for x in v),
+                           "a list of layer widths (integers >= 1)"),
+                          ("policy", lambda v: v == "MlpPolicy", "MlpPolicy")]:
+        if key in hp and not ok(hp[key]):
+            raise TrainingError(f"{where}: {key} = {hp[key]!r}: {need}")
 
 
 def one_thread_per_worker() -> None:
@@ -227,6 +264,9 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     from .vec_env import VEC_ENVS
 
     hp = dict(load_hyperparams() if hyper is None else hyper)
+    check_hyperparams(hp)
+    if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
+        raise TrainingError(f"--timesteps = {timesteps!r}: an integer >= 1 (decisions to train on)")
     vec_name = hp.pop("vec_env", DEFAULT_VEC_ENV)
     if not isinstance(vec_name, str) or vec_name not in VEC_ENVS:
         raise TrainingError(f"vec_env = {vec_name!r} (hyperparameters): one of {', '.join(VEC_ENVS)}")
@@ -452,15 +492,40 @@ class PolicyAgent(Agent):
                 self.arrays = {k: z[k] for k in z.files}
             self.meta = json.loads(policy_meta_path(path).read_text())
             self.n_hidden = int(self.meta["hidden_layers"])
-        except (OSError, ValueError, KeyError, TypeError) as exc:
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as exc:
             raise AgentSpecError(f"ppo:{path.parent}: no policy this trainer exported there (policy.npz and "
                                  f"policy.json; {exc})") from exc
+        self._check_arrays(path)
         self._check_environment(path)
         self.residual = None
         if "residual" in self.meta:
             from .residual import Residual
 
             self.residual = Residual.from_description(facts, self.meta["residual"])
+
+    def _check_arrays(self, path: Path) -> None:
+        """The network as exported: every array there, shapes that chain from the observation to the two actions,
+        every value finite, the environment it was trained in recorded (an AgentSpecError naming what is wrong)."""
+        a, n = self.arrays, self.n_hidden
+        need = ["obs_mean", "obs_var", "epsilon", "clip_obs", "w_out", "b_out",
+                *(f"{w}{i}" for i in range(n) for w in ("w", "b"))]
+        if missing := [k for k in need if k not in a]:
+            raise AgentSpecError(f"ppo:{path.parent}: policy.npz lacks {missing}")
+        width = a["obs_mean"].shape
+        shapes_ok = a["obs_var"].shape == width and len(width) == 1
+        for i in range(n):
+            shapes_ok &= a[f"w{i}"].ndim == 2 and a[f"w{i}"].shape[1:] == width[-1:] \
+                and a[f"b{i}"].shape == a[f"w{i}"].shape[:1]
+            width = a[f"w{i}"].shape[:1] if a[f"w{i}"].ndim == 2 else width
+        shapes_ok &= a["w_out"].shape == (2, width[0]) and a["b_out"].shape == (2,)
+        if not shapes_ok:
+            raise AgentSpecError(f"ppo:{path.parent}: policy.npz holds arrays whose shapes do not chain "
+                                 f"({ {k: v.shape for k, v in a.items()} }): it was not exported by this trainer")
+        if not all(np.all(np.isfinite(v)) for v in a.values() if np.issubdtype(v.dtype, np.number)):
+            raise AgentSpecError(f"ppo:{path.parent}: policy.npz holds non-finite weights")
+        if not isinstance(self.meta.get("env_kwargs"), dict):
+            raise AgentSpecError(f"ppo:{path.parent}: policy.json lacks env_kwargs (the environment it was trained "
+                                 "in)")
 
     def _check_environment(self, path: Path) -> None:
         """Refuse an environment whose observations or actions the policy would misread: another observation

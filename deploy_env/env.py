@@ -16,6 +16,7 @@ from .observations import OBS_BOUND, OBS_NAMES, Snapshot, observe
 from .rewards import COSTS, reward_terms, vibration_cost
 from .spaces import map_action, particles_for
 
+MAX_DELAY = 60.0  # s: the longest wait of one decision and the longest settle (a minute of simulated time)
 RANDOMIZE_FIELDS = {  # name -> scene field it scales
     "damping": "booms.damping_ratio",
     "friction": "hub.friction_coefficient",
@@ -110,28 +111,40 @@ class StepwiseDeploymentEnv(gym.Env):
                  vibration_weight: float = 1.0, time_penalty: float = 0.0, divergence_penalty: float = 100.0,
                  stepper: str = "auto", randomize: dict[str, tuple[float, float]] | None = None,
                  render_mode: str | None = None):
-        if not isinstance(max_releases, int) or max_releases < 1:
+        def real(x) -> bool:
+            return not isinstance(x, bool | np.bool_) and isinstance(x, int | float | np.integer | np.floating) \
+                and math.isfinite(x)
+
+        if isinstance(max_releases, bool | np.bool_) or not isinstance(max_releases, int | np.integer) \
+                or max_releases < 1:
             raise ValueError(f"max_releases = {max_releases!r}: an integer >= 1")
-        if not (0.0 <= delay_min <= delay_max) or not math.isfinite(delay_max):
-            raise ValueError(f"delay range [{delay_min}, {delay_max}]: need 0 <= delay_min <= delay_max < inf")
-        if settle_time < 0 or not math.isfinite(settle_time):
-            raise ValueError(f"settle_time = {settle_time}: finite and >= 0 s")
+        if not (real(delay_min) and real(delay_max) and 0.0 <= delay_min <= delay_max):
+            raise ValueError(f"delay range [{delay_min!r}, {delay_max!r}]: numbers with 0 <= delay_min <= delay_max "
+                             "< inf")
+        if delay_max > MAX_DELAY:
+            raise ValueError(f"delay_max = {delay_max!r}: at most {MAX_DELAY:g} s (one decision's wait; a longer one "
+                             "is hours of simulation and its history)")
+        if not real(settle_time) or not 0 <= settle_time <= MAX_DELAY:
+            raise ValueError(f"settle_time = {settle_time!r}: a number in [0, {MAX_DELAY:g}] s")
         for name, value in (("vibration_weight", vibration_weight), ("time_penalty", time_penalty),
                             ("divergence_penalty", divergence_penalty)):
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
+            if not real(value) or value < 0:
                 raise ValueError(f"{name} = {value!r}: a finite number >= 0")
         if cost not in COSTS:
             raise ValueError(f"cost = {cost!r}: one of {COSTS}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r}: one of {self.metadata['render_modes']}")
+        if randomize is not None and not isinstance(randomize, dict):
+            raise ValueError(f"randomize = {randomize!r}: a dict of name -> (low, high)")
         randomize = dict(randomize or {})
         for name, rng in randomize.items():
             if name not in RANDOMIZE_FIELDS:
                 raise ValueError(f"randomize key {name!r}: one of {sorted(RANDOMIZE_FIELDS)}")
-            if len(rng) != 2 or not 0.0 < rng[0] <= rng[1]:
-                raise ValueError(f"randomize[{name!r}] = {rng!r}: (low, high) with 0 < low <= high")
+            if not isinstance(rng, list | tuple) or len(rng) != 2 or not all(map(real, rng)) \
+                    or not 0.0 < rng[0] <= rng[1]:
+                raise ValueError(f"randomize[{name!r}] = {rng!r}: (low, high), finite, with 0 < low <= high")
         self.base_scene = sim.load_scene(scene).replace(**{"run.stepper": stepper})
-        self.max_releases = max_releases
+        self.max_releases = int(max_releases)
         self.delay_min, self.delay_max = float(delay_min), float(delay_max)
         self.settle_time = float(settle_time)
         self.cost = cost
@@ -168,6 +181,8 @@ class StepwiseDeploymentEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"reset options = {options!r}: a dict (the only option is 'imperfection_seed')")
         options = dict(options or {})
         draw = options.pop("imperfection_seed", None)
         if options:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
+import signal
 import sys
 import tomllib
 from pathlib import Path
 
-from .cliutil import Parser, output_dir
+from .cliutil import Parser, staged_output
 from .config.scene import bundled_scenes, load_scene
 from .config.schedule import NAMED
 from .errors import SceneError, SimulationDiverged
@@ -47,11 +49,22 @@ def _scene_from_args(args):
     return scene
 
 
-def _cmd_ensemble(args, scene, out: Path) -> int:
-    from .ensembles import ensemble
+def _cmd_ensemble(args, scene, out: Path, final: Path) -> int:
+    from .ensembles import Interrupted, ensemble
 
-    ens = ensemble(scene, args.schedule, replicas=args.replicas, seed=args.seed, workers=args.workers,
-                   progress=not args.quiet, batched=args.batched)
+    try:
+        ens = ensemble(scene, args.schedule, replicas=args.replicas, seed=args.seed, workers=args.workers,
+                       progress=not args.quiet, batched=args.batched)
+    except Interrupted as exc:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the first Ctrl-C is being honoured: keep what finished
+        kept = exc.ensemble
+        if kept is not None and kept.ok:
+            kept.save(out)
+            print(f"interrupted: kept the {len(kept.runs)} finished of {args.replicas} replicas in {final} "
+                  f"(ensemble.csv, summary.json)", file=sys.stderr)
+        else:
+            print(f"interrupted: no replica had finished; nothing written to {final}", file=sys.stderr)
+        return 130
     paths = ens.save(out)
     s = ens.summary()
     print(f"{scene.name}: {s['finished']} of {s['replicas']} replicas ({s['stepper']}, seed {s['seed']}, "
@@ -74,25 +87,40 @@ def _cmd_compare(args) -> int:
     scene = _scene_from_args(args)
     sep = ";" if ";" in args.schedules else ","
     names = [x.strip() for x in args.schedules.split(sep) if x.strip()]
-    out = output_dir(args.out, "compare", args.force)
-    cmp = compare(scene, names, args.baseline, args.replicas, args.seed, args.workers, progress=not args.quiet)
-    paths = cmp.save(out)
-    print(Path(paths[0]).read_text().split("\n\n![compare]")[0].splitlines()[0])
+    if args.baseline is not None and args.baseline not in names:
+        raise SceneError("--baseline", args.baseline, f"one of --schedules {names}")
+    with staged_output(args.out, "compare", args.force) as stage:
+        cmp = compare(scene, names, args.baseline, args.replicas, args.seed, args.workers, progress=not args.quiet)
+        paths = cmp.save(stage.dir)
+        print(Path(paths[0]).read_text().split("\n\n![compare]")[0].splitlines()[0])
     for r in cmp.rows():
         d = r["diff"]
         tail = "baseline" if d is None else f"{d.mean:+.2f} [{d.lo:+.2f}, {d.hi:+.2f}] vs {cmp.baseline}"
         print(f"  {r['name']}: worst-step peak {r['worst'].text('.2f')} rad/s; {tail}")
-    print("wrote " + ", ".join(str(p) for p in paths))
+    print("wrote " + ", ".join(str(stage.final / Path(p).name) for p in paths))
     return 0
 
 
 def _cmd_run(args) -> int:
+    scene = _scene_from_args(args)
+    with staged_output(args.out, scene.name, args.force) as stage:
+        if args.replicas is not None:
+            return _cmd_ensemble(args, scene, stage.dir, stage.final)
+        rc = _single_run(args, scene, stage.dir, stage.final)
+        if rc != 0:  # nothing of a failed run replaces earlier results
+            raise _Failed(rc)
+    return rc
+
+
+class _Failed(Exception):
+    def __init__(self, code: int):
+        super().__init__(code)
+        self.code = code
+
+
+def _single_run(args, scene, out: Path, final: Path) -> int:
     from .viz.plots import plot_all
 
-    scene = _scene_from_args(args)
-    out = output_dir(args.out, scene.name, args.force)
-    if args.replicas is not None:
-        return _cmd_ensemble(args, scene, out)
     frame_dt = args.speed / args.fps if args.animate else None
     try:
         sim, res = run_with_progress(scene, args.schedule, scene.run.t_end, not args.quiet, frame_dt)
@@ -118,7 +146,8 @@ def _cmd_run(args) -> int:
     for rep in s["schedule"]:
         print(f"  release at {rep['time']:.3f} s: {rep['requested_length'] * 1e3:.1f} mm requested, "
               f"{rep['applied_length'] * 1e3:.1f} mm applied ({rep['particles']} particles)")
-    print(f"wrote {out / 'history.csv'}, {out / 'summary.json'} and figures: " + ", ".join(str(p) for p in figs))
+    print(f"wrote {final / 'history.csv'}, {final / 'summary.json'} and figures: "
+          + ", ".join(str(final / Path(p).name) for p in figs))
     return 0
 
 
@@ -181,6 +210,10 @@ def build_parser() -> Parser:
     return p
 
 
+MAX_FPS = 120
+MAX_FRAMES = 5000  # frames of one GIF (a minute of simulation at the defaults is 2400)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
@@ -195,11 +228,22 @@ def main(argv: list[str] | None = None) -> int:
         check_workers(args.workers, "--workers")
         if args.replicas is not None and args.replicas < 1:
             raise SceneError("--replicas", args.replicas, "an integer >= 1")
+        if args.cmd == "run" and not 1 <= args.fps <= MAX_FPS:
+            raise SceneError("--fps", args.fps, f"an integer in [1, {MAX_FPS}]")
+        if args.cmd == "run" and not (math.isfinite(args.speed) and args.speed > 0.0):
+            raise SceneError("--speed", args.speed, "> 0 simulated seconds per GIF second")
+        if args.cmd == "run" and args.animate:
+            t_end = load_scene(args.scene).run.t_end if args.t_end is None else args.t_end
+            if t_end * args.fps / args.speed > MAX_FRAMES:
+                raise SceneError("--speed", args.speed, f"at least {t_end * args.fps / MAX_FRAMES:.3g} (t_end x fps / "
+                                 f"speed = {t_end * args.fps / args.speed:.3g} frames; at most {MAX_FRAMES})")
         if getattr(args, "batched", False) and args.replicas is None:
             raise SceneError("--batched", True, "with --replicas K (it runs an ensemble's replicas together)")
         if args.cmd == "compare":
             return _cmd_compare(args)
         return _cmd_run(args)
+    except _Failed as exc:
+        return exc.code
     except SceneError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -111,7 +111,9 @@ def compare(scene: Scene | str, schedules: list[str], baseline: str | None = Non
     if not schedules:
         raise SceneError("schedules", schedules, "at least one schedule")
     baseline = schedules[0] if baseline is None else baseline
-    names = list(dict.fromkeys([*schedules, baseline]))
+    if baseline not in schedules:
+        raise SceneError("baseline", baseline, f"one of the compared schedules {list(schedules)} (add it to them)")
+    names = list(dict.fromkeys(schedules))
     for name in names:
         parse_schedule(name)  # fail before any work
     ens = [ensemble(scene, name, replicas, seed, workers, t_end, progress, **overrides) for name in names]

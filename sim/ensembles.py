@@ -14,10 +14,10 @@ same results.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import multiprocessing as mp
 import os
+import signal
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -30,9 +30,9 @@ from .config.scene import Scene, load_scene
 from .config.schedule import Schedule, parse_schedule
 from .errors import SceneError, SimulationDiverged
 from .model.imperfections import replica_seed
-from .simulator import Simulator, simulate
+from .simulator import Simulator, simulate, time_or_length
 from .stats import cvar, estimate
-from .tables import write_atomic, write_csv
+from .tables import json_text, write_atomic, write_csv
 
 
 @dataclass(frozen=True)
@@ -177,7 +177,7 @@ class Ensemble:
         header, rows = self.table()
         paths = [write_csv(out / "ensemble.csv", header, rows)]
         failures = [{"replica": r.replica, "seed": r.seed, "message": r.message} for r in self.runs if r.message]
-        text = json.dumps({"ensemble": self.summary(), "diverged_replicas": failures}, indent=2)
+        text = json_text({"ensemble": self.summary(), "diverged_replicas": failures})
         paths.append(write_atomic(out / "summary.json", text))
         if self.ok:
             paths.append(plot_ensemble(self, out / "hub_rate_band.png"))
@@ -205,7 +205,9 @@ def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replica
         raise SceneError("imperfections", "all zero", "a nonzero tolerance for an ensemble (ideal replicas are "
                          "identical runs); the bundled scenes have [imperfections]")
     sched = parse_schedule(schedule, scene.schedule)
-    t_end = scene.run.t_end if t_end is None else t_end
+    if t_end is not None and time_or_length("t_end", t_end) <= 0.0:
+        raise SceneError("t_end", t_end, "> 0 s")
+    t_end = scene.run.t_end if t_end is None else float(t_end)
     probe = Simulator(scene)  # validates the scene and schedule, and compiles or loads the kernels here
     sched.validate(probe.scene.booms.length, probe.model.element_length)
     probe.advance(probe.dt * 2)
@@ -216,14 +218,35 @@ def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replica
     tasks = [(scene, sched, t_end, r, s) for r, s in enumerate(seeds)]
     label = f"{scene.name} x{replicas}" if progress else None
     t0 = time.perf_counter()
-    runs = batched_map(run_replica, tasks, workers, label) if batched else parallel_map(run_replica, tasks,
-                                                                                         workers, label)
+    try:
+        runs = batched_map(run_replica, tasks, workers, label) if batched else parallel_map(run_replica, tasks,
+                                                                                             workers, label)
+    except Interrupted as exc:
+        done = [r for r in exc.results if r is not None]
+        exc.ensemble = Ensemble(scene, sched, t_end, seed, done, workers, time.perf_counter() - t0) if done else None
+        raise
     return Ensemble(scene, sched, t_end, seed, runs, workers, time.perf_counter() - t0)
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a parallel map or an ensemble. ``results``: the map's results in task order, None where a
+    task had not finished; ``ensemble``: the finished replicas as an Ensemble (set by ``ensemble``), or None."""
+
+    def __init__(self, results: list, ensemble: Ensemble | None = None):
+        super().__init__("interrupted")
+        self.results = results
+        self.ensemble = ensemble
+
+
+def _ignore_sigint() -> None:  # workers leave Ctrl-C to the parent, which ends them
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def parallel_map(fn, tasks: list[tuple], workers: int, progress: str | None = None) -> list:
     """[fn(*task) for task in tasks] on ``workers`` processes (1: in this process), in task order, with a
-    progress bar labelled ``progress`` (None: no bar). fn must be a module-level function."""
+    progress bar labelled ``progress`` (None: no bar). fn must be a module-level function. Ctrl-C ends the
+    workers at once (they ignore it; the parent terminates them) and raises Interrupted with the finished
+    results."""
     out: list = [None] * len(tasks)
     if workers > 1:  # compile (or load) the kernels once here: forked workers inherit them
         warm = Simulator(load_scene("booms_rotatable_hub").ideal())
@@ -231,17 +254,42 @@ def parallel_map(fn, tasks: list[tuple], workers: int, progress: str | None = No
     bar = dict(total=len(tasks), unit="run", desc=progress, disable=progress is None)
     if workers == 1:
         with tqdm(**bar) as b:
-            for k, task in enumerate(tasks):
-                out[k] = fn(*task)
-                b.update()
+            try:
+                for k, task in enumerate(tasks):
+                    out[k] = fn(*task)
+                    b.update()
+            except KeyboardInterrupt:
+                raise Interrupted(out) from None
         return out
-    with ProcessPoolExecutor(workers, mp_context=_context()) as pool:
+    pool = ProcessPoolExecutor(workers, mp_context=_context(), initializer=_ignore_sigint)
+    try:
         futures = {pool.submit(fn, *task): k for k, task in enumerate(tasks)}
         with tqdm(**bar) as b:
             for fut in as_completed(futures):
                 out[futures[fut]] = fut.result()
                 b.update()
+    except KeyboardInterrupt:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not break the clean-up
+        try:
+            _terminate(pool)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        raise Interrupted(out) from None
+    except BaseException:
+        _terminate(pool)
+        raise
+    pool.shutdown()
     return out
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """End a pool's workers now (queued tasks cancelled, running ones killed) and wait for them to exit."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        proc.join()
 
 
 def batched_map(fn, tasks: list[tuple], cores: int, progress: str | None = None) -> list:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -10,7 +9,7 @@ import numpy as np
 
 from .config.schedule import ReleaseReport
 from .kernels import layout as L
-from .tables import write_atomic
+from .tables import json_text, write_atomic
 from .tables import write_csv as write_table
 
 
@@ -119,4 +118,4 @@ class Results:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         self.write_csv(out / "history.csv")
-        write_atomic(out / "summary.json", json.dumps(self.summary(), indent=2))
+        write_atomic(out / "summary.json", json_text(self.summary()))

@@ -30,6 +30,17 @@ from .model.membrane import empty_tuple
 from .results import Results
 from .steppers.auto import resolve_stepper
 
+MAX_STEPS = 2e9  # steps of one run: hours on the membrane scene at ~50 us a step
+MAX_SAMPLES = 2e7  # samples of one run's history (5.5 h at 1 ms; ~2 GiB for six booms)
+
+
+def time_or_length(name: str, value) -> float:
+    """A finite real number (Python or numpy) as float, else a SceneError naming ``name``."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating) \
+            or not math.isfinite(value):
+        raise SceneError(name, repr(value), "a finite number (s or m)")
+    return float(value)
+
 
 class Simulator:
     """Step-by-step driver: ``advance(t)`` integrates to time t (s), ``release(length)`` frees length (m) at the
@@ -250,9 +261,12 @@ class Simulator:
         particles. Released particles keep the velocity they had riding with the hub."""
         if self.diverged is not None:
             raise self.diverged
-        if not math.isfinite(length) or length < 0.0:
-            raise SceneError("release.length", length, ">= 0 m")
+        length = time_or_length("release.length", length)
         m = self.model
+        remaining = (m.n_particles - 1) * m.element_length - self._cum_length
+        if length < 0.0 or length > remaining + 0.5 * m.element_length:
+            raise SceneError("release.length", length, f"in [0, {max(remaining, 0.0):.6g}] m (the boom length "
+                             "not yet released, with half an element of rounding)")
         n_max = m.n_particles - 1
         before = self.free_particles
         self._cum_length += length
@@ -301,6 +315,10 @@ class Simulator:
 
     def release_particles(self, count: int) -> ReleaseReport:
         """Free ``count`` more particles per boom (exact, no rounding)."""
+        left = self.model.n_particles - 1 - self.free_particles
+        if isinstance(count, bool) or not isinstance(count, int | np.integer) or not 0 <= count <= left:
+            raise SceneError("release_particles.count", count, f"an integer in [0, {left}] (particles per boom "
+                             "not yet released)")
         # the length that brings the cumulative released length to exactly free + count whole particles
         return self.release(count * self.model.element_length + (self.free_particles * self.model.element_length
                                                                   - self._cum_length))
@@ -310,8 +328,10 @@ class Simulator:
         """Integrate to t_target (s), stopping at snapshot times on the way."""
         if self.diverged is not None:
             raise self.diverged
-        if not math.isfinite(t_target) or t_target < self.t - 0.5 * self.dt:
+        t_target = time_or_length("advance.t_target", t_target)
+        if t_target < self.t - 0.5 * self.dt:
             raise SceneError("advance.t_target", t_target, f">= current time {self.t}")
+        self.check_size(t_target)
         while True:
             t_snap = self._snap_pending[0] if self._snap_pending else np.inf
             t_rel = self._pending[0][0] * self.dt if self._pending else np.inf
@@ -322,6 +342,18 @@ class Simulator:
             self._apply_pending()
             self._take_snapshots()
         self._advance_to(t_target)
+
+    def check_size(self, t_target: float) -> None:
+        """Refuse, before any work, a run to t_target (s) whose steps or sampled history are beyond MAX_STEPS or
+        MAX_SAMPLES (days of computing, or a history larger than memory): a SceneError with the estimate."""
+        steps = (t_target - self.t) / self.dt
+        samples = self.t / self.sample_interval + steps / self.stride
+        if steps > MAX_STEPS or samples > MAX_SAMPLES:
+            per_sample = 8 * (self.model.n_booms * 2 * (2 if self.model.copies == 1 else 1) + L.N_ENERGY + 4)
+            raise SceneError("run", f"{t_target - self.t:.4g} s at dt {self.dt:.3g} s",
+                             f"at most {MAX_STEPS:.0e} steps and {MAX_SAMPLES:.0e} samples per run (this is "
+                             f"{steps:.3g} steps, {samples:.3g} samples, ~{samples * per_sample / 2**30:.3g} GiB "
+                             "of history): shorten t_end, or raise run.dt / run.sample_dt")
 
     def _take_snapshots(self) -> None:
         while self._snap_pending and self._snap_pending[0] <= self.t + 0.5 * self.dt:
@@ -494,11 +526,13 @@ class Simulator:
 def simulate(scene: Scene | str, schedule: Schedule | str | None = None, t_end: float | None = None,
              **overrides) -> Results:
     """Run a scene with a schedule (default: the scene's) to t_end (default: the scene's), s."""
+    if t_end is not None and time_or_length("t_end", t_end) <= 0.0:
+        raise SceneError("t_end", t_end, "> 0 s")
     sim = Simulator(scene, **overrides)
     sched = parse_schedule(schedule, sim.scene.schedule)
     m = sim.model
     sched.validate(sim.scene.booms.length, m.element_length)
-    t_end = sim.scene.run.t_end if t_end is None else t_end
+    t_end = sim.scene.run.t_end if t_end is None else float(t_end)
     for t, length in sched.releases:
         if t > t_end:
             break

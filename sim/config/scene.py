@@ -13,12 +13,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import SceneError
 from ..steppers import NAMES as STEPPER_NAMES
 from .schedule import Schedule, parse_schedule, releases_from
 
 SCENE_DIR = Path(__file__).parents[1] / "scenes"
 INF = math.inf
+NAME_MAX = 100  # characters of a scene name (it names output folders)
 
 
 def _num(default, lo=-INF, hi=INF, lo_open=False, hi_open=False, integer=False):
@@ -33,10 +36,25 @@ def _range_text(lo, hi, lo_open, hi_open) -> str:
     return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
 
 
+def _plain(value):
+    """A numpy scalar as the Python number or bool it holds; anything else unchanged."""
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    return value
+
+
 def _validate(obj, section: str) -> None:
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         name = f"{section}.{f.name}"
+        plain = _plain(value)
+        if plain is not value:  # numpy scalars (np.int64(8), np.float32(0.1), np.bool_) are stored as Python's
+            object.__setattr__(obj, f.name, plain)
+            value = plain
         if "range" in f.metadata:
             if value is None:
                 continue
@@ -94,6 +112,9 @@ class BoomParams:
     ei_reference_length: float = _num(0.826 / 31, 0.0, 100.0, lo_open=True)  # m, paper's element length
     damping_ratio: float = _num(0.035, 0.0, 10.0)  # first bending mode of the deployed cantilever
     axial_damping_ratio: float = _num(0.1, 0.0, 10.0)  # highest axial mode of the chain
+    # numerical: the chords' axial stiffness is this times E A, toward the inextensible limit (docs/convergence.md);
+    # the EI floor, boom-boom contact and the stowed geometry keep the physical E A
+    axial_stiffening: float = _num(1.0, 1.0, 1e6)
     layout: str = _choice("spiral", ("spiral", "straight"))
     stowed_thickness: float | None = _num(None, 0.0, 1.0)  # None: thickness
 
@@ -121,7 +142,7 @@ class MembraneParams:
     youngs_modulus: float = _num(3.1e9, 0.0, 1e13, lo_open=True)
     poisson_ratio: float = _num(0.34, 0.0, 0.5, hi_open=True)
     density: float = _num(1420.0, 0.0, 1e5, lo_open=True)
-    rings: int = _num(20, 2, 400, integer=True)  # 20: 1386 particles, 4020 springs, 2634 triangles (Table 3)
+    rings: int = _num(20, 2, 80, integer=True)  # 20: 1386 particles, 4020 springs, 2634 triangles (Table 3)
     inner_segments: int = _num(2, 1, 100, integer=True)  # segments of each hub side
     buckling_alpha: float = _num(1.0, 0.0, 1e6)  # eq. 6; 1 = Euler buckling of a pinned strip
     damping_ratio: float = _num(0.1, 0.0, 10.0)  # of each spring with its two masses (numerical, unspecified)
@@ -231,6 +252,14 @@ class Scene:
     contact: ContactParams = field(default_factory=ContactParams)
 
     def __post_init__(self):
+        # the name becomes a folder name (out/NAME-<time>): printable, no path separators, not too long
+        if not isinstance(self.name, str) or not 0 < len(self.name) <= NAME_MAX or not self.name.isprintable() \
+                or any(c in self.name for c in "/\\") or self.name in (".", ".."):
+            raise SceneError("name", self.name if not isinstance(self.name, str) or len(self.name) <= 80 else
+                             f"{self.name[:40]!r}... ({len(self.name)} characters)",
+                             f"1 to {NAME_MAX} printable characters without / or \\")
+        if not isinstance(self.description, str):
+            raise SceneError("description", self.description, "a string")
         for name in ("membrane_hub", "membrane_booms"):
             if getattr(self.contact, name) and self.membrane is None:
                 raise SceneError(f"contact.{name}", True, "false for a scene without a [membrane] section")
@@ -325,6 +354,9 @@ def load_scene(name_or_path: str | Path | Scene) -> Scene:
     """A bundled scene by name, or a scene TOML file by path."""
     if isinstance(name_or_path, Scene):
         return name_or_path
+    if not isinstance(name_or_path, str | Path):
+        raise SceneError("scene", repr(name_or_path), f"a Scene, a TOML file path or a bundled name in "
+                         f"{bundled_scenes()}")
     path = Path(name_or_path)
     if not path.suffix and (SCENE_DIR / f"{name_or_path}.toml").exists():
         path = SCENE_DIR / f"{name_or_path}.toml"
@@ -335,4 +367,6 @@ def load_scene(name_or_path: str | Path | Scene) -> Scene:
             data = tomllib.load(fh)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as exc:
         raise SceneError("scene", str(name_or_path), f"a readable TOML file ({exc})") from exc
+    if not data:  # an empty file would silently be the default scene
+        raise SceneError("scene", str(name_or_path), "a scene file with at least one section (this one is empty)")
     return scene_from_dict(data, default_name=path.stem)

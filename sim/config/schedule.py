@@ -19,6 +19,9 @@ NAMED = {
 }
 
 
+SCHEDULE_KEYS = frozenset({"name", "releases"})  # what a schedule file may hold
+
+
 @dataclass(frozen=True)
 class Schedule:
     """Releases as (time s, length m) pairs; every release frees that length at the tip side of every boom."""
@@ -67,17 +70,31 @@ def releases_from(value, where: str) -> tuple[tuple[float, float], ...]:
 def load_schedule_file(path: str | Path) -> Schedule:
     """A schedule file: TOML with ``releases = [[time_s, length_m], ...]`` (top level or under [schedule])."""
     path = Path(path)
+    if path.exists() and not path.is_file():  # a pipe or a device would block the read forever
+        raise SceneError("schedule", str(path), "a regular schedule TOML file (not a pipe, device or folder)")
     try:
         with path.open("rb") as fh:
             data = tomllib.load(fh)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as exc:
         raise SceneError("schedule", str(path), f"a readable schedule TOML file ({exc})") from exc
-    data = data.get("schedule", data)
+    if "schedule" in data:
+        if set(data) - {"schedule"}:
+            raise SceneError(f"{path}: top-level keys beside [schedule]", sorted(set(data) - {"schedule"}),
+                             "none: the releases go either at the top or under [schedule], not both")
+        data = data["schedule"]
     if not isinstance(data, dict):
         raise SceneError(f"{path}: schedule", data, "a table with releases = [[time_s, length_m], ...]")
+    if unknown := sorted(set(data) - SCHEDULE_KEYS):
+        raise SceneError(f"{path}: unknown keys", unknown, f"only {sorted(SCHEDULE_KEYS)}")
     if "releases" not in data:
         raise SceneError(f"{path}: releases", None, "a list of [time_s, length_m] pairs")
-    return Schedule(releases_from(data["releases"], f"{path}: releases"), str(data.get("name", path.stem)))
+    name = data.get("name", path.stem)
+    if not isinstance(name, str):
+        raise SceneError(f"{path}: name", name, "a string")
+    releases = releases_from(data["releases"], f"{path}: releases")
+    if not releases:
+        raise SceneError(f"{path}: releases", [], "at least one [time_s, length_m] release")
+    return Schedule(releases, name)
 
 
 def parse_schedule(spec: str | Path | Schedule | None, default: Schedule | None = None) -> Schedule:
@@ -92,6 +109,9 @@ def parse_schedule(spec: str | Path | Schedule | None, default: Schedule | None 
     if isinstance(spec, Path) or str(spec).strip().endswith(".toml"):
         return load_schedule_file(spec)
     key = spec.strip()
+    if not key:
+        raise SceneError("schedule", spec, f"a name in {sorted(NAMED)}, 't:len,t:len,...' in s:m or a .toml file "
+                         "(an empty schedule releases nothing)")
     if key in NAMED:
         return Schedule(NAMED[key], key)
     pairs = []

@@ -4,6 +4,7 @@ refused, a tiny PPO run trains/saves/resumes/evaluates, and reports carry their 
 import csv
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -361,3 +362,63 @@ def test_training_on_the_batched_vector_is_training_on_threads(tmp_path, coarse_
         np.testing.assert_array_equal(weights["batched"][k], weights["threaded"][k])
     with pytest.raises(TrainingError, match="batched, threaded"):
         train(coarse_env, 32, tmp_path / "bad", hyper={**hp, "vec_env": "subproc"}, progress=False)
+
+
+def _corrupt(tmp_path, how: str) -> Path:
+    """A copy of the shipped policy damaged one way."""
+    import shutil
+
+    src = shipped_policy("booms_rotatable_hub")
+    dst = tmp_path / how
+    dst.mkdir()
+    shutil.copy(src, dst / "policy.npz")
+    shutil.copy(src.with_name("policy.json"), dst / "policy.json")
+    if how == "truncated_json":
+        text = (dst / "policy.json").read_text()
+        (dst / "policy.json").write_text(text[: len(text) // 2])
+    elif how == "truncated_npz":
+        data = (dst / "policy.npz").read_bytes()
+        (dst / "policy.npz").write_bytes(data[: len(data) // 2])
+    elif how in ("wrong_shape", "nan_weight", "missing_obs_mean"):
+        with np.load(dst / "policy.npz") as z:
+            arrays = {k: z[k] for k in z.files}
+        if how == "wrong_shape":
+            arrays["w0"] = arrays["w0"][:, :-1]
+        elif how == "nan_weight":
+            arrays["w_out"] = arrays["w_out"].copy()
+            arrays["w_out"][0, 0] = np.nan
+        else:
+            del arrays["obs_mean"]
+        np.savez(dst / "policy.npz", **arrays)
+    elif how == "missing_env_kwargs":
+        meta = json.loads((dst / "policy.json").read_text())
+        del meta["env_kwargs"]
+        (dst / "policy.json").write_text(json.dumps(meta))
+    return dst
+
+
+@pytest.mark.parametrize("how", ["truncated_json", "truncated_npz", "wrong_shape", "nan_weight", "missing_obs_mean",
+                                 "missing_env_kwargs"])
+def test_a_damaged_policy_is_refused_when_it_is_loaded(tmp_path, how):
+    """Validated on load, with one error naming the folder: never a traceback in the middle of an episode."""
+    from agents.registry import AgentSpecError
+
+    kw = policy_environment(shipped_policy("booms_rotatable_hub"))
+    env = StepwiseDeploymentEnv(**env_kwargs(max_releases=kw["max_releases"], delay_max=kw["delay_max"],
+                                             settle_time=kw["settle_time"]))
+    with pytest.raises((AgentSpecError, SceneError), match="ppo:|policy"):
+        PolicyAgent(EnvFacts.of(env), _corrupt(tmp_path, how))
+
+
+@pytest.mark.parametrize("change, match", [({"learning_rate": "fast"}, "learning_rate"),
+                                           ({"speed": 2}, "unknown keys"), ({"n_envs": -1}, "n_envs"),
+                                           ({"gamma": 1.5}, "gamma"), ({"net_arch": [64, 0]}, "net_arch")])
+def test_bad_hyperparameters_are_refused_before_any_folder_is_made(tmp_path, coarse_env, change, match):
+    hp = {**load_hyperparams(), **change}
+    out = tmp_path / "run"
+    with pytest.raises(TrainingError, match=match):
+        train(coarse_env, 16, out, hyper=hp, progress=False)
+    assert not out.exists()
+    with pytest.raises(TrainingError, match="timesteps"):
+        train(coarse_env, 0, out, progress=False)
+    assert not out.exists()

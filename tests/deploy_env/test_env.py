@@ -299,3 +299,24 @@ def test_history_of_a_step_without_samples_is_zero():
     obs, _, _, _, info = env.step(np.array([-0.6, -1.0], np.float32))  # no delay, not the last release
     assert info["dt"] == 0.0 and info["peak_hub_rate"] == 0.0
     assert obs[k[0]] == 0.0 and obs[k[1]] == 0.0
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"max_releases": True}, "max_releases"), ({"max_releases": 2.0}, "max_releases"),
+    ({"settle_time": "1"}, "settle_time"), ({"settle_time": 1e4}, "settle_time"),
+    ({"delay_max": 1e4}, "delay_max"), ({"delay_max": "1"}, "delay"),
+    ({"randomize": {"damping": (1.0, float("inf"))}}, "randomize"), ({"randomize": {"damping": 2.0}}, "randomize"),
+    ({"randomize": [("damping", (0.8, 1.2))]}, "randomize"),
+])
+def test_constructor_refuses_what_it_cannot_honour(kw, match):
+    """A bool is not a count, a string not a time, an infinite range not a draw, and a wait of hours per decision
+    is refused at construction rather than run."""
+    with pytest.raises(ValueError, match=match):
+        StepwiseDeploymentEnv(**kw)
+
+
+def test_numpy_integer_counts_and_reset_options_are_checked():
+    env = StepwiseDeploymentEnv(max_releases=np.int64(2), settle_time=0.1)
+    assert env.max_releases == 2 and type(env.max_releases) is int
+    with pytest.raises(ValueError, match="reset options"):
+        env.reset(options=[1])

@@ -2,6 +2,13 @@
 
 import csv
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
 
 from sim.cli import main
 
@@ -103,7 +110,97 @@ def test_run_folders_never_mix(tmp_path, capsys):
     assert (out / "notes.txt").read_text() == "mine" and (out / "summary.json").exists()
     (tmp_path / "afile").write_text("x")
     assert main([*args, "--out", str(tmp_path / "afile")]) == 2
+
+
+
+def test_runs_without_out_in_the_same_second_get_their_own_folders(tmp_path, monkeypatch):
     from sim.cliutil import output_dir
 
+    monkeypatch.chdir(tmp_path)
     a, b = output_dir(None, "s"), output_dir(None, "s")
-    assert a.parent == b.parent and not a.exists()
+    assert a != b and a.parent == b.parent and a.is_dir() and b.is_dir()
+
+
+def test_a_failed_run_leaves_the_old_results_and_an_unwritable_out_is_refused_first(tmp_path, capsys):
+    """--force replaces the results only when the new run succeeds (a diverged run, exit 3, keeps the old ones);
+    an --out below a file is one line and exit 2 before any simulation; result files are readable by others
+    (0644 under umask 022), like the figures."""
+    out = tmp_path / "run"
+    args = ["run", "booms_rotatable_hub", "--t-end", "0.02", "--particles", "8", "--quiet"]
+    old = os.umask(0o022)
+    try:
+        assert main([*args, "--out", str(out)]) == 0
+    finally:
+        os.umask(old)
+    assert (out / "summary.json").stat().st_mode & 0o777 == 0o644
+    before = (out / "summary.json").read_text()
+    assert main([*args, "--out", str(out), "--force", "--set", "run.cfl=3.5"]) == 3
+    assert (out / "summary.json").read_text() == before
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # the staged folder is gone
+    (tmp_path / "afile").write_text("x")
+    capsys.readouterr()
+    assert main([*args, "--out", str(tmp_path / "afile" / "sub")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and len(err.strip().splitlines()) == 1
+
+
+def test_two_runs_into_one_folder_never_mix(tmp_path):
+    """The second run to finish into a folder another run has filled meanwhile is refused and keeps its files."""
+    from sim.cliutil import StagedOutput
+    from sim.errors import SceneError
+
+    final = tmp_path / "same"
+    first, second = StagedOutput(final, False), StagedOutput(final, False)
+    (first.dir / "summary.json").write_text("first")
+    (second.dir / "summary.json").write_text("second")
+    first.commit()
+    with pytest.raises(SceneError, match="another run"):
+        second.commit()
+    assert (final / "summary.json").read_text() == "first"
+    assert (second.dir / "summary.json").read_text() == "second"
+
+
+def test_ctrl_c_twice_stops_an_ensemble_at_once_and_keeps_its_finished_replicas(tmp_path):
+    """Ctrl-C (twice) during an 8-replica ensemble: exit within 5 s with code 130, no worker left behind, and the
+    replicas that had finished written (ensemble.csv, summary.json), with one line saying so."""
+    out = tmp_path / "ens"
+    p = subprocess.Popen([sys.executable, "-m", "sim", "run", "booms_rotatable_hub", "--replicas", "8", "--t-end",
+                          "4", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         start_new_session=True)
+    os.set_blocking(p.stderr.fileno(), False)
+    err, t0 = b"", time.monotonic()
+    started = (b" 2/8 ", b" 3/8 ", b" 4/8 ")
+    while not any(s in err for s in started) and time.monotonic() - t0 < 300 and p.poll() is None:
+        time.sleep(0.05)
+        err += p.stderr.read() or b""
+    assert any(s in err for s in started), err[-500:]
+    p.send_signal(signal.SIGINT)
+    time.sleep(0.2)
+    p.send_signal(signal.SIGINT)
+    t1 = time.monotonic()
+    rc = p.wait(timeout=30)
+    assert time.monotonic() - t1 < 5.0
+    assert rc in (130, -signal.SIGINT)
+    time.sleep(0.3)
+    left = subprocess.run(["pgrep", "-g", str(p.pid)], capture_output=True, text=True).stdout.split()
+    assert left == [], left
+    err += p.stderr.read() or b""
+    assert b"interrupted: kept the" in err, err[-500:]
+    rows = (out / "ensemble.csv").read_text().splitlines()[1:]
+    assert 2 <= len(rows) < 8 and all(r.endswith(",ok") for r in rows)
+
+
+def test_compare_refuses_a_baseline_it_does_not_compare(capsys):
+    rc = main(["compare", "booms_rotatable_hub", "--schedules", "case_c,case_a", "--baseline", "case_b",
+               "--replicas", "2", "--quiet"])
+    assert rc == 2 and "baseline" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flags", [["--fps", "0"], ["--fps", "-5"], ["--speed", "0"], ["--speed", "1e-7"],
+                                   ["--speed", "nan"]])
+def test_animation_flags_that_cannot_make_a_gif_are_refused_first(tmp_path, capsys, flags):
+    rc = main(["run", "booms_rotatable_hub", "--animate", *flags, "--t-end", "0.1", "--quiet",
+               "--out", str(tmp_path / "a")])
+    err = capsys.readouterr().err
+    assert rc == 2 and flags[0] in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "a").exists()

@@ -1,6 +1,7 @@
 """Imperfections and ensembles: seeded draws, reproducibility over worker counts, statistics, the auto path's
 ensemble bias against the fine-step reference."""
 
+import json
 import math
 import subprocess
 import sys
@@ -189,3 +190,17 @@ def test_auto_is_unbiased_against_the_fine_step_reference():
     for k in range(3):
         d = paired_difference(fast.peaks()[:, k], ref.peaks()[:, k])
         assert abs(d.mean) <= max(0.02 * ref.peaks()[:, k].mean(), t * d.se), (k, d)
+
+
+def test_one_replica_summary_is_standard_json(tmp_path):
+    """One replica has no spread: its sd and CI are not numbers, and summary.json holds null there (standard
+    JSON), never NaN or Infinity."""
+    ens = ensemble(SCENE, "0:0.4", replicas=1, seed=1, t_end=0.2, **{"booms.particles": 8})
+    ens.save(tmp_path)
+
+    def refuse(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    summary = json.loads((tmp_path / "summary.json").read_text(), parse_constant=refuse)["ensemble"]
+    assert summary["replicas"] == 1 and summary["worst_peak_sd"] is None
+    assert summary["worst_peak_mean"] > 0

@@ -1,5 +1,6 @@
 """Scenes: bundled files load, active terms per scene, validation errors name the field, value and range."""
 
+import os
 import tomllib
 
 import pytest
@@ -8,6 +9,7 @@ from hypothesis import strategies as st
 
 import sim
 from sim.config.scene import SCENE_DIR, scene_from_dict
+from sim.config.schedule import parse_schedule
 from sim.kernels import layout as L
 
 ACTIVE = {
@@ -163,3 +165,38 @@ def test_a_folder_or_a_malformed_file_as_a_scene_is_a_scene_error(tmp_path):
     for path in (tmp_path, bad):
         with pytest.raises(sim.SceneError, match="scene"):
             sim.load_scene(path)
+
+
+@pytest.mark.parametrize("text, field", [
+    ("relases = [[0.0, 0.4]]\n", "unknown keys"),
+    ("releases = [[0.0, 0.4]]\nspeed = 2\n", "unknown keys"),
+    ("releases = [[0.0, 0.4]]\n[schedule]\nreleases = [[0.0, 0.2]]\n", "beside [schedule]"),
+    ("releases = []\n", "releases"),
+    ("name = 3\nreleases = [[0.0, 0.4]]\n", "name"),
+])
+def test_schedule_files_refuse_what_they_would_ignore(tmp_path, text, field):
+    """A schedule file holds releases (and a name) only: a misspelt or extra key, releases in two places or
+    none at all is refused with the field named, never silently ignored."""
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(sim.SceneError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        parse_schedule(str(path))
+
+
+def test_empty_schedule_string_and_a_pipe_are_refused(tmp_path):
+    with pytest.raises(sim.SceneError, match="empty schedule"):
+        parse_schedule("  ")
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(sim.SceneError, match="regular schedule TOML file"):
+        parse_schedule(str(fifo))
+
+
+@pytest.mark.parametrize("name", ["a" * 300, "a\x00b", "x/y", "..", "", 3])
+def test_scene_names_that_cannot_name_a_folder_are_refused(tmp_path, name):
+    """The name becomes the output folder's name: a too long one, a control character or a path separator is
+    refused when the scene is read, not after the run."""
+    import dataclasses
+
+    with pytest.raises(sim.SceneError, match="name"):
+        dataclasses.replace(sim.load_scene("booms_rotatable_hub"), name=name)
