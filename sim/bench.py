@@ -184,7 +184,7 @@ def membrane_parts(scene: str = "membrane_rotatable_hub", t_run: float = 0.02, c
     from .kernels.membrane import membrane_forces
 
     sim = Simulator(scene)
-    sim.release(sim.model.element_length * sim.model.n_particles)
+    sim.release(sim.model.element_length * (sim.model.n_particles - 1))
     sim.advance(0.01)  # past the release delays
     m, mem = sim.model, sim._mem
     free, edges = mem[L.M_FREE], mem[L.M_EDGES]
@@ -297,6 +297,11 @@ def build_parser() -> Parser:
     co.add_argument("--replicas", type=int, default=8, help="draws per case")
     co.add_argument("--seed", type=int, default=0, help="seed of the draws")
     co.add_argument("--workers", type=int, help="processes (default: one per core)")
+    cv = sub.add_parser("convergence", help="does the reference move with mesh, contact penalty, axial stiffness, "
+                        "step, axial dashpot: ensembles, mechanisms, cost (docs/convergence.md)")
+    _report_out(cv, "case C and a two-release schedule on 3 draws for 1.2 s at 8 and 16 particles: a smoke test")
+    cv.add_argument("--replicas", type=int, default=32, help="draws of the acceptance rows")
+    cv.add_argument("--seed", type=int, default=200, help="seed of the draws")
     stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
     _report_out(stb, "eight cases for 0.2 s with the two explicit steppers")
     return p
@@ -340,6 +345,14 @@ def main(argv: list[str] | None = None) -> int:
         path = bias_report(args.out, 8 if args.quick else args.replicas, args.seed,
                            configs=QUICK if args.quick else CONFIGS)
         print(f"wrote {path}, ensemble_bias.csv and ensemble_bias.png")
+    if args.cmd == "convergence":
+        from dataclasses import replace
+
+        from .reports.convergence import QUICK, Settings, convergence_report
+
+        cfg = QUICK if args.quick else replace(Settings(), replicas=args.replicas, seed=args.seed)
+        path = convergence_report(args.out, cfg, progress=not args.quick)
+        print(f"wrote {path}, convergence.csv and convergence.png")
     if args.cmd == "contact":
         from .reports.contact import contact_report
 

@@ -91,7 +91,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     copies = bm.count if cyclic else 1
     nb, n = bm.count // copies, bm.particles
     l0 = bm.element_length
-    ea = bm.youngs_modulus * bm.area
+    ea = bm.youngs_modulus * bm.area * bm.axial_stiffening
     rho_a = bm.density * bm.area
     m_e = rho_a * l0
     mass = np.full(n, m_e)
@@ -154,7 +154,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     params[L.P_CONTACT_DELTA] = CONTACT_RAMP * t_stow
     params[L.P_GZ] = g[2] if membrane is not None else 0.0
     con = scene.contact
-    k_booms = (con.boom_stiffness or k_ax / BOOM_CONTACT_FRACTION) if con.booms else 0.0
+    k_booms = (con.boom_stiffness or k_ax / bm.axial_stiffening / BOOM_CONTACT_FRACTION) if con.booms else 0.0
     params[L.P_K_BOOMS] = k_booms
     params[L.P_C_BOOMS] = 2.0 * con.damping_ratio * math.sqrt(k_booms * 0.5 * m_e)  # reduced mass m/2
     params[L.P_BOOM_GAP] = boom_contact_gap(bm.thickness, t_stow, l0, hub.radius, scene.imperfections.radius_sd)

@@ -12,6 +12,7 @@ ensemble perturbs the EI of all booms alike (same relative sd) and is compared u
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -186,16 +187,35 @@ def reading(csv_rows: list[list], plot: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def figure_from_csv(csv_path: Path, path: Path) -> None:
+    """Redraw the figure from ensemble_bias.csv (its means and CIs), without running the ensembles again."""
+    import csv
+
+    plot: dict = {}
+    with open(csv_path) as fh:
+        for r in csv.DictReader(fh):
+            series = plot.setdefault(r["case"], {}).setdefault(r["configuration"], {})
+            series[int(r["step"])] = Estimate(float(r["mean"]), math.nan, int(r["replicas"]), float(r["lo"]),
+                                              float(r["hi"]))
+    _figure({case: [(label, [by[k] for k in sorted(by)]) for label, by in s.items()] for case, s in plot.items()},
+            path)
+
+
 def _figure(plot: dict, path: Path) -> None:
+    """One panel per case; one colour per configuration, the same in every panel."""
     from ..viz.plots import plt
 
     fig, axes = plt.subplots(1, len(plot), figsize=(4.2 * len(plot), 3.6), sharey=True, squeeze=False)
+    labels = list(dict.fromkeys(label for series in plot.values() for label, _ in series))
+    cmap = plt.get_cmap("tab10" if len(labels) <= 10 else "tab20")
+    colour = {label: cmap(k) for k, label in enumerate(labels)}  # one colour per series across the panels
     for ax, (case, series) in zip(axes[0], plot.items(), strict=True):
-        for j, (label, ests) in enumerate(series):
-            x = np.arange(1, len(ests) + 1) + 0.1 * (j - len(series) / 2)
+        for label, ests in series:
+            j = labels.index(label)
+            x = np.arange(1, len(ests) + 1) + 0.08 * (j - len(labels) / 2)
             y = [e.mean for e in ests]
             err = [[e.mean - e.lo for e in ests], [e.hi - e.mean for e in ests]]
-            ax.errorbar(x, y, yerr=err, fmt="o", ms=4, capsize=3, label=label)
+            ax.errorbar(x, y, yerr=err, fmt="o", ms=4, capsize=3, label=label, color=colour[label])
         ax.set(title=case, xlabel="release step", xticks=[1, 2, 3])
         ax.grid(alpha=0.3)
     axes[0, 0].set_ylabel("peak |hub rate| [rad/s] (mean, 95 % CI)")

@@ -192,7 +192,9 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
         "",
         "**Trajectory error is defined only for the well-posed `constant` law**: with the measured laws the "
         "deployment is chaotic and steppers are judged by the bias of their ensemble statistics, in "
-        "`ensemble_bias.md` (`python -m sim.bench bias`). This report runs the ideal (symmetric) geometry.",
+        "`ensemble_bias.md` (`python -m sim.bench bias`); error against run time on those statistics, for every "
+        "numerical parameter of the model (mesh, contact penalty, axial stiffness, step), is `convergence.md` "
+        "(`python -m sim.bench convergence`). This report runs the ideal (symmetric) geometry.",
         "",
         f"Scene `{scene}`, paper schedule (Table 2), 4 s, 32 particles per boom unless stated. Reference: the "
         f"explicit velocity Verlet stepper (`{REFERENCE[0]}`, exact under the scene's six-fold symmetry) at a "
