@@ -570,14 +570,16 @@ paired difference or more; "detectable effect" is the true change such a test fi
 ## The reference
 
 The bundled scenes keep the paper's model (32 particles, the booms' physical EA, hub contact 24 EI_max / l0^3).
-The converged reference changes two numerical parameters (`sim.reports.convergence.reference_scene`):
+The reference changes two numerical parameters (`sim.reports.convergence.reference_scene`). It removes the
+largest effect (the axial dashpot's drain, up to 30 % on the later steps); the acceptance table below shows what
+still moves, so it is the best reference this model affords, not yet a converged one:
 
 | parameter | paper model | reference | why (section) |
 |---|---|---|---|
 | hub contact penalty | 24 EI_max / l0^3 (1.1e5 N/m at 32 particles) | {factor:g} x that ({k:.3g} N/m) | "Hub contact" |
 | chords' axial stiffness | E A | {stiff:.3g} E A: axial modes >= {margin:g} x bending | "Axial stiffness" |
 | mesh | 32 particles | 32 particles; 2x moves step 1 (see "Mesh"): not converged | "Mesh" |
-| step, axial dashpot | cfl 0.9, ratio 0.1 | the same (neither moves the statistics) | table below |
+| step, axial dashpot | cfl 0.9, ratio 0.1 | the same (see the acceptance table) | table below |
 
 ```sh
 python -m sim run {scene} --replicas 32 --set hub.contact_stiffness={k!r} --set booms.axial_stiffening={stiff!r}
@@ -640,23 +642,22 @@ axial stiffness in its inextensible limit (the axial modes above the bending spe
 quiets the chords' own rattle and touches nothing else). That is the reference's `booms.axial_stiffening`; a
 stepper with inextensible chords (RATTLE) is the same limit without the cost.
 
-### Hub contact: a penalty that resonates with the axial modes of the released part
+### Hub contact: the first step's peak against the penalty
 
-Today's first step follows the penalty (+-5-7 % per factor 4). The sweep below ({sweep_case}, whose first release
-is the shortest, {mech_replicas} draws, step 1 only) says why: the peak moves only while the contact frequency
-sqrt(k / m) of a particle lies near the lowest axial mode of the part just released, and a penalty far above or
-far below it gives the same peak. With the axial stiffness 4x higher that mode moves up 2x, and so does the
-penalty at which the peak moves. In the paper model the two meet at the default penalty (1.3e4 rad/s against
-1.6e4 rad/s for case C's first 342 mm): that is today's contact sensitivity. It is an interaction of two
-numerical parameters, not physics: a rigid hub has no contact frequency, and inextensible booms no axial one.
+Today's first step follows the penalty (+-5-7 % per factor 4). The sweep ({sweep_case}, whose first release is the
+shortest, {mech_replicas} draws, step 1 only), at the reference's axial stiffening and at 4x it:
 
 {sweep}
 
-The reference takes the penalty {factor:g}x the default (sqrt(k / m) = 4.2e5 rad/s, four times the lowest axial
-mode of the shortest first release at the reference's stiffening), so that each refinement of the acceptance
-table (contact x4 or / 4, EA x4) keeps the two frequencies at least a factor 2 apart. It shortens the explicit step
-by 7 % (the axial rows still set the bound); it would bound a long step with inextensible chords at about 5e-6 s,
-so a long-step stepper wants contact as a constraint (an impact law), not a penalty.
+The peak rises from the default penalty to a maximum near 16-64x and falls back at 256x and beyond, where 256x and
+1024x agree within a few per cent: the stiff-contact limit exists. The bump does not move when the axial modes
+move up 2x (the second half of the table), so it is not a resonance with the axial modes, as first supposed; what
+sets it is still open (a candidate to test next: the regime of the contact law's quadratic onset, which ramps the
+force over 10 % of the stowed thickness, against the penetration, which shrinks as the penalty grows). The
+reference takes {factor:g}x the default, in the stiff limit; it shortens the explicit step by 7 % and would bound a
+long step with inextensible chords at about 5e-6 s, so a long-step stepper wants contact as a constraint (an
+impact law) rather than a penalty. On the reference, a further 4x still moves some later steps by 4-7 % (the
+acceptance table): the later steps are not converged in the penalty at this resolution.
 
 ### Mesh
 

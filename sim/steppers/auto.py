@@ -82,7 +82,7 @@ def measured_errors(scene: Scene, run: Run) -> list[tuple[str, float]]:
     """(stepper, relative error of the first release step's peak |hub rate|) for every candidate, fastest first
     (inf: the candidate tripped a guard), measured with ``run`` (sim.simulate). Measured once per scene (its
     name and description aside)."""
-    key = repr(dataclasses.replace(scene, name="", description=""))
+    key = repr(dataclasses.replace(scene, name="key", description=""))
     if key not in _MEASURED:
         _MEASURED[key] = _measure(scene, run)
     return list(_MEASURED[key])

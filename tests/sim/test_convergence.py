@@ -68,13 +68,14 @@ def test_reference_scene_fields():
 
 @pytest.mark.slow
 def test_axial_stiffness_acts_only_through_the_axial_dashpot():
-    """The mechanism (paper model, case C, 8 draws): with the axial dashpot on, EA x4 lowers step 2 by far more
-    than the alarm threshold (measured -4.5 rad/s, -22 %, on 16 draws; 8 draws detect about 2 rad/s); with it off,
-    EA x4 changes nothing within the same threshold."""
+    """The mechanism (paper model, case C, 8 draws): with the axial dashpot on, EA x4 lowers step 2 (measured
+    -4.5 rad/s, -22 %, on 16 draws; sd of a paired difference about 3 rad/s, so SE 1.1 on 8): asserted one-sided
+    at the 5 % level (1.89 SE), which such an effect passes about 98 % of the time; with the dashpot off,
+    EA x4 changes nothing within max(2 %, 4.44 SE)."""
     on1 = _steps(ensemble(SCENE, "case_c", **DRAWS))
     on4 = _steps(ensemble(SCENE, "case_c", **DRAWS, **{"booms.axial_stiffening": 4.0}))
     d = paired_difference(on4[:, 1], on1[:, 1])
-    assert d.mean < -T_ALARM * d.se and d.mean < -0.05 * on1[:, 1].mean(), d
+    assert d.mean < -t_quantile(0.90, DRAWS["replicas"] - 1) * d.se and d.mean < -0.05 * on1[:, 1].mean(), d
     off = {"booms.axial_damping_ratio": 0.0}
     _unchanged(_steps(ensemble(SCENE, "case_c", **DRAWS, **off, **{"booms.axial_stiffening": 4.0})),
                _steps(ensemble(SCENE, "case_c", **DRAWS, **off)))
@@ -88,7 +89,8 @@ def reference_peaks():
 
 @pytest.mark.slow
 def test_reference_does_not_move_with_a_stiffer_hub_contact(reference_peaks):
-    """Hub contact x4 on the reference: every per-step mean within max(2 %, 4.44 SE) (8 draws)."""
+    """Hub contact x4 on the reference: every per-step mean within max(2 %, 4.44 SE) (8 draws detect about 10 %;
+    docs/convergence.md's 32 draws resolve the 4-7 % that still move on some later steps)."""
     ref, peaks = reference_peaks
     k = ref.hub.contact_stiffness
     _unchanged(_steps(ensemble(ref, "case_c", **DRAWS, **{"hub.contact_stiffness": 4.0 * k})), peaks)
@@ -96,7 +98,8 @@ def test_reference_does_not_move_with_a_stiffer_hub_contact(reference_peaks):
 
 @pytest.mark.slow
 def test_reference_does_not_move_with_a_stiffer_axial_limit(reference_peaks):
-    """EA x4 beyond the reference's axial limit: every per-step mean within max(2 %, 4.44 SE) (8 draws)."""
+    """EA x4 beyond the reference's axial limit: every per-step mean within max(2 %, 4.44 SE) (8 draws detect
+    about 10 %, against the 17-26 % the same change makes on the paper model)."""
     ref, peaks = reference_peaks
     s = ref.booms.axial_stiffening
     _unchanged(_steps(ensemble(ref, "case_c", **DRAWS, **{"booms.axial_stiffening": 4.0 * s})), peaks)
