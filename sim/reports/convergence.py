@@ -630,10 +630,11 @@ rad/s on steps 2 / 3, EA x64 -6.5 / -4.0, 16 draws). What the drain does, single
 
 {energy}
 
-At EA x1 the axial energy does not fall when EA doubles (a quasi-static stretch would halve): it is vibration fed
-by the bending modes, and the dashpot turns it into heat (about 1.8 J more dissipated by 2 s than at EA x16, of ~4 J).
-Without the dashpot the axial modes keep that energy, and explicit Verlet's energy ledger drifts (13 % by 3 s at 32
-particles; at 64 particles the guard stops the run at 0.65 s).
+With the dashpot on, the stiffer booms dissipate less by 2 s and keep more kinetic energy; with it off, the axial
+modes hold tens of times more vibration energy (a quasi-static stretch would hold less, not more) and the
+dissipation falls by about 2 J of ~4: that energy is what the dashpot drains from the bending modes. Without the
+dashpot the axial modes keep it, and explicit Verlet's energy ledger drifts (13 % by 3 s at 32 particles; at 64
+particles the guard stops the run at 0.65 s).
 
 Which is physics: the dashpot is numerical (its ratio is set on the chain's top axial mode, and its equivalent
 material viscosity c l0 vanishes as the mesh is refined), and the modes it reaches are the grid's highest bending
@@ -665,7 +666,7 @@ The reference at 16, 32 and 64 particles (each with its own contact penalty and 
 
 {mesh}
 
-Step 1 moves with the mesh, and the axial limit at 64 particles costs 64x the paper model's replica: the
+Step 1 moves with the mesh, and the axial limit at 64 particles costs about 100x the paper model's replica: the
 mesh's convergence is what the long step has to make affordable. Until then, the mesh is the reference's open
 numerical parameter, and its size is this table's difference.
 """
