@@ -22,7 +22,7 @@ import yaml
 
 from deploy_env import MAKE_ID
 from sim.config.schedule import Schedule
-from sim.errors import SceneError
+from sim.errors import SceneError, is_real
 from sim.tables import write_atomic
 
 from .base import Agent, EnvFacts
@@ -71,15 +71,12 @@ def check_hyperparams(hp: dict, where: str = "hyperparameters") -> None:
         raise TrainingError(f"{where}: unknown keys {unknown} (the trainer's {list(TRAINER_KEYS)}, vec_env, or "
                             "arguments of stable_baselines3.PPO)")
 
-    def real(x) -> bool:
-        return not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x)
-
     for key, ok, need in [*((k, lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1,
                              "an integer >= 1") for k in POSITIVE_INTS),
-                          *((k, lambda v: real(v) and v > 0, "a number > 0") for k in POSITIVE_REALS),
-                          *((k, lambda v: real(v) and 0 < v <= 1, "a number in (0, 1]") for k in UNIT_REALS),
-                          *((k, lambda v: real(v) and v >= 0, "a number >= 0") for k in NON_NEGATIVE_REALS),
-                          ("log_std_init", real, "a finite number"),
+                          *((k, lambda v: is_real(v) and v > 0, "a number > 0") for k in POSITIVE_REALS),
+                          *((k, lambda v: is_real(v) and 0 < v <= 1, "a number in (0, 1]") for k in UNIT_REALS),
+                          *((k, lambda v: is_real(v) and v >= 0, "a number >= 0") for k in NON_NEGATIVE_REALS),
+                          ("log_std_init", is_real, "a finite number"),
                           ("net_arch", lambda v: isinstance(v, list) and v and all(
                               isinstance(x, int) and not isinstance(x, bool) and x >= 1 for x in v),
                            "a list of layer widths (integers >= 1)"),

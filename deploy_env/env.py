@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -10,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 import sim
+from sim.errors import is_real
 from sim.kernels import layout as L
 
 from .observations import OBS_BOUND, OBS_NAMES, Snapshot, observe
@@ -111,24 +111,20 @@ class StepwiseDeploymentEnv(gym.Env):
                  vibration_weight: float = 1.0, time_penalty: float = 0.0, divergence_penalty: float = 100.0,
                  stepper: str = "auto", randomize: dict[str, tuple[float, float]] | None = None,
                  render_mode: str | None = None):
-        def real(x) -> bool:
-            return not isinstance(x, bool | np.bool_) and isinstance(x, int | float | np.integer | np.floating) \
-                and math.isfinite(x)
-
         if isinstance(max_releases, bool | np.bool_) or not isinstance(max_releases, int | np.integer) \
                 or max_releases < 1:
             raise ValueError(f"max_releases = {max_releases!r}: an integer >= 1")
-        if not (real(delay_min) and real(delay_max) and 0.0 <= delay_min <= delay_max):
+        if not (is_real(delay_min) and is_real(delay_max) and 0.0 <= delay_min <= delay_max):
             raise ValueError(f"delay range [{delay_min!r}, {delay_max!r}]: numbers with 0 <= delay_min <= delay_max "
                              "< inf")
         if delay_max > MAX_DELAY:
             raise ValueError(f"delay_max = {delay_max!r}: at most {MAX_DELAY:g} s (one decision's wait; a longer one "
                              "is hours of simulation and its history)")
-        if not real(settle_time) or not 0 <= settle_time <= MAX_DELAY:
+        if not is_real(settle_time) or not 0 <= settle_time <= MAX_DELAY:
             raise ValueError(f"settle_time = {settle_time!r}: a number in [0, {MAX_DELAY:g}] s")
         for name, value in (("vibration_weight", vibration_weight), ("time_penalty", time_penalty),
                             ("divergence_penalty", divergence_penalty)):
-            if not real(value) or value < 0:
+            if not is_real(value) or value < 0:
                 raise ValueError(f"{name} = {value!r}: a finite number >= 0")
         if cost not in COSTS:
             raise ValueError(f"cost = {cost!r}: one of {COSTS}")
@@ -140,7 +136,7 @@ class StepwiseDeploymentEnv(gym.Env):
         for name, rng in randomize.items():
             if name not in RANDOMIZE_FIELDS:
                 raise ValueError(f"randomize key {name!r}: one of {sorted(RANDOMIZE_FIELDS)}")
-            if not isinstance(rng, list | tuple) or len(rng) != 2 or not all(map(real, rng)) \
+            if not isinstance(rng, list | tuple) or len(rng) != 2 or not all(map(is_real, rng)) \
                     or not 0.0 < rng[0] <= rng[1]:
                 raise ValueError(f"randomize[{name!r}] = {rng!r}: (low, high), finite, with 0 < low <= high")
         self.base_scene = sim.load_scene(scene).replace(**{"run.stepper": stepper})

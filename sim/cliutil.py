@@ -12,6 +12,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from .tables import umask
+
 
 class DefaultsHelp(argparse.HelpFormatter):
     """Appends ``(default: X)`` to a flag's help unless it names its default itself or has none to name."""
@@ -66,7 +68,7 @@ class StagedOutput:
 
             raise SceneError("--out", str(final), f"a folder this user can create and write ({exc.strerror})") \
                 from None
-        os.chmod(self.dir, 0o777 & ~_umask())
+        os.chmod(self.dir, 0o777 & ~umask())
 
     def commit(self) -> None:
         from .errors import SceneError
@@ -89,12 +91,6 @@ class StagedOutput:
 
     def discard(self) -> None:
         shutil.rmtree(self.dir, ignore_errors=True)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 @contextlib.contextmanager

@@ -30,7 +30,7 @@ from .config.scene import Scene, load_scene
 from .config.schedule import Schedule, parse_schedule
 from .errors import SceneError, SimulationDiverged
 from .model.imperfections import replica_seed
-from .simulator import Simulator, simulate, time_or_length
+from .simulator import Simulator, check_t_end, simulate
 from .stats import cvar, estimate
 from .tables import json_text, write_atomic, write_csv
 
@@ -205,9 +205,8 @@ def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replica
         raise SceneError("imperfections", "all zero", "a nonzero tolerance for an ensemble (ideal replicas are "
                          "identical runs); the bundled scenes have [imperfections]")
     sched = parse_schedule(schedule, scene.schedule)
-    if t_end is not None and time_or_length("t_end", t_end) <= 0.0:
-        raise SceneError("t_end", t_end, "> 0 s")
-    t_end = scene.run.t_end if t_end is None else float(t_end)
+    t_end = check_t_end(t_end)
+    t_end = scene.run.t_end if t_end is None else t_end
     probe = Simulator(scene)  # validates the scene and schedule, and compiles or loads the kernels here
     sched.validate(probe.scene.booms.length, probe.model.element_length)
     probe.advance(probe.dt * 2)

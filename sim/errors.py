@@ -2,6 +2,16 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
+
+def is_real(x) -> bool:
+    """A finite real number, Python's or numpy's (a bool is not a number here)."""
+    return not isinstance(x, bool | np.bool_) and isinstance(x, int | float | np.integer | np.floating) \
+        and math.isfinite(x)
+
 
 class SceneError(ValueError):
     """A scene or schedule value is invalid; the message names the field, its value and the allowed range."""

@@ -11,7 +11,7 @@ from tqdm import tqdm
 from . import batch, steppers
 from .config.scene import Scene, load_scene
 from .config.schedule import ReleaseReport, Schedule, parse_schedule, particles_to_free
-from .errors import SceneError, SimulationDiverged
+from .errors import SceneError, SimulationDiverged, is_real
 from .kernels import layout as L
 from .kernels.boom import boom_energy
 from .kernels.constraints import N_W
@@ -36,10 +36,16 @@ MAX_SAMPLES = 2e7  # samples of one run's history (5.5 h at 1 ms; ~2 GiB for six
 
 def time_or_length(name: str, value) -> float:
     """A finite real number (Python or numpy) as float, else a SceneError naming ``name``."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating) \
-            or not math.isfinite(value):
+    if not is_real(value):
         raise SceneError(name, repr(value), "a finite number (s or m)")
     return float(value)
+
+
+def check_t_end(t_end) -> float | None:
+    """A run's end time: None (the scene's) or a finite number > 0 s, as float; else a SceneError."""
+    if t_end is not None and time_or_length("t_end", t_end) <= 0.0:
+        raise SceneError("t_end", t_end, "> 0 s")
+    return None if t_end is None else float(t_end)
 
 
 class Simulator:
@@ -526,13 +532,12 @@ class Simulator:
 def simulate(scene: Scene | str, schedule: Schedule | str | None = None, t_end: float | None = None,
              **overrides) -> Results:
     """Run a scene with a schedule (default: the scene's) to t_end (default: the scene's), s."""
-    if t_end is not None and time_or_length("t_end", t_end) <= 0.0:
-        raise SceneError("t_end", t_end, "> 0 s")
+    t_end = check_t_end(t_end)
     sim = Simulator(scene, **overrides)
     sched = parse_schedule(schedule, sim.scene.schedule)
     m = sim.model
     sched.validate(sim.scene.booms.length, m.element_length)
-    t_end = sim.scene.run.t_end if t_end is None else float(t_end)
+    t_end = sim.scene.run.t_end if t_end is None else t_end
     for t, length in sched.releases:
         if t > t_end:
             break

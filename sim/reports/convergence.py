@@ -21,11 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from ..config.scene import Scene, load_scene
+from ..config.schedule import parse_schedule
 from ..ensembles import ensemble
 from ..kernels import layout as L
+from ..kernels.bending import ei_max
 from ..model.assemble import build_model
 from ..stats import Estimate, estimate, paired_difference
-from ..tables import markdown, write_atomic, write_csv
+from ..tables import json_text, markdown, write_atomic, write_csv
 
 CASES = ("case_a", "case_b", "case_c")
 BEST = "examples/best_schedule.toml"  # the best open-loop schedule found (docs/results.md)
@@ -37,7 +39,7 @@ class Variant:
     """One ensemble configuration: the reference with some scene fields changed."""
 
     parameter: str  # the numerical parameter this row refines ("reference" for the reference itself)
-    factor: float  # its value relative to the reference's (1: the reference's value)
+    factor: float  # its value relative to the reference's (1: the reference's value); the dashpot rows: the ratio
     label: str
     fields: tuple[tuple[str, object], ...] = ()
     schedules: tuple[str, ...] | None = None  # None: the study's
@@ -90,8 +92,6 @@ def limit_stiffening(scene: Scene) -> float:
     (docs/convergence.md). 15.7 at 32 particles, 1 at 16, 251 at 64: it grows as l0^-4."""
     bm = scene.booms
     model = build_model(scene.replace(**{"booms.axial_stiffening": 1.0}))
-    from ..kernels.bending import ei_max
-
     m_e = bm.density * bm.area * bm.element_length
     w_cut = 4.0 * math.sqrt(ei_max(model.ei_table) * float(model.ei_boom.max()) / (m_e * bm.element_length**3))
     w_axial = 0.5 * math.pi * math.sqrt(bm.youngs_modulus / bm.density) / bm.length
@@ -150,9 +150,8 @@ def variants(scene: Scene, s: Settings) -> list[Variant]:
         out.append(Variant("step", f, f"step x{f:g}", (("run.cfl", f * ref["cfl"]),), heavy[:1],
                            s.mechanism_replicas))
     for r in s.dashpot:
-        out.append(Variant("axial dashpot", r / max(ref["axial_damping_ratio"], 1e-300) if ref["axial_damping_ratio"]
-                           else r, f"axial dashpot {r:g}", (("booms.axial_damping_ratio", r),), heavy[:1],
-                           s.mechanism_replicas))
+        out.append(Variant("axial dashpot", r, f"axial dashpot {r:g}", (("booms.axial_damping_ratio", r),),
+                           heavy[:1], s.mechanism_replicas))
     plain = load_scene(s.scene)
     out.append(Variant("paper model", 1.0, PAPER,
                        (("hub.contact_stiffness", plain.hub.contact_stiffness),
@@ -199,9 +198,7 @@ def run_variant(scene: Scene, v: Variant, schedule: str, replicas: int, seed: in
     run = Run(peaks.reshape(replicas, steps), ens.wall_time)
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(path, json.dumps({"peaks": np.where(np.isfinite(run.peaks), run.peaks, -1.0).tolist(),
-                                       "wall": run.wall}))
-        run = Run(np.where(run.peaks < 0, np.nan, run.peaks), run.wall)
+        write_atomic(path, json_text({"peaks": run.peaks.tolist(), "wall": run.wall}))  # NaN as null
     return run
 
 
@@ -320,7 +317,7 @@ def contact_sweep(s: Settings, cache: Path | None, progress: bool) -> list[dict]
     plain = float(build_model(load_scene(s.scene)).params[L.P_K_CONTACT])
     bm = scene.booms
     m_e = bm.density * bm.area * bm.element_length
-    first = parse_first_length(s.sweep_case)
+    first = parse_schedule(s.sweep_case).releases[0][1]  # the first release's length, m
     out = []
     for stiff in (bm.axial_stiffening, 4.0 * bm.axial_stiffening):
         w_axial = 0.5 * math.pi * math.sqrt(stiff * bm.youngs_modulus / bm.density) / first
@@ -331,13 +328,6 @@ def contact_sweep(s: Settings, cache: Path | None, progress: bool) -> list[dict]
             out.append({"stiffening": stiff, "factor": f, "contact_w": math.sqrt(f * plain / m_e),
                         "axial_w": w_axial, "step1": estimate(run.peaks[:, 0])})
     return out
-
-
-def parse_first_length(schedule: str) -> float:
-    """Length of a schedule's first release, m."""
-    from ..config.schedule import parse_schedule
-
-    return parse_schedule(schedule).releases[0][1]
 
 
 def energy_diagnostic(s: Settings, window: tuple[float, float] = (1.0, 2.0)) -> list[dict]:
@@ -377,7 +367,7 @@ def _axis(study: Study, p: str, vs: list[Variant]) -> tuple[list[float], list[st
         xs = [v.factor * ref["particles"] for v in vs]
         return xs, [f"{x:g}" for x in xs], "log", "particles per boom"
     if p == "axial dashpot":
-        xs = [v.factor * ref["axial_damping_ratio"] if v.parameter == p else ref["axial_damping_ratio"] for v in vs]
+        xs = [v.factor if v.parameter == p else ref["axial_damping_ratio"] for v in vs]
         return xs, [f"{x:g}" for x in xs], "linear", "ratio at the top axial mode"
     if p == "paper model":
         return list(range(len(vs))), [v.label for v in vs], "linear", ""
