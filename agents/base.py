@@ -3,7 +3,8 @@ as stable-baselines3's policies answer, so one evaluation loop serves every agen
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -68,3 +69,21 @@ class Agent:
 
     def remaining_length(self, obs) -> float:
         return (1.0 - float(obs[I_RELEASED])) * self.facts.boom_length
+
+
+@dataclass(frozen=True)
+class Context:
+    """What an agent factory (agents/registry.py) may use: the environment's facts and scene, a work folder, a
+    seed, the CMA-ES budget and the environment's arguments (to optimize on)."""
+
+    facts: EnvFacts
+    scene: object
+    work_dir: Path
+    seed: int = 0
+    cmaes_budget: int = 40
+    env_kwargs: dict = field(default_factory=dict)
+
+
+class AgentSpecError(ValueError):
+    """An agent spec that names no registered agent, gives an argument to one that takes none, or points at a
+    policy that cannot be used."""

@@ -9,7 +9,6 @@ import numpy as np
 from deploy_env.observations import RATE_SCALE
 
 from .base import I_RATE, Agent, EnvFacts
-from .registry import register
 
 
 class SettleThenRelease(Agent):
@@ -89,7 +88,11 @@ class ZeroVibrationShaper(Agent):
         return 1.0, self.final_delay
 
 
-register("settle_then_release", "wait for the vibration to decay, then release")(
-    lambda ctx, arg: SettleThenRelease(ctx.facts))
-register("zv_shaper", "zero-vibration input shaper on the hub's period")(
-    lambda ctx, arg: ZeroVibrationShaper(ctx.facts, ctx.scene))
+def make_settle_then_release(ctx, arg):
+    """Agent factory: wait for the vibration to decay, then release."""
+    return SettleThenRelease(ctx.facts)
+
+
+def make_zv_shaper(ctx, arg):
+    """Agent factory: the zero-vibration input shaper on the hub's period."""
+    return ZeroVibrationShaper(ctx.facts, ctx.scene)

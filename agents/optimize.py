@@ -28,7 +28,6 @@ from sim.model.imperfections import replica_seed
 from sim.stats import Estimate, cvar, estimate
 
 from .base import EnvFacts
-from .registry import register
 from .schedules import ScheduleAgent, load_schedule_file, write_schedule_file
 
 OBJECTIVES = ("mean", "cvar")
@@ -151,8 +150,8 @@ def cmaes_agent(facts: EnvFacts, schedule: Schedule) -> ScheduleAgent:
     return ScheduleAgent(facts, schedule, "cmaes")
 
 
-@register("cmaes", "the CMA-ES schedule in the work folder (optimized there first if missing)")
-def _cmaes(ctx, arg):
+def make_cmaes(ctx, arg):
+    """Agent factory: the CMA-ES schedule in the work folder (optimized there first if missing)."""
     path = ctx.work_dir / "cmaes_schedule.toml"
     if not path.exists():
         if not ctx.env_kwargs:

@@ -25,8 +25,7 @@ from sim.config.schedule import Schedule
 from sim.errors import SceneError, is_real
 from sim.tables import write_atomic
 
-from .base import Agent, EnvFacts
-from .registry import AgentSpecError, register
+from .base import Agent, AgentSpecError, EnvFacts
 
 HYPERPARAMS = Path(__file__).with_name("ppo.yaml")
 SHIPPED = Path(__file__).parent / "policies"
@@ -581,6 +580,6 @@ def shipped_policy(scene: str) -> Path:
     return SHIPPED / scene / "policy.npz"
 
 
-@register("ppo", "a PPO policy: the shipped one, or ppo:DIR (policy.npz + policy.json)", takes_arg=True)
-def _ppo(ctx, arg):
+def make_ppo(ctx, arg):
+    """Agent factory: the shipped policy of the scene, or ppo:DIR."""
     return PolicyAgent(ctx.facts, Path(arg) if arg else shipped_policy(ctx.scene.name))

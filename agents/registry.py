@@ -1,62 +1,60 @@
-"""The registry of agents by name: each module that defines an agent registers its factory here, so adding an
-agent is one class (or function) in one module and one ``@register`` line; the evaluation, the demo and the
-command line find it by name. A spec is ``name`` or ``name:ARG`` (``ppo:runs/ppo``, ``file:schedule.toml``).
+"""The agents by name: one explicit table (``AGENTS``) of factories, summaries and whether a spec may carry an
+argument. Adding an agent is its class or function in its module, a ``make_*`` factory there, and one row here;
+the evaluation, the demo and the command line find it by name. A spec is ``name`` or ``name:ARG``
+(``ppo:runs/ppo``, ``file:schedule.toml``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
+from functools import partial
 
-from .base import Agent, EnvFacts
+from . import heuristics, optimize, ppo, schedules
+from .base import Agent, AgentSpecError, Context
+
+Factory = Callable[[Context, str | None], Agent]
 
 
 @dataclass(frozen=True)
-class Context:
-    """What a factory may use: the environment's facts and scene, a work folder, a seed, the CMA-ES budget and
-    the environment's arguments (to optimize on)."""
+class Entry:
+    """One agent: its name, its factory ``fn(ctx, arg) -> Agent`` (arg: the text after ``name:``, None without
+    one), a one-line summary, and whether it takes an argument."""
 
-    facts: EnvFacts
-    scene: object
-    work_dir: Path
-    seed: int = 0
-    cmaes_budget: int = 40
-    env_kwargs: dict = field(default_factory=dict)
+    name: str
+    factory: Factory
+    summary: str
+    takes_arg: bool = False
 
 
-class AgentSpecError(ValueError):
-    """An agent spec that names no registered agent, or gives an argument to one that takes none."""
+AGENTS = (
+    *(Entry(n, partial(schedules.make_named, name=n), f"the paper's schedule {n!r} (Tables 2 and 4)")
+      for n in schedules.NAMED),
+    Entry("equal", schedules.make_equal, "equal lengths 1 s apart"),
+    Entry("one_shot", schedules.make_one_shot, "everything at t = 0"),
+    Entry("front_loaded", schedules.make_front_loaded, "halving lengths 1 s apart"),
+    Entry("random", schedules.make_random, "a seeded random schedule (a floor)"),
+    Entry("file", schedules.make_file, "a schedule file: file:PATH.toml", takes_arg=True),
+    Entry("settle_then_release", heuristics.make_settle_then_release, "wait for the vibration to decay, then release"),
+    Entry("zv_shaper", heuristics.make_zv_shaper, "zero-vibration input shaper on the hub's period"),
+    Entry("cmaes", optimize.make_cmaes, "the CMA-ES schedule in the work folder (optimized there first if missing)"),
+    Entry("ppo", ppo.make_ppo, "a PPO policy: the shipped one, or ppo:DIR (policy.npz + policy.json)",
+          takes_arg=True),
+)
+REGISTRY = {e.name: e for e in AGENTS}
+if len(REGISTRY) != len(AGENTS):
+    raise RuntimeError("agents/registry.py: an agent name appears twice in AGENTS")
 
-
-Factory = Callable[[Context, str | None], Agent]
-REGISTRY: dict[str, tuple[Factory, str]] = {}
-TAKES_ARG: dict[str, bool] = {}
-
-
-def register(name: str, summary: str, takes_arg: bool = False):
-    """Decorator: register ``fn(ctx, arg) -> Agent`` under ``name`` (``arg`` is the text after ``name:``, None
-    when the spec has none; check and make refuse one for an agent registered with takes_arg=False)."""
-
-    def wrap(fn: Factory) -> Factory:
-        if name in REGISTRY:
-            raise ValueError(f"agent {name!r} registered twice")
-        REGISTRY[name] = (fn, summary)
-        TAKES_ARG[name] = takes_arg
-        return fn
-
-    return wrap
+__all__ = ["AGENTS", "REGISTRY", "AgentSpecError", "Context", "Entry", "check", "known", "make"]
 
 
 def check(spec: str) -> None:
     """AgentSpecError for a spec whose name is unknown or whose ':' argument its agent does not take: what
     make would refuse, found before any episode is played."""
-    from . import heuristics, optimize, ppo, schedules  # noqa: F401  (their @register lines fill REGISTRY)
-
     name, sep, arg = spec.partition(":")
     if name not in REGISTRY:
         raise AgentSpecError(f"unknown agent {spec!r}; known: {', '.join(sorted(REGISTRY))}")
-    if sep and not TAKES_ARG[name]:
+    if sep and not REGISTRY[name].takes_arg:
         raise AgentSpecError(f"agent {name!r} takes no ':' argument, got {arg!r}")
 
 
@@ -64,11 +62,9 @@ def make(spec: str, ctx: Context) -> Agent:
     """The agent of a spec (module docstring); AgentSpecError naming the known agents for an unknown name."""
     check(spec)
     name, sep, arg = spec.partition(":")
-    return REGISTRY[name][0](ctx, arg if sep else None)
+    return REGISTRY[name].factory(ctx, arg if sep else None)
 
 
 def known() -> dict[str, str]:
     """Name -> one-line summary of every registered agent."""
-    from . import heuristics, optimize, ppo, schedules  # noqa: F401
-
-    return {name: summary for name, (_, summary) in sorted(REGISTRY.items())}
+    return {name: e.summary for name, e in sorted(REGISTRY.items())}

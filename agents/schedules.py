@@ -13,7 +13,6 @@ from sim.errors import SceneError
 from sim.tables import write_atomic
 
 from .base import Agent, EnvFacts
-from .registry import register
 
 
 class ScheduleAgent(Agent):
@@ -85,11 +84,31 @@ def write_schedule_file(path: Path, schedule: Schedule, comment: str = "") -> Pa
     return path
 
 
-for _name in NAMED:
-    register(_name, f"the paper's schedule {_name!r} (Tables 2 and 4)")(
-        lambda ctx, arg, _n=_name: named(ctx.facts, _n))
-register("equal", "equal lengths 1 s apart")(lambda ctx, arg: equal(ctx.facts))
-register("one_shot", "everything at t = 0")(lambda ctx, arg: one_shot(ctx.facts))
-register("front_loaded", "halving lengths 1 s apart")(lambda ctx, arg: front_loaded(ctx.facts))
-register("random", "a seeded random schedule (a floor)")(lambda ctx, arg: random_schedule(ctx.facts, ctx.seed))
-register("file", "a schedule file: file:PATH.toml", takes_arg=True)(lambda ctx, arg: from_file(ctx.facts, arg))
+def make_named(ctx, arg, name: str):
+    """Agent factory: the paper's schedule ``name``."""
+    return named(ctx.facts, name)
+
+
+def make_equal(ctx, arg):
+    """Agent factory: equal lengths 1 s apart."""
+    return equal(ctx.facts)
+
+
+def make_one_shot(ctx, arg):
+    """Agent factory: everything at t = 0."""
+    return one_shot(ctx.facts)
+
+
+def make_front_loaded(ctx, arg):
+    """Agent factory: halving lengths 1 s apart."""
+    return front_loaded(ctx.facts)
+
+
+def make_random(ctx, arg):
+    """Agent factory: a seeded random schedule."""
+    return random_schedule(ctx.facts, ctx.seed)
+
+
+def make_file(ctx, arg):
+    """Agent factory: the schedule file ``arg``."""
+    return from_file(ctx.facts, arg)

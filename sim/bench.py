@@ -5,6 +5,9 @@ Speed targets are reported here as numbers and ratios, never asserted in timed t
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -150,6 +153,48 @@ def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
 
 LANE_COUNTS = (6, 12, 24)  # booms per kernel call of the lane-count table
 
+_ROUND = """import json, sys
+from sim.bench import _time_cases
+cases = [tuple(c) for c in json.loads(sys.argv[1])]
+print(json.dumps(_time_cases(cases, repeats=1)))
+"""
+
+
+def _round_in(tree: Path, cases: Sequence[tuple]) -> list[dict]:
+    """One round of the speed cases in a fresh interpreter whose ``sim`` is the checkout at ``tree``."""
+    done = subprocess.run([sys.executable, "-c", _ROUND, json.dumps(cases)], cwd=tree, capture_output=True,
+                          text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"the speed round in {tree} failed: {done.stderr.strip().splitlines()[-1:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def speed_against(other: Path, out: Path | None = None, rounds: int = 3, quick: bool = False) -> list[dict]:
+    """The speed cases timed in this checkout and in the checkout at ``other`` (e.g. a worktree of the previous
+    commit), one round each in turn (the order alternating), best of ``rounds`` per side: a refactor's speed as a
+    ratio measured side by side. Writes speed_against.md into ``out`` when given; returns the rows."""
+    here = Path(__file__).resolve().parent.parent
+    cases = QUICK_CASES if quick else SPEED_CASES
+    best: dict[str, list[dict]] = {}
+    for r in tqdm(range(rounds), desc="rounds", leave=False):
+        for side, tree in ((("here", here), ("other", other)) if r % 2 == 0 else (("other", other), ("here", here))):
+            rows = _round_in(tree, cases)
+            best[side] = rows if side not in best else [a if a["wall_s"] <= b["wall_s"] else b
+                                                        for a, b in zip(best[side], rows, strict=True)]
+    rows = [{"case": a["case"], "stepper": a["stepper"], "steps": a["steps"], "us_per_step": a["us_per_step"],
+             "other_us_per_step": b["us_per_step"], "ratio": b["us_per_step"] / a["us_per_step"]}
+            for a, b in zip(best["here"], best["other"], strict=True)]
+    text = markdown(["case", "stepper", "steps", "us / step here", f"us / step in {other.name}",
+                     "speed here vs there"],
+                    [[r["case"], r["stepper"], r["steps"], f"{r['us_per_step']:.2f}", f"{r['other_us_per_step']:.2f}",
+                      f"{r['ratio']:.3f}x"] for r in rows])
+    print(text)
+    if out is not None:
+        write_atomic(out, f"# Speed against {other}\n\nMeasured on {machine()}: best of {rounds} rounds per side, "
+                     "each round a fresh interpreter running every case once, the two checkouts in turn. Above 1: "
+                     "this checkout is faster.\n\n" + text + "\n")
+    return rows
+
 
 def lane_scaling(counts: tuple[int, ...] = LANE_COUNTS, t_end: float = 0.3) -> list[dict]:
     """Cost per boom-step of ``verlet_lanes`` with ``counts`` booms in one call (the paper scene with more booms,
@@ -271,6 +316,9 @@ def build_parser() -> Parser:
     sub = p.add_subparsers(dest="cmd", required=True)
     sp = sub.add_parser("speed", help="wall seconds per simulated second of the bundled scenes")
     _report_out(sp, "short runs of every table: seconds, rough ratios")
+    sp.add_argument("--against", type=Path, help="another checkout (a worktree of an earlier commit): time its "
+                    "speed cases and this one's in turn and write speed_against.md with the ratios")
+    sp.add_argument("--rounds", type=int, default=3, help="rounds per side with --against")
     wp = sub.add_parser("work-precision", help="error against run time of every stepper (docs/work_precision.md)")
     wp.add_argument("--scene", default="booms_rotatable_hub",
                     help="scene; a membrane scene runs the membrane report's section")
@@ -318,6 +366,11 @@ def _check_args(args, parser: Parser) -> None:
         parser.error(f"--replicas = {replicas}: an integer >= 2 (a spread needs two draws)")
     if pairs is not None and pairs < 1:
         parser.error(f"--pairs = {pairs}: an integer >= 1")
+    against = getattr(args, "against", None)
+    if against is not None and not (against / "sim" / "bench.py").is_file():
+        parser.error(f"--against = {str(against)!r}: a checkout of this project (a folder with sim/bench.py)")
+    if getattr(args, "rounds", 1) < 1:
+        parser.error(f"--rounds = {args.rounds}: an integer >= 1")
     seed = getattr(args, "seed", None)
     if seed is not None and not 0 <= seed < 2**63:
         parser.error(f"--seed = {seed}: an integer in [0, 2^63)")
@@ -373,7 +426,10 @@ def main(argv: list[str] | None = None) -> int:
 
         membrane_report(args.out, gif=not args.no_gif)
         print(f"wrote {args.out / 'membrane.md'}, membrane.csv and {args.out / 'membrane'}/")
-    if args.cmd == "speed":
+    if args.cmd == "speed" and args.against is not None:
+        speed_against(args.against, args.out / "speed_against.md", args.rounds, args.quick)
+        print(f"wrote {args.out / 'speed_against.md'}")
+    elif args.cmd == "speed":
         speed(args.out / "speed.md", quick=args.quick)
         print(f"wrote {args.out / 'speed.md'}")
     elif args.cmd == "work-precision" and load_scene(args.scene).membrane is not None:

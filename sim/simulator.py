@@ -8,7 +8,7 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from . import batch, steppers
+from . import steppers
 from .config.scene import Scene, load_scene
 from .config.schedule import ReleaseReport, Schedule, parse_schedule, particles_to_free
 from .errors import SceneError, SimulationDiverged, is_real
@@ -21,14 +21,14 @@ from .kernels.contact import (
     membrane_boom_energy,
     membrane_hub_energy,
 )
-from .kernels.lanes import padded_table, verlet_lanes_run
 from .kernels.membrane import membrane_energy, place_membrane
-from .kernels.verlet import place_fixed, verlet_run
+from .kernels.verlet import place_fixed
 from .model.assemble import Model, build_model
 from .model.imperfections import ReleaseDelays
 from .model.membrane import empty_tuple
 from .results import Results
 from .steppers.auto import resolve_stepper
+from .steppers.calls import Segment, StepState
 
 MAX_STEPS = 2e9  # steps of one run: hours on the membrane scene at ~50 us a step
 MAX_SAMPLES = 2e7  # samples of one run's history (5.5 h at 1 ms; ~2 GiB for six booms)
@@ -58,12 +58,12 @@ class Simulator:
             scene = scene.replace(**overrides)
         self.stepper = resolve_stepper(scene, simulate)
         spec = steppers.get(self.stepper)
-        if why := spec.applies(scene):
+        if why := spec.refuses(scene):
             raise SceneError("run.stepper", self.stepper, why)
+        self._spec = spec
         self.scene = scene
         self.model: Model = build_model(scene, cyclic=spec.cyclic, inextensible=spec.inextensible)
         m = self.model
-        self._lane_table = padded_table(m.ei_table) if spec.lanes else None
         if scene.run.dt is not None:
             if scene.run.dt > scene.run.sample_dt:
                 raise SceneError("run.dt", scene.run.dt, f"<= run.sample_dt = {scene.run.sample_dt:g} s (the "
@@ -100,6 +100,8 @@ class Simulator:
         self._diag = np.zeros(L.N_DIAG)
         self._W = np.zeros((*self.pos.shape[:2], N_W))
         self._bvec = np.zeros(self.pos.shape[0])
+        self._state = StepState(self.pos, self.vel, self.free_start, self.hub, self._F, self._u, self._ln, self._diag,
+                                self._W, self._bvec, self._mem, self._mdiag, self._con)
         self._cum_length = 0.0
         self._commanded = int(m.n_particles - self.free_start.max())
         self._delays = ReleaseDelays(scene.imperfections, m.n_booms)
@@ -150,18 +152,26 @@ class Simulator:
             inertia += float(np.sum(mm.mass[riding] * np.sum(mm.stowed[riding, :2] ** 2, axis=1)))
         return inertia
 
+    def _place_riding(self) -> tuple[float, float]:
+        """Put the riding particles and membrane nodes where the hub carries them (between calls the kernels
+        keep only the clamps up to date); returns (cos, sin) of the hub angle."""
+        m = self.model
+        ct, st = math.cos(self.hub[L.H_ANGLE]), math.sin(self.hub[L.H_ANGLE])
+        place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[L.H_RATE], False)
+        if m.membrane is not None:
+            place_membrane(self._mem, ct, st, self.hub[L.H_RATE])
+        return ct, st
+
     def energies(self) -> np.ndarray:
         """Current diagnostics (layout.E_* columns): energies J, angular momentum kg m^2/s, max strain."""
         m = self.model
         out = np.zeros(L.N_ENERGY)
-        ct, st = math.cos(self.hub[L.H_ANGLE]), math.sin(self.hub[L.H_ANGLE])
-        place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[L.H_RATE], False)
+        ct, st = self._place_riding()
         boom_energy(self.pos, self.vel, self.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
                     m.ei_table, m.ei_boom, ct, st, self.hub[L.H_RATE], self.hub[L.H_INERTIA], out)
         if m.flags[L.F_BOOM_CONTACT]:  # over every pair: the energy must not touch the candidate list
             out[L.E_CONTACT] += boom_contact_energy(self.pos, self.free_start, m.params, self._con, True)
         if m.membrane is not None:
-            place_membrane(self._mem, ct, st, self.hub[L.H_RATE])
             if m.flags[L.F_MEMBRANE_HUB]:
                 out[L.E_CONTACT] += membrane_hub_energy(self._mem, m.params)
             if m.flags[L.F_MEMBRANE_BOOMS]:  # over every chord: the energy must not touch the candidate list
@@ -230,7 +240,7 @@ class Simulator:
 
     def positions(self) -> np.ndarray:
         """(n_booms, n_particles, 2) positions of every particle, m (riding ones on the hub)."""
-        self.energies()
+        self._place_riding()
         return self._expand(self.pos, 0)
 
     def total_energies(self) -> np.ndarray:
@@ -382,22 +392,11 @@ class Simulator:
             # the guard's budget: largest mechanical energy at any fresh start (initial state, releases)
             self._e_ref = max(self._e_ref, float(L.mechanical(self.energies())))
         else:
-            self.energies()
+            self._place_riding()
         t0 = time.perf_counter()
-        if self._lane_table is not None:
-            args = dict(pos=self.pos, vel=self.vel, stow=m.stowed, clamp_dir=m.clamp_dir, r_stow=m.r_stow,
-                        mass=m.mass, free_start=self.free_start, hub=self.hub, params=m.params, flags=m.flags,
-                        ei_table=self._lane_table, ei_boom=m.ei_boom, tip_force=m.tip_force, dt=self.dt,
-                        n_steps=n_steps, stride=self.stride, k0=self.steps, e_ref=self._e_ref, fresh=self._fresh,
-                        F=self._F, diag=self._diag, out_t=out_t, out_hub=out_hub, out_tip=out_tip, out_e=out_e)
-            shared = batch.current()  # inside KernelBatch.map: the segment runs batched with the others
-            status, done, k = shared.run(args) if shared is not None else verlet_lanes_run(**args)
-        else:
-            status, done, k = verlet_run(
-                self.pos, self.vel, m.stowed, m.clamp_dir, m.r_stow, m.mass, self.free_start, self.hub, m.params,
-                m.flags, m.ei_table, m.ei_boom, m.tip_force, self.dt, n_steps, self.stride, self.steps,
-                self._e_ref, self._fresh, self._F, self._u, self._ln, self._diag, self._W, self._bvec, self._mem,
-                self._mdiag, self._con, out_t, out_hub, out_tip, out_e)
+        seg = Segment(self.dt, n_steps, self.stride, self.steps, self._e_ref, self._fresh, out_t, out_hub, out_tip,
+                      out_e)
+        status, done, k = self._spec.call(m, self._state, seg)
         self.wall_time += time.perf_counter() - t0
         self._fresh = False
         t_fail = (self.steps + done) * self.dt
@@ -519,7 +518,7 @@ class Simulator:
         mm = self.model.membrane
         if mm is None:
             return None
-        self.energies()
+        self._place_riding()
         r = np.hypot(self.membrane_pos[:, 0], self.membrane_pos[:, 1])
         corners = mm.corners
         particles, springs, triangles = mm.mesh.counts

@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from ..errors import SceneError
-from ..steppers import NAMES as STEPPER_NAMES
 from .schedule import Schedule, parse_schedule, releases_from
 
 SCENE_DIR = Path(__file__).parents[1] / "scenes"
@@ -26,6 +25,11 @@ NAME_MAX = 100  # characters of a scene name (it names output folders)
 
 def _num(default, lo=-INF, hi=INF, lo_open=False, hi_open=False, integer=False):
     return field(default=default, metadata={"range": (lo, hi, lo_open, hi_open), "integer": integer})
+
+
+# the values run.stepper takes: "auto" and every stepper of sim/steppers (which checks, when imported, that its
+# registry is exactly this list)
+STEPPER_NAMES = ("auto", "verlet", "verlet_lanes", "verlet_cyclic", "rattle", "rattle_cyclic")
 
 
 def _choice(default, choices):

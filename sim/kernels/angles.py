@@ -1,7 +1,10 @@
-"""Signed angle between two directions, faster than libm atan2 (16 ns here; this ~5 ns).
+"""The signed angle between two directions, atan2(s, c) in (-pi, pi]: the one implementation every kernel uses
+(scalar loops and lane loops alike), so bending energy and force share it and forces stay the exact gradient.
 
-atan follows Moshier's Cephes reduction (octants at tan(3 pi/8) and 0.66, then a rational approximation in
-x^2), accurate to a few ulp. Bending energy and force both use it, so forces stay the exact gradient.
+Branch-free (selects only, one division), so a loop over lanes vectorizes: |s|, |c| are ordered so the ratio lies
+in [0, 1], reduced once more about tan(pi/8), then an odd polynomial; about one ulp, like libm, at a third of its
+cost. ``angle_split`` / ``angle_finish`` expose the reduction so a caller can share one division among several
+quotients (kernels/lanes.py does).
 """
 
 from __future__ import annotations
@@ -10,44 +13,57 @@ import math
 
 from .jit import kernel
 
-_T3P8 = 2.41421356237309504880  # tan(3 pi / 8)
+_T3P8 = 0.41421356237309504880  # tan(pi / 8)
 _MOREBITS = 6.123233995736765886130e-17  # pi/2 - float(pi/2)
+
+# atan(x) = x P(x^2) on |x| <= tan(pi/8): least-squares fit at 200 Chebyshev nodes, in 50-digit arithmetic, of
+# atan(sqrt z) / sqrt z on [0, tan(pi/8)^2]; 2.3e-16 relative error in double.
+_P0, _P1, _P2, _P3, _P4, _P5, _P6, _P7, _P8, _P9, _P10 = (
+    1.0, -0.3333333333332858, 0.19999999998882076, -0.14285714182978565, 0.11111106255995819,
+    -0.09090774712795827, 0.07689975128569665, -0.06640410811535268, 0.056892235017660546,
+    -0.043504452574300106, 0.021163217481242648)
 
 
 @kernel(inline=True)
-def _atan_pos(x):
-    """atan(x) for x >= 0."""
-    if x > _T3P8:
-        y = 0.5 * math.pi
-        flag = 2
-        x = -1.0 / x
-    elif x > 0.66:
-        y = 0.25 * math.pi
-        flag = 1
-        x = (x - 1.0) / (x + 1.0)
-    else:
-        y = 0.0
-        flag = 0
+def angle_split(s, c):
+    """The reduction of atan2(s, c): (nn, dd, swap, big) with atan2 = angle_finish(nn / dd, ...), |nn / dd| <=
+    tan(pi/8), dd > 0."""
+    a_s = abs(s)
+    a_c = abs(c)
+    swap = a_s > a_c
+    num = a_c if swap else a_s
+    den = a_s if swap else a_c
+    big = num > _T3P8 * den
+    nn = num - den if big else num
+    dd = num + den if big else den
+    dd = dd if dd > 0.0 else 1.0
+    return nn, dd, swap, big
+
+
+@kernel(inline=True)
+def angle_finish(x, swap, big, s, c):
+    """atan2(s, c) from the reduced quotient x = nn / dd of angle_split: the polynomial, then the octant."""
     z = x * x
-    p = (((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z - 7.500855792314704667340e1) * z
-         - 1.228866684490136173410e2) * z - 6.485021904942025371773e1
-    q = ((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z + 4.328810604912902668951e2) * z
-         + 4.853903996359136964868e2) * z + 1.945506571482613964425e2
-    z = x * z * p / q + x
-    if flag == 2:
-        z += _MOREBITS
-    elif flag == 1:
-        z += 0.5 * _MOREBITS
-    return y + z
+    p = _P10
+    p = p * z + _P9
+    p = p * z + _P8
+    p = p * z + _P7
+    p = p * z + _P6
+    p = p * z + _P5
+    p = p * z + _P4
+    p = p * z + _P3
+    p = p * z + _P2
+    p = p * z + _P1
+    p = p * z + _P0
+    r = x * p
+    r = (0.25 * math.pi + (r + 0.5 * _MOREBITS)) if big else r
+    r = (0.5 * math.pi - r + _MOREBITS) if swap else r
+    r = math.pi - r if c < 0.0 else r
+    return -r if s < 0.0 else r
 
 
 @kernel(inline=True)
 def signed_angle(s, c):
     """atan2(s, c): the angle whose sine and cosine are proportional to s and c, in (-pi, pi]."""
-    if c > 0.0:
-        a = _atan_pos(abs(s) / c)
-    elif c < 0.0:
-        a = math.pi - _atan_pos(abs(s) / -c)
-    else:
-        a = 0.5 * math.pi if s != 0.0 else 0.0
-    return a if s >= 0.0 else -a
+    nn, dd, swap, big = angle_split(s, c)
+    return angle_finish(nn / dd, swap, big, s, c)

@@ -5,6 +5,9 @@ on each branch EI(x) = c0 + c1 x + c2 x^2 (N m^2). The hinge energy needs G(x) =
 exact on polynomial branches, so the bending force is exactly minus the gradient of the stored energy even
 for the discontinuous law.
 
+Every table has TABLE_ROWS rows (shorter laws are padded with rows that never start, x_start = inf), so one
+branch-free evaluation (``ei_at`` on the coefficients ``ei_law`` unpacks) serves the scalar and the lane loops.
+
 Laws: ``paper`` (eq. 7 verbatim, jumps at pi/30 and pi/9), ``smooth`` (continuous and monotone through the
 same anchor values 0.0879 at pi/30, 3.8e-3 at pi/9, then the paper's linear branch) and ``constant``.
 Both measured laws are floored at a positive EI so the linear branch never reaches zero (it would at
@@ -29,6 +32,7 @@ EI_QUAD_A = 0.307  # eq. 7 quadratic branch
 EI_QUAD_B = 3.48e-3
 
 LAWS = ("paper", "smooth", "constant")
+TABLE_ROWS = 4  # branches of the longest law (paper and smooth: eq. 7's three and the floor)
 
 
 def _linear_and_floor(floor: float) -> list[list[float]]:
@@ -39,10 +43,19 @@ def _linear_and_floor(floor: float) -> list[list[float]]:
     return rows
 
 
+def padded(rows: list[list[float]]) -> np.ndarray:
+    """A branch table of TABLE_ROWS rows: ``rows`` then copies of the last with x_start = inf (never start)."""
+    if len(rows) > TABLE_ROWS:
+        raise ValueError(f"an EI law of {len(rows)} branches; the kernels take at most {TABLE_ROWS}")
+    out = np.array(rows + [rows[-1]] * (TABLE_ROWS - len(rows)), dtype=float)
+    out[len(rows):, 0] = np.inf
+    return out
+
+
 def law_table(law: str, ei_constant: float = EI_SMALL, floor: float = 1e-4) -> np.ndarray:
-    """Branch table of the named law (see module docstring), shape (n_branches, 4)."""
+    """Branch table of the named law (see module docstring), shape (TABLE_ROWS, 4)."""
     if law == "constant":
-        return np.array([[0.0, ei_constant, 0.0, 0.0]])
+        return padded([[0.0, ei_constant, 0.0, 0.0]])
     if not 0.0 < floor < EI_QUAD_B:
         raise ValueError(f"EI floor {floor} must lie in (0, {EI_QUAD_B}) N m^2")
     if law == "paper":
@@ -52,24 +65,32 @@ def law_table(law: str, ei_constant: float = EI_SMALL, floor: float = 1e-4) -> n
     else:
         raise ValueError(f"unknown EI law {law!r}; choose one of {LAWS}")
     rows = [[0.0, EI_SMALL, 0.0, 0.0], [X1, a * p * p + b, -2.0 * a * p, a]]
-    return np.array(rows + _linear_and_floor(floor))
+    return padded(rows + _linear_and_floor(floor))
 
 
 @kernel(inline=True)
-def _branch(table, x):
-    # rows ascend in x and most hinges sit in the first branch: stop at the first row beyond x
-    k = 0
-    n = table.shape[0]
-    while k + 1 < n and x >= table[k + 1, 0]:
-        k += 1
-    return k
+def ei_law(table):
+    """The coefficients of a TABLE_ROWS-row table as one tuple (x1, x2, x3, a0, b0, c0, ..., a3, b3, c3), which
+    a loop keeps in registers: row r holds EI = a_r + b_r x + c_r x^2 from x_r on (x_0 = 0)."""
+    return (table[1, 0], table[2, 0], table[3, 0], table[0, 1], table[0, 2], table[0, 3], table[1, 1],
+            table[1, 2], table[1, 3], table[2, 1], table[2, 2], table[2, 3], table[3, 1], table[3, 2], table[3, 3])
 
 
 @kernel(inline=True)
+def ei_at(law, x):
+    """EI at |phi_ref| = x of the coefficients ``law`` (ei_law), N m^2. Rows ascend, so overwriting in order
+    leaves the last row that started: selects, no branches, so lane loops vectorize."""
+    x1, x2, x3, a0, b0, c0, a1, b1, c1, a2, b2, c2, a3, b3, c3 = law
+    e = a0 + x * (b0 + x * c0)
+    e = a1 + x * (b1 + x * c1) if x >= x1 else e
+    e = a2 + x * (b2 + x * c2) if x >= x2 else e
+    return a3 + x * (b3 + x * c3) if x >= x3 else e
+
+
+@kernel
 def ei_value(table, x):
-    """EI at |phi_ref| = x, N m^2."""
-    k = _branch(table, x)
-    return table[k, 1] + x * (table[k, 2] + x * table[k, 3])
+    """EI at |phi_ref| = x of a branch table, N m^2."""
+    return ei_at(ei_law(table), x)
 
 
 @kernel(inline=True)
@@ -94,13 +115,17 @@ def ei_energy_integral(table, x):
 
 
 @kernel(inline=True)
-def hinge_moment(table, phi, hinge_len, ref_len):
-    """Bending moment of a hinge of length hinge_len at angle phi (eq. 3), N m.
+def hinge_moment(law, phi, inv_hinge_len, ref_len):
+    """Bending moment of a hinge of length 1 / inv_hinge_len (m) at angle phi (eq. 3), N m, for the coefficients
+    ``law`` (ei_law). The law is evaluated on curvature: phi_ref = phi * ref_len / hinge_len."""
+    x = abs(phi) * ref_len * inv_hinge_len
+    return ei_at(law, x) * phi * inv_hinge_len
 
-    The law is evaluated on curvature: phi_ref = phi * ref_len / hinge_len.
-    """
-    x = abs(phi) * ref_len / hinge_len
-    return ei_value(table, x) * phi / hinge_len
+
+@kernel
+def hinge_moment_of(table, phi, hinge_len, ref_len):
+    """hinge_moment of a branch table and a hinge length (m), N m (for callers outside the loops)."""
+    return hinge_moment(ei_law(table), phi, 1.0 / hinge_len, ref_len)
 
 
 @kernel
@@ -113,4 +138,4 @@ def hinge_energy(table, phi, hinge_len, ref_len):
 def ei_max(table: np.ndarray) -> float:
     """Largest EI the law takes (bounds the bending stiffness for the stable-step estimate), N m^2."""
     xs = np.concatenate([table[:, 0], table[1:, 0] - 1e-12, [10.0]])
-    return float(max(ei_value(table, float(x)) for x in xs if x >= 0))
+    return float(max(ei_value(table, float(x)) for x in xs if 0.0 <= x < np.inf))

@@ -6,6 +6,9 @@ particle c = free_start[b] - 1 is the clamp: it rides with the hub and imposes t
 clamp_dir[b, c] on the first free chord through a root half-hinge (length l0/2, stiffness 2 EI / l0), which
 makes the clamp second order in l0. Only terms touching a free particle are evaluated: hinges and springs
 entirely on the hub are internal to the rigid body and never computed in the force loop.
+
+This is the scalar layout's loop; the per-element laws (axial.py, bending.py, damping.py, hub_contact.py,
+loads.py, angles.py) are shared with the lane layout (lanes.py).
 """
 
 from __future__ import annotations
@@ -13,7 +16,10 @@ from __future__ import annotations
 import math
 
 from .angles import signed_angle
-from .bending import hinge_energy, hinge_moment
+from .axial import axial_energy, axial_power, axial_strain, axial_tension
+from .bending import ei_law, hinge_energy, hinge_moment
+from .damping import lateral_damping, tangent_inverse
+from .hub_contact import contact_energy, hub_contact
 from .jit import kernel
 from .layout import (
     D_BAD_BOOM,
@@ -43,23 +49,7 @@ from .layout import (
     P_L0,
     P_STRAIN_LIMIT,
 )
-
-
-@kernel(inline=True)
-def contact_force(k, delta, pen):
-    """Radial penalty force (N) at penetration pen (m): quadratic onset over delta, then linear (C1, so the
-    symplectic stepper keeps its energy accuracy through contact events)."""
-    if pen < delta:
-        return 0.5 * k * pen * pen / delta
-    return k * (pen - 0.5 * delta)
-
-
-@kernel(inline=True)
-def contact_energy(k, delta, pen):
-    """Energy of contact_force integrated over penetration, J."""
-    if pen < delta:
-        return k * pen * pen * pen / (6.0 * delta)
-    return k * (0.5 * pen * pen - 0.5 * delta * pen + delta * delta / 6.0)
+from .loads import gravity_force
 
 
 @kernel(inline=True)
@@ -73,7 +63,7 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
     """
     ea = params[P_EA]
     l0 = params[P_L0]
-    c_ax = params[P_C_AXIAL]
+    c_ax = params[P_C_AXIAL] if flags[F_AXIAL_DAMPING] != 0 else 0.0
     alpha = params[P_ALPHA_LAT]
     k_c = params[P_K_CONTACT]
     lref = params[P_EI_REF]
@@ -81,7 +71,7 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
     delta = params[P_CONTACT_DELTA]
     gx = params[P_GX]
     gy = params[P_GY]
-    ax_damp = flags[F_AXIAL_DAMPING] != 0
+    law = ei_law(ei_table)
     lat_damp = flags[F_LATERAL_DAMPING] != 0
     contact = flags[F_CONTACT] != 0
     gravity = flags[F_GRAVITY] != 0
@@ -92,7 +82,8 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
     bad_b = -1
     bad_i = -1
     power = 0.0
-    half = 0.5 * l0
+    inv_l0 = 1.0 / l0
+    inv_half = 2.0 / l0
     for b in range(nb):
         fs = free_start[b]
         if fs >= n:
@@ -118,7 +109,7 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
             u[b, j, 0] = qx
             u[b, j, 1] = qy
             ln[b, j] = inv
-            strain = (l - l0) / l0
+            strain = axial_strain(l, l0)
             a = abs(strain)
             if not a < strain_limit:
                 if bad_i < 0:
@@ -127,19 +118,16 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
                 a = strain_limit if a == a else math.inf
             if a > max_strain:
                 max_strain = a
-            f = ea * strain
-            if ax_damp:
-                dv = (vel[b, j + 1, 0] - vel[b, j, 0]) * qx + (vel[b, j + 1, 1] - vel[b, j, 1]) * qy
-                f += c_ax * dv
-                power += c_ax * dv * dv
+            rate = (vel[b, j + 1, 0] - vel[b, j, 0]) * qx + (vel[b, j + 1, 1] - vel[b, j, 1]) * qy
+            f = axial_tension(ea, strain, c_ax, rate)
+            power += axial_power(c_ax, rate)
             phi = signed_angle(px * qy - py * qx, px * qx + py * qy)
-            g2 = inv
             if j == c:
-                m = sb * hinge_moment(ei_table, phi, half, lref)
+                m = sb * hinge_moment(law, phi, inv_half, lref)
                 tau += m  # the clamp direction turns with the hub: d(phi)/d(theta) = -1
                 g1 = 0.0
             else:
-                m = sb * hinge_moment(ei_table, phi, l0, lref)
+                m = sb * hinge_moment(law, phi, inv_l0, lref)
                 g1 = m * pinv
             g2 = m * inv
             # -M grad(phi): grad wrt x_{j-1} = n_{j-1}/l_{j-1}, x_{j+1} = n_j/l_j, x_j = minus both; n = (-uy, ux)
@@ -164,31 +152,20 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
                 else:
                     tx = u[b, i - 1, 0]
                     ty = u[b, i - 1, 1]
-                # velocity relative to the hub frame, lateral part only: internal, no torque on rigid rotation
-                vx = vel[b, i, 0] + omega * y
-                vy = vel[b, i, 1] - omega * x
-                t2 = tx * tx + ty * ty
-                if t2 > 1e-24:
-                    vt = (vx * tx + vy * ty) / t2
-                    vx -= vt * tx
-                    vy -= vt * ty
-                fx = -alpha * mi * vx
-                fy = -alpha * mi * vy
+                fx, fy, pw, tq = lateral_damping(vel[b, i, 0], vel[b, i, 1], x, y, omega, tx, ty,
+                                                 tangent_inverse(tx * tx + ty * ty), alpha * mi)
                 F[b, i, 0] += fx
                 F[b, i, 1] += fy
-                tau -= x * fy - y * fx
-                power += alpha * mi * (vx * vx + vy * vy)
+                tau += tq
+                power += pw
             if contact:
-                r2 = x * x + y * y
-                rs = r_stow[b, i]
-                if r2 < rs * rs and r2 > 0.0:
-                    r = math.sqrt(r2)
-                    fc = contact_force(k_c, delta, rs - r) / r
-                    F[b, i, 0] += fc * x
-                    F[b, i, 1] += fc * y
+                fx, fy = hub_contact(x, y, r_stow[b, i], k_c, delta)
+                F[b, i, 0] += fx
+                F[b, i, 1] += fy
             if gravity:
-                F[b, i, 0] += mi * gx
-                F[b, i, 1] += mi * gy
+                fx, fy = gravity_force(mi, gx, gy)
+                F[b, i, 0] += fx
+                F[b, i, 1] += fy
         if flags[F_TIP_FORCE] != 0 and fs <= n - 1:
             F[b, n - 1, 0] += tip_force[b, 0]
             F[b, n - 1, 1] += tip_force[b, 1]
@@ -234,8 +211,8 @@ def boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
         for j in range(max(c, 0), n - 1):
             ex = pos[b, j + 1, 0] - pos[b, j, 0]
             ey = pos[b, j + 1, 1] - pos[b, j, 1]
-            s = (math.sqrt(ex * ex + ey * ey) - l0) / l0
-            e_ax += 0.5 * ea * l0 * s * s
+            s = axial_strain(math.sqrt(ex * ex + ey * ey), l0)
+            e_ax += axial_energy(ea, l0, s)
             if abs(s) > max_strain:
                 max_strain = abs(s)
         for i in range(1, n - 1):

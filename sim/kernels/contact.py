@@ -6,7 +6,7 @@ particles still wound on the hub count too (a boom released early swings into it
 with the hub (the stepping kernel keeps them placed when contact is on), so the force on them acts on the hub
 as a torque; pairs in which everything rides are internal to the rigid body and skipped.
 
-The energy of a pair is the C1 penalty of ``boom.contact_force`` on the penetration gap - dist(p, segment); its
+The energy of a pair is the C1 penalty of ``hub_contact.contact_force`` on the penetration gap - dist(p, segment); its
 force on the particle is +f n and on the chord's ends -(1-t) f n and -t f n (t the
 nearest point's parameter): exactly minus the gradient (the nearest point is a minimum over t), central
 through the contact point, so it conserves angular momentum. In 2D the distance between two chords that do not
@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from .boom import contact_energy, contact_force
+from .hub_contact import contact_energy, contact_force
 from .jit import kernel
 from .layout import (
     C_ARMED,

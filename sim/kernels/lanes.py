@@ -17,7 +17,12 @@ import math
 
 import numpy as np
 
+from .angles import angle_finish, angle_split
+from .axial import axial_power, axial_strain, axial_tension
+from .bending import ei_at, ei_law
 from .boom import boom_energy
+from .damping import lateral_damping
+from .hub_contact import hub_contact
 from .jit import kernel
 from .layout import (
     D_BAD_BOOM,
@@ -25,15 +30,7 @@ from .layout import (
     D_FAIL_BOOM,
     D_FAIL_ITEM,
     D_POWER,
-    DIVERGED_ENERGY,
-    DIVERGED_NONFINITE,
     DIVERGED_STRAIN,
-    E_AXIAL,
-    E_BENDING,
-    E_CONTACT,
-    E_DISSIPATED,
-    E_EXTERNAL,
-    E_KINETIC,
     F_AXIAL_DAMPING,
     F_CONTACT,
     F_FRICTION,
@@ -55,7 +52,6 @@ from .layout import (
     P_CONTACT_DELTA,
     P_EA,
     P_EI_REF,
-    P_ENERGY_LIMIT,
     P_GX,
     P_GY,
     P_K_CONTACT,
@@ -63,89 +59,9 @@ from .layout import (
     P_STRAIN_LIMIT,
     P_TAU_FRICTION,
 )
-from .verlet import _first_nonfinite, flag_fastest, hub_kick, place_fixed, store_hub, write_sample
-
-TABLE_ROWS = 4  # EI laws are evaluated branch-free on a table padded to this many rows
-
-_T3P8 = 0.41421356237309504880  # tan(pi / 8)
-_MOREBITS = 6.123233995736765886130e-17  # pi/2 - float(pi/2)
-
-
-# atan(x) = x P(x^2) on |x| <= tan(pi/8): least-squares fit at 200 Chebyshev nodes, in 50-digit arithmetic, of
-# atan(sqrt z) / sqrt z on [0, tan(pi/8)^2]; 2.3e-16 relative error in double (about one ulp, like libm).
-_ATAN_P = (1.0, -0.3333333333332858, 0.19999999998882076, -0.14285714182978565, 0.11111106255995819,
-           -0.09090774712795827, 0.07689975128569665, -0.06640410811535268, 0.056892235017660546,
-           -0.043504452574300106, 0.021163217481242648)
-_P0, _P1, _P2, _P3, _P4, _P5, _P6, _P7, _P8, _P9, _P10 = _ATAN_P
-
-
-@kernel(inline=True)
-def angle_split(s, c):
-    """The reduction of atan2(s, c): (nn, dd, swap, big) with atan2 = angle_finish(nn / dd, ...), |nn / dd| <=
-    tan(pi/8); split so a caller can share one division among several quotients. dd > 0."""
-    a_s = abs(s)
-    a_c = abs(c)
-    swap = a_s > a_c
-    num = a_c if swap else a_s
-    den = a_s if swap else a_c
-    big = num > _T3P8 * den
-    nn = num - den if big else num
-    dd = num + den if big else den
-    dd = dd if dd > 0.0 else 1.0
-    return nn, dd, swap, big
-
-
-@kernel(inline=True)
-def angle_finish(x, swap, big, s, c):
-    """atan2(s, c) from the reduced quotient x = nn / dd of angle_split: a polynomial, then the octant."""
-    z = x * x
-    p = _P10
-    p = p * z + _P9
-    p = p * z + _P8
-    p = p * z + _P7
-    p = p * z + _P6
-    p = p * z + _P5
-    p = p * z + _P4
-    p = p * z + _P3
-    p = p * z + _P2
-    p = p * z + _P1
-    p = p * z + _P0
-    r = x * p
-    r = (0.25 * math.pi + (r + 0.5 * _MOREBITS)) if big else r
-    r = (0.5 * math.pi - r + _MOREBITS) if swap else r
-    r = math.pi - r if c < 0.0 else r
-    return -r if s < 0.0 else r
-
-
-@kernel(inline=True)
-def angle_lanes(s, c):
-    """atan2(s, c) in (-pi, pi] without branches (selects only, one division), so a loop over lanes vectorizes.
-    |s|, |c| are ordered so the ratio lies in [0, 1], reduced once more about tan(pi/8), then a polynomial."""
-    nn, dd, swap, big = angle_split(s, c)
-    return angle_finish(nn / dd, swap, big, s, c)
-
-
-def padded_table(table: np.ndarray) -> np.ndarray:
-    """An EI branch table (kernels/bending.py) padded to TABLE_ROWS rows with rows that never start."""
-    if table.shape[0] > TABLE_ROWS:
-        raise ValueError(f"an EI law of {table.shape[0]} branches; the lane kernel takes at most {TABLE_ROWS}")
-    out = np.empty((TABLE_ROWS, 4))
-    out[: table.shape[0]] = table
-    for k in range(table.shape[0], TABLE_ROWS):
-        out[k] = table[-1]
-        out[k, 0] = np.inf
-    return out
-
-
-@kernel(inline=True)
-def _ei_lanes(x, x1, x2, x3, a0, b0, c0, a1, b1, c1, a2, b2, c2, a3, b3, c3):
-    """EI(x) of a TABLE_ROWS-row table (row r: EI = a_r + b_r x + c_r x^2 from x_r on; x_0 = 0), N m^2.
-    Rows ascend, so overwriting in order leaves the last row that started: selects, no nesting."""
-    e = a0 + x * (b0 + x * c0)
-    e = a1 + x * (b1 + x * c1) if x >= x1 else e
-    e = a2 + x * (b2 + x * c2) if x >= x2 else e
-    return a3 + x * (b3 + x * c3) if x >= x3 else e
-
+from .ledger import close_sample, nonfinite_status
+from .loads import gravity_force, load_power
+from .verlet import hub_kick, place_fixed, store_hub
 
 # Rows of the per-call constant masks and coefficients, each of n_particles * lanes values (k = i * lanes + b):
 K_ACT = 0  # chord i (from particle i to i + 1) is evaluated: i >= clamp of lane b
@@ -202,7 +118,7 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
     ea = params[P_EA]
     l0 = params[P_L0]
     inv_l0 = 1.0 / l0
-    c_ax = params[P_C_AXIAL]
+    c_ax = params[P_C_AXIAL] if flags[F_AXIAL_DAMPING] != 0 else 0.0
     alpha = params[P_ALPHA_LAT]
     k_c = params[P_K_CONTACT]
     delta = params[P_CONTACT_DELTA]
@@ -210,15 +126,10 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
     limit = params[P_STRAIN_LIMIT]
     gx = params[P_GX]
     gy = params[P_GY]
-    ax_damp = flags[F_AXIAL_DAMPING] != 0
     lat_damp = flags[F_LATERAL_DAMPING] != 0
     contact = flags[F_CONTACT] != 0
     gravity = flags[F_GRAVITY] != 0
-    x1, x2, x3 = table[1, 0], table[2, 0], table[3, 0]
-    a0, b0, c0 = table[0, 1], table[0, 2], table[0, 3]
-    a1, b1, c1 = table[1, 1], table[1, 2], table[1, 3]
-    a2, b2, c2 = table[2, 1], table[2, 2], table[2, 3]
-    a3, b3, c3 = table[3, 1], table[3, 2], table[3, 3]
+    law = ei_law(table)
     act_ = K[K_ACT]
     free_ = K[K_FREE]
     ihl_ = K[K_IHL]
@@ -237,7 +148,7 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
         ex_[k + nl] = ex
         ey_[k + nl] = ey
         len_[k + nl] = l
-        bad_[k] = 0.0 if (abs(l - l0) * inv_l0 < limit or act_[k] == 0.0) else 1.0
+        bad_[k] = 0.0 if (abs(axial_strain(l, l0)) < limit or act_[k] == 0.0) else 1.0
     for b in range(nb_lanes):  # the direction before the root chord: the clamp's (unit), turning with the hub
         kc = clamp[b] * nb_lanes + b
         ex_[kc] = cos_t * cdx[b] - sin_t * cdy[b]
@@ -267,18 +178,15 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
         tinv_[k] = 0.5 * pl * l * l * dd * r if ok else 0.0
         qx = ex * inv
         qy = ey * inv
-        f = ea * (l - l0) * inv_l0
-        if ax_damp:
-            dv = (VX[k + nl] - VX[k]) * qx + (VY[k + nl] - VY[k]) * qy
-            f += c_ax * dv
-            pw_[k] = c_ax * dv * dv if act else 0.0
+        rate = (VX[k + nl] - VX[k]) * qx + (VY[k + nl] - VY[k]) * qy
+        f = axial_tension(ea, axial_strain(l, l0), c_ax, rate)
+        pw_[k] = axial_power(c_ax, rate) if act else 0.0
         qx_[k + nl] = qx
         qy_[k + nl] = qy
         inv_[k] = inv if act else 0.0
         fax_[k] = f if act else 0.0
         ihl = ihl_[k] * inv_l0
-        ei = _ei_lanes(abs(phi) * lref * ihl, x1, x2, x3, a0, b0, c0, a1, b1, c1, a2, b2, c2, a3, b3, c3)
-        m = sb_[k] * ei * phi * ihl
+        m = sb_[k] * ei_at(law, abs(phi) * lref * ihl) * phi * ihl
         mom_[k] = m if act else 0.0
     # chord forces T_i = f_i q_i + Q_i (q_iy, -q_ix), shear Q_i = (M_{i+1} - M_i) / l_i (eq. 2)
     for k in range(k0, k1):
@@ -299,22 +207,16 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
         mi = mass_[k]
         if lat_damp:
             # velocity relative to the hub frame, lateral part only: internal, no torque on rigid rotation
-            tgx = qx_[k] + qx_[k + nl]
-            tgy = qy_[k] + qy_[k + nl]
-            vx = VX[k] + omega * y
-            vy = VY[k] - omega * x
-            vt = (vx * tgx + vy * tgy) * tinv_[k]
-            vx -= vt * tgx
-            vy -= vt * tgy
-            dx = -alpha * mi * vx if free else 0.0
-            dy = -alpha * mi * vy if free else 0.0
-            fx += dx
-            fy += dy
-            tq_[k] = y * dx - x * dy
-            pwl_[k] = alpha * mi * (vx * vx + vy * vy) if free else 0.0
+            dx, dy, pw, tq = lateral_damping(VX[k], VY[k], x, y, omega, qx_[k] + qx_[k + nl], qy_[k] + qy_[k + nl],
+                                             tinv_[k], alpha * mi)
+            fx += dx if free else 0.0
+            fy += dy if free else 0.0
+            tq_[k] = tq if free else 0.0
+            pwl_[k] = pw if free else 0.0
         if gravity:
-            fx += mi * gx
-            fy += mi * gy
+            gfx, gfy = gravity_force(mi, gx, gy)
+            fx += gfx
+            fy += gfy
         FX[k] = fx if free else 0.0
         FY[k] = fy if free else 0.0
     n_bad = 0.0
@@ -338,16 +240,9 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
             hits += 1.0 if (free_[k] != 0.0 and r2 < rsi * rsi and r2 > 0.0) else 0.0
         if hits > 0.0:
             for k in range(k0, k2):
-                x = X[k]
-                y = Y[k]
-                r2 = x * x + y * y
-                rsi = rs_[k]
-                hit = free_[k] != 0.0 and r2 < rsi * rsi and r2 > 0.0
-                r = math.sqrt(r2) if hit else 1.0
-                pen = rsi - r
-                fc = (0.5 * k_c * pen * pen / delta if pen < delta else k_c * (pen - 0.5 * delta)) / r
-                FX[k] += fc * x if hit else 0.0
-                FY[k] += fc * y if hit else 0.0
+                cfx, cfy = hub_contact(X[k], Y[k], rs_[k], k_c, delta)
+                FX[k] += cfx if free_[k] != 0.0 else 0.0
+                FY[k] += cfy if free_[k] != 0.0 else 0.0
     if flags[F_TIP_FORCE] != 0:
         for b in range(nb_lanes):
             k = (n - 1) * nb_lanes + b
@@ -356,12 +251,14 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
     p_ext = 0.0  # power of gravity and tip forces on the free particles, W
     if gravity or flags[F_TIP_FORCE] != 0:
         for k in range(k0 + nl, k2):
-            pg = mass_[k] * (gx * VX[k] + gy * VY[k]) if gravity else 0.0
+            gfx, gfy = gravity_force(mass_[k], gx, gy)
+            pg = load_power(gfx, gfy, VX[k], VY[k]) if gravity else 0.0
             p_ext += pg if free_[k] != 0.0 else 0.0
         if flags[F_TIP_FORCE] != 0:
             for b in range(nb_lanes):
                 k = (n - 1) * nb_lanes + b
-                p_ext += tip_force[b, 0] * VX[k] + tip_force[b, 1] * VY[k] if free_[k] != 0.0 else 0.0
+                pt = load_power(tip_force[b, 0], tip_force[b, 1], VX[k], VY[k])
+                p_ext += pt if free_[k] != 0.0 else 0.0
     out[0] = n_bad
     out[1] = power
     out[2] = p_ext
@@ -434,7 +331,7 @@ def lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, h):
 def lane_boom_forces(pos, vel, free_start, clamp_dir, r_stow, stow, mass, params, flags, table, ei_boom, tip_force,
                      cos_t, sin_t, omega, F):
     """lane_forces on the arrays of kernels/boom.boom_forces (same meaning, F (n_booms, n_particles, 2) out,
-    zero on riding particles; table padded): the lane kernel's forces where the reference's are defined.
+    zero on riding particles): the lane kernel's forces where the reference's are defined.
     Returns the hub torque, N m."""
     nl, n = pos.shape[0], pos.shape[1]
     K, clamp, cdx, cdy = lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, 0.0)
@@ -494,8 +391,8 @@ def _place_lanes(X, Y, VX, VY, K, k_lo, k_hi, cos_t, sin_t, omega):
 def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table, ei_boom,
                      tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, diag, out_t, out_hub, out_tip, out_e):
     """``verlet_run`` for boom-only scenes with the booms as SIMD lanes: the same arguments (without the
-    membrane, contact and constraint scratch), state in and out, samples and guard; ei_table padded by
-    padded_table. Returns (status, steps done, samples written)."""
+    membrane, contact and constraint scratch), state in and out, samples and guard.
+    Returns (status, steps done, samples written)."""
     nb, n = pos.shape[0], pos.shape[1]
     nl = nb
     size = n * nl
@@ -573,24 +470,16 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
         if (k0 + done) % stride == 0:
             from_lanes(X, Y, nl, pos)
             from_lanes(VX, VY, nl, vel)
-            bb, ii = _first_nonfinite(pos, vel, free_start)
-            if bb >= 0 or not np.isfinite(omega):
-                status = DIVERGED_NONFINITE
-                diag[D_FAIL_BOOM] = max(bb, 0)
-                diag[D_FAIL_ITEM] = max(ii, 0)
+            status = nonfinite_status(pos, vel, free_start, omega, -1, diag)
+            if status != OK:
                 break
             place_fixed(pos, vel, stow, free_start, ct, st, omega, False)
             boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
                         ct, st, omega, inertia, energies)
-            energies[E_DISSIPATED] = w_diss
-            energies[E_EXTERNAL] = w_ext
-            mech = energies[E_KINETIC] + energies[E_AXIAL] + energies[E_BENDING] + energies[E_CONTACT]
-            if mech > params[P_ENERGY_LIMIT] * (e_ref + max(w_ext, 0.0)) + 1e-12:
-                status = DIVERGED_ENERGY
-                flag_fastest(vel, free_start, diag)
+            status = close_sample(n_samples, (k0 + done) * dt, theta, omega, accel, pos, vel, free_start, energies,
+                                  w_diss, w_ext, e_ref, params, diag, out_t, out_hub, out_tip, out_e)
+            if status != OK:
                 break
-            write_sample(n_samples, (k0 + done) * dt, theta, omega, accel, pos, energies, out_t, out_hub, out_tip,
-                         out_e)
             n_samples += 1
     from_lanes(X, Y, nl, pos)
     from_lanes(VX, VY, nl, vel)

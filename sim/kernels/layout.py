@@ -64,8 +64,9 @@ MECHANICAL = (E_KINETIC, E_AXIAL, E_BENDING, E_CONTACT, E_MEMBRANE)
 
 
 def mechanical(e):
-    """Kinetic + stored energy of diagnostics rows e (..., N_ENERGY), J."""
-    return e[..., E_KINETIC] + e[..., E_AXIAL] + e[..., E_BENDING] + e[..., E_CONTACT] + e[..., E_MEMBRANE]
+    """Kinetic + stored energy of diagnostics rows e (..., N_ENERGY), J: the MECHANICAL columns, as
+    kernels/ledger.mechanical_sum adds them inside the kernels."""
+    return sum(e[..., j] for j in MECHANICAL)
 
 
 def balance(e, jumps=0.0):

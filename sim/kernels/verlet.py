@@ -40,16 +40,10 @@ from .layout import (
     D_FAIL_ITEM,
     D_POWER,
     DIVERGED_CONSTRAINT,
-    DIVERGED_ENERGY,
     DIVERGED_MEMBRANE,
-    DIVERGED_NONFINITE,
     DIVERGED_STRAIN,
     E_ANGULAR_MOMENTUM,
-    E_AXIAL,
-    E_BENDING,
     E_CONTACT,
-    E_DISSIPATED,
-    E_EXTERNAL,
     E_KINETIC,
     E_MEMBRANE,
     F_BOOM_CONTACT,
@@ -73,12 +67,13 @@ from .layout import (
     MD_POWER,
     N_ENERGY,
     OK,
-    P_ENERGY_LIMIT,
     P_GX,
     P_GY,
     P_L0,
     P_TAU_FRICTION,
 )
+from .ledger import close_sample, nonfinite_status
+from .loads import gravity_force, load_power
 from .membrane import first_nonfinite_node, membrane_energy, membrane_forces, membrane_kick, place_membrane
 
 
@@ -110,57 +105,20 @@ def place_fixed(pos, vel, stow, free_start, cos_t, sin_t, omega, only_clamp):
 
 
 @kernel
-def _external_power(vel, free_start, mass, params, flags, tip_force):
+def external_power(vel, free_start, mass, params, flags, tip_force):
+    """Power of in-plane gravity and the tip forces on the free particles, W."""
     p = 0.0
     nb, n = vel.shape[0], vel.shape[1]
     if flags[F_GRAVITY] != 0:
         for b in range(nb):
             for i in range(free_start[b], n):
-                p += mass[i] * (params[P_GX] * vel[b, i, 0] + params[P_GY] * vel[b, i, 1])
+                fx, fy = gravity_force(mass[i], params[P_GX], params[P_GY])
+                p += load_power(fx, fy, vel[b, i, 0], vel[b, i, 1])
     if flags[F_TIP_FORCE] != 0:
         for b in range(nb):
             if free_start[b] < n:
-                p += tip_force[b, 0] * vel[b, n - 1, 0] + tip_force[b, 1] * vel[b, n - 1, 1]
+                p += load_power(tip_force[b, 0], tip_force[b, 1], vel[b, n - 1, 0], vel[b, n - 1, 1])
     return p
-
-
-@kernel
-def _first_nonfinite(pos, vel, free_start):
-    nb, n = pos.shape[0], pos.shape[1]
-    for b in range(nb):
-        for i in range(free_start[b], n):
-            if not (np.isfinite(pos[b, i, 0]) and np.isfinite(pos[b, i, 1])
-                    and np.isfinite(vel[b, i, 0]) and np.isfinite(vel[b, i, 1])):
-                return b, i
-    return -1, -1
-
-
-@kernel
-def flag_fastest(vel, free_start, diag):
-    """Name the fastest free particle in diag (D_FAIL_BOOM, D_FAIL_ITEM): where an energy overrun points."""
-    vmax = -1.0
-    for b in range(vel.shape[0]):
-        for i in range(free_start[b], vel.shape[1]):
-            v2 = vel[b, i, 0] ** 2 + vel[b, i, 1] ** 2
-            if v2 > vmax:
-                vmax = v2
-                diag[D_FAIL_BOOM] = b
-                diag[D_FAIL_ITEM] = i
-
-
-@kernel
-def write_sample(k, t, theta, omega, accel, pos, energies, out_t, out_hub, out_tip, out_e):
-    """Sample k: time s, hub angle rad, rate rad/s, acceleration rad/s^2, tip positions m, energy columns."""
-    n = pos.shape[1]
-    out_t[k] = t
-    out_hub[k, 0] = theta
-    out_hub[k, 1] = omega
-    out_hub[k, 2] = accel
-    for b in range(pos.shape[0]):
-        out_tip[k, b, 0] = pos[b, n - 1, 0]
-        out_tip[k, b, 1] = pos[b, n - 1, 1]
-    for j in range(N_ENERGY):
-        out_e[k, j] = energies[j]
 
 
 @kernel
@@ -273,7 +231,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
         tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
                           tip_force, ct, st, omega, F, u, ln, diag)
         w_diss += dt * diag[D_POWER]
-        w_ext += dt * _external_power(vel, free_start, mass, params, flags, tip_force)
+        w_ext += dt * external_power(vel, free_start, mass, params, flags, tip_force)
         if bcontact:
             if pairs_stale(pos, free_start, params, con):
                 rebuild_pairs(pos, free_start, params, con)
@@ -313,12 +271,9 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             diag[D_FAIL_ITEM] = mdiag[MD_BAD]
             break
         if (k0 + done) % stride == 0:
-            bb, ii = _first_nonfinite(pos, vel, free_start)
-            node = first_nonfinite_node(mem) if membrane else -1
-            if bb >= 0 or node >= 0 or not np.isfinite(omega):
-                status = DIVERGED_NONFINITE
-                diag[D_FAIL_BOOM] = max(bb, 0) if node < 0 else -1
-                diag[D_FAIL_ITEM] = max(ii, 0) if node < 0 else node
+            status = nonfinite_status(pos, vel, free_start, omega, first_nonfinite_node(mem) if membrane else -1,
+                                      diag)
+            if status != OK:
                 break
             place_fixed(pos, vel, stow, free_start, ct, st, omega, False)
             boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
@@ -335,16 +290,10 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
                 energies[E_KINETIC] += m_energy[0]
                 energies[E_MEMBRANE] = m_energy[1]
                 energies[E_ANGULAR_MOMENTUM] += m_energy[2]
-            energies[E_DISSIPATED] = w_diss
-            energies[E_EXTERNAL] = w_ext
-            mech = (energies[E_KINETIC] + energies[E_AXIAL] + energies[E_BENDING] + energies[E_CONTACT]
-                    + energies[E_MEMBRANE])
-            if mech > params[P_ENERGY_LIMIT] * (e_ref + max(w_ext, 0.0)) + 1e-12:
-                status = DIVERGED_ENERGY
-                flag_fastest(vel, free_start, diag)
+            status = close_sample(n_samples, (k0 + done) * dt, theta, omega, accel, pos, vel, free_start, energies,
+                                  w_diss, w_ext, e_ref, params, diag, out_t, out_hub, out_tip, out_e)
+            if status != OK:
                 break
-            write_sample(n_samples, (k0 + done) * dt, theta, omega, accel, pos, energies, out_t, out_hub, out_tip,
-                         out_e)
             n_samples += 1
     store_hub(hub, theta, omega, w_diss, w_ext, accel, tau)
     return status, done, n_samples

@@ -15,10 +15,10 @@ from ..config.scene import Scene
 from ..errors import SceneError
 from ..kernels import layout as L
 from ..kernels.bending import ei_max, ei_value, law_table
-from ..steppers import StepperSpec
 from .geometry import clamp_directions, root_geometry, stowed_spiral, straight_booms
 from .imperfections import draw_booms
 from .membrane import MembraneModel, build_membrane
+from .symmetry import cyclic_obstacle
 
 BETA1 = 1.8751040687119611  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
 CONTACT_BENDING_FACTOR = 24.0  # contact penalty = 24 EI_max / l0^3, the bending stiffness scale of a particle:
@@ -78,6 +78,62 @@ def boom_contact_gap(thickness: float, t_stow: float, l0: float, hub_radius: flo
     return max(min(thickness, t_stow) - sagitta - 6.0 * radius_sd, 0.1 * thickness)
 
 
+# what turns each term on (the scene field a user changes to leave it out), in the order Model.active_terms lists
+TERMS = {
+    "boom_axial": "always (booms.youngs_modulus)",
+    "boom_axial_constraint": "an inextensible stepper (run.stepper = 'rattle')",
+    "boom_bending": "always (booms.ei_law)",
+    "boom_root_clamp": "always",
+    "boom_axial_damping": "booms.axial_damping_ratio > 0",
+    "boom_lateral_damping": "booms.damping_ratio > 0",
+    "hub_contact": "hub.contact",
+    "hub_rotation": "hub.rotatable",
+    "bearing_friction": "hub.friction_coefficient, hub.friction_radius and the normal load > 0",
+    "gravity": "in-plane loads.gravity",
+    "tip_force": "loads.tip_force",
+    "membrane_springs": "a [membrane] section",
+    "membrane_buckling": "a [membrane] section",
+    "membrane_damping": "membrane.damping_ratio > 0",
+    "membrane_ties": "a [membrane] section",
+    "boom_contact": "contact.booms",
+    "membrane_hub_contact": "contact.membrane_hub",
+    "membrane_boom_contact": "contact.membrane_booms",
+}
+TERM_FLAGS = {"boom_axial_damping": L.F_AXIAL_DAMPING, "boom_lateral_damping": L.F_LATERAL_DAMPING,
+              "hub_contact": L.F_CONTACT, "hub_rotation": L.F_HUB_FREE, "bearing_friction": L.F_FRICTION,
+              "gravity": L.F_GRAVITY, "tip_force": L.F_TIP_FORCE, "boom_contact": L.F_BOOM_CONTACT,
+              "membrane_hub_contact": L.F_MEMBRANE_HUB, "membrane_boom_contact": L.F_MEMBRANE_BOOMS}
+
+
+def scene_terms(scene: Scene, inextensible: bool = False) -> tuple[str, ...]:
+    """The terms a scene needs (TERMS order): a term whose coefficient is zero or whose part is absent is left
+    out, and its kernel flag is 0. inextensible: the chords are constraints (no axial spring or dashpot)."""
+    hub, bm, g, mem, con = scene.hub, scene.booms, scene.loads.gravity, scene.membrane, scene.contact
+    load = hub.normal_load if hub.normal_load is not None else abs(g[2])
+    on = {
+        "boom_axial": not inextensible,
+        "boom_axial_constraint": inextensible,
+        "boom_bending": True,
+        "boom_root_clamp": True,
+        "boom_axial_damping": bm.axial_damping_ratio > 0.0 and not inextensible,
+        "boom_lateral_damping": bm.damping_ratio > 0.0,
+        "hub_contact": hub.contact,
+        "hub_rotation": hub.rotatable,
+        "bearing_friction": (hub.rotatable and hub.friction_coefficient > 0.0 and hub.friction_radius > 0.0
+                             and load > 0.0),
+        "gravity": g[0] != 0.0 or g[1] != 0.0,
+        "tip_force": any(f != 0.0 for f in scene.loads.tip_force),
+        "membrane_springs": mem is not None,
+        "membrane_buckling": mem is not None,
+        "membrane_damping": mem is not None and mem.damping_ratio > 0.0,
+        "membrane_ties": mem is not None,
+        "boom_contact": con.booms,
+        "membrane_hub_contact": mem is not None and con.membrane_hub,
+        "membrane_boom_contact": mem is not None and con.membrane_booms,
+    }
+    return tuple(name for name in TERMS if on[name])
+
+
 def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) -> Model:
     """Arrays, coefficients and active terms of the boom-hub system of a scene.
 
@@ -85,9 +141,9 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     cyclically symmetric scene because booms interact only through the hub (raise SceneError otherwise).
     inextensible: chords keep length l0 by constraints (RATTLE); the axial spring and dashpot drop out."""
     hub, bm, loads = scene.hub, scene.booms, scene.loads
-    spec = StepperSpec("model", "", cyclic=cyclic, inextensible=inextensible)
-    if why := spec.applies(scene):
-        raise SceneError("run.stepper", scene.run.stepper, why)
+    if cyclic and (why := cyclic_obstacle(scene)):
+        raise SceneError("run.stepper", scene.run.stepper, f"a stepper without cyclic reduction: {why}")
+    terms = scene_terms(scene, inextensible)
     copies = bm.count if cyclic else 1
     nb, n = bm.count // copies, bm.particles
     l0 = bm.element_length
@@ -120,7 +176,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     omega1 = first_bending_frequency(ei0, rho_a, bm.length)
     c_ax = bm.axial_damping_ratio * math.sqrt(k_ax * m_e)  # zeta at the chain's top axial mode 2 sqrt(k/m)
     alpha = 2.0 * bm.damping_ratio * omega1  # mass-proportional: zeta_1 = alpha / (2 omega_1)
-    k_c = (hub.contact_stiffness or CONTACT_BENDING_FACTOR * ei_max(table) / l0**3) if hub.contact else 0.0
+    k_c = (hub.contact_stiffness or CONTACT_BENDING_FACTOR * ei_max(table) / l0**3) if "hub_contact" in terms else 0.0
 
     # the fold is laid on the nominal stowage: the ties are slack cords, so sub-millimetre stowage offsets of the
     # booms leave the film's state unchanged, and one membrane serves every replica
@@ -132,7 +188,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     else:
         m_membrane = float(membrane.mass.sum()) if membrane is not None else 0.0
         w = abs(g[2]) * (hub.mass + bm.count * float(mass.sum()) + m_membrane)
-    tau_f = hub.friction_coefficient * w * hub.friction_radius / copies if hub.rotatable else 0.0
+    tau_f = hub.friction_coefficient * w * hub.friction_radius / copies if "bearing_friction" in terms else 0.0
 
     _, tangents = root_geometry(bm.count, hub.radius)
     tangents = tangents[:nb]
@@ -154,7 +210,8 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     params[L.P_CONTACT_DELTA] = CONTACT_RAMP * t_stow
     params[L.P_GZ] = g[2] if membrane is not None else 0.0
     con = scene.contact
-    k_booms = (con.boom_stiffness or k_ax / bm.axial_stiffening / BOOM_CONTACT_FRACTION) if con.booms else 0.0
+    k_booms = con.boom_stiffness or k_ax / bm.axial_stiffening / BOOM_CONTACT_FRACTION
+    k_booms = k_booms if "boom_contact" in terms else 0.0
     params[L.P_K_BOOMS] = k_booms
     params[L.P_C_BOOMS] = 2.0 * con.damping_ratio * math.sqrt(k_booms * 0.5 * m_e)  # reduced mass m/2
     params[L.P_BOOM_GAP] = boom_contact_gap(bm.thickness, t_stow, l0, hub.radius, scene.imperfections.radius_sd)
@@ -163,45 +220,18 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     params[L.P_ZETA_CONTACT] = con.damping_ratio
     if membrane is not None:  # 1/16 of the stiffest membrane row each: the step is nearly unchanged
         k_node = float(membrane.mass.min()) * membrane.omega_max**2 / 16.0
-        params[L.P_K_MEMBRANE_HUB] = k_node if con.membrane_hub else 0.0
-        params[L.P_K_MEMBRANE_BOOMS] = membrane.omega_max**2 / MEMBRANE_BOOM_FRACTION if con.membrane_booms else 0.0
+        params[L.P_K_MEMBRANE_HUB] = k_node if "membrane_hub_contact" in terms else 0.0
+        k_mb = membrane.omega_max**2 / MEMBRANE_BOOM_FRACTION
+        params[L.P_K_MEMBRANE_BOOMS] = k_mb if "membrane_boom_contact" in terms else 0.0
     params[L.P_MB_RADIUS] = 0.5 * bm.thickness
     params[L.P_MB_HALF_WIDTH] = 0.5 * bm.width
 
     flags = np.zeros(L.N_FLAGS, dtype=np.int64)
-    flags[L.F_HUB_FREE] = hub.rotatable
-    flags[L.F_FRICTION] = tau_f > 0.0
-    flags[L.F_CONTACT] = k_c > 0.0
-    flags[L.F_AXIAL_DAMPING] = c_ax > 0.0 and not inextensible
-    flags[L.F_LATERAL_DAMPING] = alpha > 0.0
-    flags[L.F_GRAVITY] = g[0] != 0.0 or g[1] != 0.0
-    flags[L.F_TIP_FORCE] = bool(np.any(tip != 0.0))
+    for name, flag in TERM_FLAGS.items():
+        flags[flag] = name in terms
     flags[L.F_CONSTRAINED] = inextensible
     flags[L.F_MEMBRANE] = membrane is not None
-    flags[L.F_BOOM_CONTACT] = k_booms > 0.0
-    flags[L.F_MEMBRANE_HUB] = params[L.P_K_MEMBRANE_HUB] > 0.0
-    flags[L.F_MEMBRANE_BOOMS] = params[L.P_K_MEMBRANE_BOOMS] > 0.0
-
-    names = [
-        ("boom_axial_constraint" if inextensible else "boom_axial", True),
-        ("boom_bending", True),
-        ("boom_root_clamp", True),
-        ("boom_axial_damping", flags[L.F_AXIAL_DAMPING]),
-        ("boom_lateral_damping", flags[L.F_LATERAL_DAMPING]),
-        ("hub_contact", flags[L.F_CONTACT]),
-        ("hub_rotation", flags[L.F_HUB_FREE]),
-        ("bearing_friction", flags[L.F_FRICTION]),
-        ("gravity", flags[L.F_GRAVITY]),
-        ("tip_force", flags[L.F_TIP_FORCE]),
-        ("membrane_springs", membrane is not None),
-        ("membrane_buckling", membrane is not None),
-        ("membrane_damping", membrane is not None and scene.membrane.damping_ratio > 0.0),
-        ("membrane_ties", membrane is not None),
-        ("boom_contact", flags[L.F_BOOM_CONTACT]),
-        ("membrane_hub_contact", flags[L.F_MEMBRANE_HUB]),
-        ("membrane_boom_contact", flags[L.F_MEMBRANE_BOOMS]),
-    ]
-    active = tuple(name for name, on in names if on)
+    active = terms
 
     # Gershgorin bound on omega^2 (rows of M^-1 K): axial 4k/m, bending stencil 16 (+8 at the root half-hinge)
     # EI/l0^3, contact; the tip has half mass but fewer neighbours. Boom-boom contact: one contact puts 2 k_booms

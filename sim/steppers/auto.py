@@ -41,7 +41,7 @@ FASTEST_FIRST = ("rattle", "verlet_lanes", "verlet")  # never a cyclic stepper: 
 
 def candidates(scene: Scene) -> list[str]:
     """Steppers ``auto`` may pick for the scene, fastest first."""
-    return [name for name in FASTEST_FIRST if REGISTRY[name].applies(scene) is None]
+    return [name for name in FASTEST_FIRST if REGISTRY[name].refuses(scene) is None]
 
 
 def _calibration_scene(scene: Scene) -> tuple[Scene, float]:
@@ -94,7 +94,7 @@ def resolve_stepper(scene: Scene, run: Run | None = None) -> str:
     if scene.run.stepper != "auto":
         return scene.run.stepper
     if scene.run.tolerance is None:
-        return next(name for name in DEFAULT if REGISTRY[name].applies(scene) is None)
+        return next(name for name in DEFAULT if REGISTRY[name].refuses(scene) is None)
     if run is None:
         raise ValueError("resolve_stepper needs run=sim.simulate to measure the steppers for run.tolerance")
     errors = measured_errors(scene, run)

@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.kernels.bending import X1, X2, ei_energy_integral, ei_value, hinge_energy, hinge_moment, law_table
+from sim.kernels.bending import X1, X2, ei_energy_integral, ei_value, hinge_energy, law_table
+from sim.kernels.bending import hinge_moment_of as hinge_moment
 
 
 def test_paper_law_verbatim_values():

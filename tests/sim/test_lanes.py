@@ -3,16 +3,20 @@ as SIMD lanes. It must give the reference's forces to round-off on any state, it
 grows and its statistics on ensembles (its guard: tests/sim/test_guard.py, its golden summaries:
 tests/sim/test_golden.py)."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 import sim
+from sim import steppers
 from sim.ensembles import ensemble
 from sim.kernels import layout as L
+from sim.kernels.angles import signed_angle
 from sim.kernels.boom import boom_forces
-from sim.kernels.lanes import angle_lanes, lane_boom_forces, padded_table
+from sim.kernels.lanes import lane_boom_forces
+from sim.model.assemble import TERM_FLAGS
 from sim.stats import paired_difference
 
 
@@ -24,7 +28,7 @@ def test_angle_matches_atan2_to_a_few_ulp():
     c = np.concatenate([rng.normal(size=4000), rng.normal(size=1000), [1.0, 0.0, 0.0, -1.0, 1.0, 1.0]])
     for si, ci in zip(s, c, strict=True):
         ref = math.atan2(si, ci)
-        assert abs(angle_lanes(si, ci) - ref) <= 4 * np.spacing(max(abs(ref), 1e-300)), (si, ci)
+        assert abs(signed_angle(si, ci) - ref) <= 4 * np.spacing(max(abs(ref), 1e-300)), (si, ci)
 
 
 def _bent_state(scene, free_start, seed):
@@ -64,7 +68,7 @@ def test_lane_forces_equal_the_reference_forces(variant, seed):
                           np.zeros(L.N_DIAG))
     f = np.zeros_like(pos)
     tau = lane_boom_forces(pos, vel, free_start, m.clamp_dir, m.r_stow, m.stowed, m.mass, m.params, m.flags,
-                           padded_table(m.ei_table), m.ei_boom, m.tip_force, ct, st, omega, f)
+                           m.ei_table, m.ei_boom, m.tip_force, ct, st, omega, f)
     scale = np.abs(f_ref).max()
     for b, fs in enumerate(free_start):
         assert np.all(np.abs(f[b, fs:] - f_ref[b, fs:]) <= 1e-12 * scale), b
@@ -118,3 +122,53 @@ def test_ensemble_statistics_equal_the_reference():
     for k in range(p.shape[1]):
         d = paired_difference(p[:, k], q[:, k])
         assert abs(d.mean) <= max(0.02 * q[:, k].mean(), 3 * d.se), (k, d)
+
+
+LANES = steppers.get("verlet_lanes")
+BY_LAW = {"boom_axial": "EA", "boom_bending": "EI", "boom_root_clamp": "EI"}  # springs isolated by their law
+IN_THE_HUB_KICK = {"bearing_friction"}  # not a force: the hub's half-kick (kernels/verlet.hub_kick), shared
+
+
+def _both_layouts(m, pos, vel, free_start, flags, params, theta, omega):
+    ct, st = math.cos(theta), math.sin(theta)
+    f_ref = np.zeros_like(pos)
+    tau_ref = boom_forces(pos, vel, free_start, m.clamp_dir, m.r_stow, m.mass, params, flags, m.ei_table,
+                          m.ei_boom, m.tip_force, ct, st, omega, f_ref, np.zeros_like(pos), np.ones(pos.shape[:2]),
+                          np.zeros(L.N_DIAG))
+    f = np.zeros_like(pos)
+    tau = lane_boom_forces(pos, vel, free_start, m.clamp_dir, m.r_stow, m.stowed, m.mass, params, flags,
+                           m.ei_table, m.ei_boom, m.tip_force, ct, st, omega, f)
+    return f_ref, tau_ref, f, tau
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("term", sorted(LANES.terms - IN_THE_HUB_KICK))
+def test_each_term_agrees_between_the_layouts(term, seed):
+    """Every term the lane stepper declares, alone (every other flag off, EA or the EI law zeroed unless the term
+    is that spring; the hub's rotation with the axial spring, whose clamp reaction it adds to the torque): its
+    forces on the free particles and its hub torque in the lane layout equal the scalar layout's to 1e-12 of its
+    own largest force, on random bent states with the booms at different release stages. A term declared for the
+    lanes that this test cannot isolate fails it."""
+    scene = sim.load_scene("booms_rotatable_hub").replace(**{"loads.gravity": (0.7, -0.4, -9.81),
+                                                             "loads.tip_force": (0.3, -0.2)})
+    free_start = np.array([1, 5, 12, 20, 31, 32])
+    m, pos, vel = _bent_state(scene, free_start, seed)
+    assert term in TERM_FLAGS or term in BY_LAW, f"{term}: declared by verlet_lanes, but not isolated here"
+    flags = m.flags.copy()
+    for flag in TERM_FLAGS.values():
+        flags[flag] = 0
+    params = m.params.copy()
+    if term in TERM_FLAGS:
+        flags[TERM_FLAGS[term]] = 1
+    if BY_LAW.get(term) != "EA" and term != "hub_rotation":  # the hub's rotation: the clamp's axial reaction
+        params[L.P_EA] = 0.0
+    if BY_LAW.get(term) != "EI":
+        table = m.ei_table.copy()
+        table[:, 1:] = 0.0
+        m = dataclasses.replace(m, ei_table=table)
+    f_ref, tau_ref, f, tau = _both_layouts(m, pos, vel, free_start, flags, params, 0.3 + seed, 2.0 - seed)
+    scale = np.abs(f_ref).max()
+    assert scale > 0.0, term
+    for b, fs in enumerate(free_start):
+        assert np.all(np.abs(f[b, fs:] - f_ref[b, fs:]) <= 1e-12 * scale), (term, b)
+    assert abs(tau - tau_ref) <= 1e-12 * max(abs(tau_ref), scale * m.element_length), term

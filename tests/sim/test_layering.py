@@ -1,47 +1,54 @@
-"""The layout shows the architecture: no import cycle inside sim (lazy imports included), kernels import only
-kernels, the input layer (config, steppers) imports no model, kernel or simulator code, and nothing below the
-reports imports a report or the command lines."""
+"""The layout shows the architecture: no import cycle in sim, deploy_env or agents (lazy and type-checking-only
+imports included); kernels import only kernels; config imports nothing of the simulator; the model is built from
+config and kernel layouts; steppers own their kernels and read models; nothing below the reports imports a report
+or the command lines."""
 
 import ast
 from pathlib import Path
 
+import agents
+import deploy_env
 import sim
 
-ROOT = Path(sim.__file__).parent
+ROOTS = [Path(p.__file__).parent for p in (sim, deploy_env, agents)]
+BASE = ROOTS[0].parent
 
 
 def _module(path: Path) -> str:
-    parts = list(path.relative_to(ROOT.parent).with_suffix("").parts)
+    parts = list(path.relative_to(BASE).with_suffix("").parts)
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
 def _imports(tree):
-    """Import nodes of a module, lazy ones included, type-checking-only ones not."""
-    for node in ast.iter_child_nodes(tree):
-        if isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING":
-            continue
-        if isinstance(node, ast.ImportFrom):
+    """Import nodes of a module: lazy ones and type-checking-only ones included."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import | ast.ImportFrom):
             yield node
-        yield from _imports(node)
 
 
 def _graph() -> dict[str, set[str]]:
-    mods = {_module(p): p for p in ROOT.rglob("*.py")}
+    mods = {_module(p): p for root in ROOTS for p in root.rglob("*.py")}
+    tops = {root.name for root in ROOTS}
     graph = {}
     for name, path in mods.items():
         package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
         deps = set()
         for node in _imports(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.level:
+            if isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names if a.name.split(".")[0] in tops and a.name in mods}
+                continue
+            if node.level:
                 base = package.split(".")[: len(package.split(".")) - node.level + 1]
                 target = ".".join(base + ([node.module] if node.module else []))
-                for alias in node.names:  # `from . import layout` names a module
-                    if f"{target}.{alias.name}" in mods:
-                        deps.add(f"{target}.{alias.name}")
-                if target in mods:
-                    deps.add(target)
-            elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("sim"):
-                deps.add(node.module)
+            elif node.module and node.module.split(".")[0] in tops:
+                target = node.module
+            else:
+                continue
+            for alias in node.names:  # `from . import layout` names a module
+                if f"{target}.{alias.name}" in mods:
+                    deps.add(f"{target}.{alias.name}")
+            if target in mods:
+                deps.add(target)
         graph[name] = {d for d in deps if d != name}
     return graph
 
@@ -53,7 +60,7 @@ def test_no_import_cycle():
     def visit(node, stack):
         state[node] = 1
         for dep in graph.get(node, ()):
-            if dep.endswith("__init__") or dep == "sim":
+            if dep in ("sim", "agents", "deploy_env"):  # the package front doors re-export; nothing inside uses them
                 continue
             if state.get(dep) == 1:
                 raise AssertionError("import cycle: " + " -> ".join([*stack, dep]))
@@ -66,16 +73,34 @@ def test_no_import_cycle():
             visit(node, [node])
 
 
+ALLOWED = {  # room -> the rooms of sim it may import
+    "kernels": {"kernels"},
+    "config": {"config", "errors"},
+    "model": {"model", "config", "kernels", "errors"},
+    "steppers": {"steppers", "model", "config", "kernels", "errors", "batch"},
+}
+
+
 def test_layers():
     graph = _graph()
     for name, deps in graph.items():
-        layer = name.split(".")[1] if "." in name else ""
+        parts = name.split(".")
+        if parts[0] != "sim":
+            continue
+        layer = parts[1] if len(parts) > 1 else ""
         for dep in deps:
-            if layer == "kernels":
-                assert dep.startswith("sim.kernels"), (name, dep)
-            if layer in ("config", "steppers"):
-                assert dep.split(".")[1] in ("config", "steppers", "errors"), (name, dep)
-            if layer in ("config", "steppers", "kernels", "model") or name in ("sim.simulator", "sim.results"):
+            if layer in ALLOWED and dep.startswith("sim."):
+                assert dep.split(".")[1] in ALLOWED[layer], (name, dep)
+            if layer in ALLOWED or name in ("sim.simulator", "sim.results"):
                 assert not dep.startswith(("sim.reports", "sim.cli", "sim.bench", "sim.viz")), (name, dep)
             if layer in ("reports", "viz"):
                 assert not dep.startswith(("sim.cli", "sim.bench")), (name, dep)
+
+
+def test_sim_imports_no_learning_stack():
+    for path in ROOTS[0].rglob("*.py"):
+        for node in _imports(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            for n in names:
+                assert n.split(".")[0] not in ("gymnasium", "torch", "stable_baselines3", "deploy_env", "agents"), \
+                    (path, n)

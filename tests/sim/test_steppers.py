@@ -69,12 +69,45 @@ def test_every_registered_stepper_says_which_scenes_it_cannot_run():
 
     membrane = sim.load_scene("membrane_fixed_hub")
     for spec in steppers.SPECS:
-        reason = spec.applies(IDEAL)
+        reason = spec.refuses(IDEAL)
         assert reason is None, (spec.name, reason)
         if spec.cyclic:
-            assert "imperfections" in spec.applies(sim.load_scene("booms_rotatable_hub"))
-        if spec.cyclic or spec.inextensible or spec.lanes:
-            assert spec.applies(membrane)
+            assert "imperfections" in spec.refuses(sim.load_scene("booms_rotatable_hub"))
+        if not spec.terms >= steppers.MEMBRANE_TERMS:
+            assert spec.refuses(membrane)
             with pytest.raises(sim.SceneError, match="run.stepper"):
                 sim.Simulator(membrane, stepper=spec.name)
     assert steppers.NAMES == ("auto", *steppers.REGISTRY)
+
+
+SCENES = ("booms_fixed_hub", "booms_rotatable_hub", "cantilever", "membrane_fixed_hub", "membrane_rotatable_hub")
+VARIANTS = {"as shipped": {}, "ideal": "ideal",
+            "boom contact and loads": {"contact.booms": True, "loads.gravity": (0.3, 0.0, -9.81),
+                                       "loads.tip_force": (0.1, 0.0)}}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("name", SCENES)
+def test_every_stepper_runs_every_bundled_scene_or_names_why_not(name, variant):
+    """Every bundled scene (as shipped, ideal, with boom contact and loads) with every stepper: it runs a few
+    steps with exactly the scene's terms (model.assemble.scene_terms), or the stepper refuses it with a
+    SceneError naming run.stepper and either a term the scene needs or the symmetry it lacks."""
+    from sim import steppers
+    from sim.model.assemble import TERMS, scene_terms
+
+    scene = sim.load_scene(name)
+    scene = scene.ideal() if variant == "ideal" else scene.replace(**VARIANTS[variant])
+    for spec in steppers.SPECS:
+        s = scene.replace(**{"run.stepper": spec.name})
+        terms = scene_terms(s, spec.inextensible)
+        if spec.refuses(s) is None:
+            assert set(terms) <= spec.terms, (spec.name, set(terms) - spec.terms)
+            m = sim.Simulator(s)
+            assert m.model.active_terms == terms
+            m.advance(20 * m.dt)
+            assert np.isfinite(m.pos).all()
+        else:
+            with pytest.raises(sim.SceneError, match="run.stepper") as err:
+                sim.Simulator(s)
+            text = str(err.value)
+            assert "cyclic reduction" in text or any(repr(t) in text for t in TERMS), text
