@@ -5,7 +5,7 @@ them at once (``kernels/batch.verlet_lanes_batch``), one call per core at a time
 ``KernelBatch.map(fn, items)`` runs ``fn(item)`` for every item on a thread of its own. While a task runs, a
 ``Simulator`` on the lane kernel (``verlet_lanes``) does not step by itself: its segment (the arguments of its
 kernel call) is queued with the batch and the thread waits. Each core has a thread that, whenever segments are
-queued, takes its share of them (the queue split among the idle cores, longest first to the least loaded), stacks
+queued, takes its share of them (the queue split among the idle cores, longest first to the least loaded), lists
 them and runs them in one kernel call; the tasks whose segments it ran go on to their next one. So a core never
 idles while work waits, and the more tasks wait, the more segments a call carries. A task's Python code, the
 events between segments and any exception are its own, exactly as if it ran alone, and each segment's arithmetic
@@ -20,21 +20,11 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from numba.typed import List
 
 from .kernels.batch import verlet_lanes_batch
 
 _local = threading.local()
-
-# verlet_lanes_run's arguments: the array ones (stacked along a replica axis; the simulator's own arrays are
-# written back where the kernel writes) and the scalar ones (gathered into arrays)
-ARRAYS = ("pos", "vel", "stow", "clamp_dir", "r_stow", "mass", "free_start", "hub", "params", "flags", "ei_table",
-          "ei_boom", "tip_force")
-SCALARS = (("dt", np.float64), ("n_steps", np.int64), ("stride", np.int64), ("k0", np.int64),
-           ("e_ref", np.float64), ("fresh", np.bool_))
-SAMPLES = ("out_t", "out_hub", "out_tip", "out_e")  # sized per segment: stacked at the longest
-OUTPUTS = ("F", "diag", *SAMPLES)
-WRITTEN = ("pos", "vel", "hub", "F", "diag")  # inputs the kernel also updates
-
 
 def current() -> KernelBatch | None:
     """The batch that the calling thread's simulators step through (None: they step by themselves)."""
@@ -46,7 +36,7 @@ class _Segment:
 
     __slots__ = ("args", "result", "error", "done")
 
-    def __init__(self, args: dict):
+    def __init__(self, args: tuple):
         self.args = args
         self.result: tuple[int, int, int] | None = None
         self.error: BaseException | None = None
@@ -116,9 +106,10 @@ class KernelBatch:
                 raise e
         return results
 
-    def run(self, args: dict) -> tuple[int, int, int]:
-        """Called by a simulator in a task's thread: queue its kernel call (verlet_lanes_run's arguments by
-        name) and wait until a core has run it; returns (status, steps done, samples written)."""
+    def run(self, args: tuple) -> tuple[int, int, int]:
+        """Called by a simulator in a task's thread: queue its kernel call (verlet_lanes_run's arguments: model
+        arrays, state, stretch, samples) and wait until a core has run it; returns (status, steps done, samples
+        written)."""
         seg = _Segment(args)
         with self._cv:
             self._waiting.append(seg)
@@ -133,13 +124,10 @@ class KernelBatch:
         longest first to the least loaded, and the first share taken; the others stay for the other cores."""
         shares: list[list[_Segment]] = [[] for _ in range(max(1, min(self._idle, len(self._waiting))))]
         load = [0] * len(shares)
-        shape = _shape(self._waiting[0])
-        for s in sorted(self._waiting, key=lambda s: -int(s.args["n_steps"])):
-            if _shape(s) != shape:
-                continue  # one stack per array shape: simulators of another scene go in a later call
+        for s in sorted(self._waiting, key=lambda s: -int(s.args[2].n_steps)):
             j = load.index(min(load))
             shares[j].append(s)
-            load[j] += int(s.args["n_steps"])
+            load[j] += int(s.args[2].n_steps)
         mine = shares[0]
         self._waiting = [s for s in self._waiting if s not in mine]
         return mine
@@ -180,26 +168,12 @@ class KernelBatch:
             self._pool = None
 
 
-def _shape(seg: _Segment) -> tuple:
-    """The array shapes of a segment's system: segments of one shape stack into one call."""
-    return tuple(np.shape(seg.args[k]) for k in ARRAYS)
-
-
 def _launch(segments: list[_Segment]) -> None:
-    """One verlet_lanes_batch call over the segments; results and written arrays go back to each simulator."""
-    a = [s.args for s in segments]
-    stacked = {k: np.stack([x[k] for x in a]) for k in ARRAYS}
-    scalars = {k: np.array([x[k] for x in a], dtype=t) for k, t in SCALARS}
-    n_out = max(len(x["out_t"]) for x in a)
-    outs = {"F": np.stack([x["F"] for x in a]), "diag": np.stack([x["diag"] for x in a])}
-    for k in SAMPLES:
-        outs[k] = np.zeros((len(a), n_out, *a[0][k].shape[1:]))
-    result = np.zeros((len(a), 3), dtype=np.int64)
-    verlet_lanes_batch(*(stacked[k] for k in ARRAYS), *(scalars[k] for k, _ in SCALARS),
-                       *(outs[k] for k in OUTPUTS), result)
-    for r, (x, s) in enumerate(zip(a, segments, strict=True)):
-        for k in WRITTEN:
-            x[k][...] = stacked[k][r] if k in stacked else outs[k][r]
-        for k in SAMPLES:
-            x[k][...] = outs[k][r, : len(x[k])]
-        s.result = (int(result[r, 0]), int(result[r, 1]), int(result[r, 2]))
+    """One verlet_lanes_batch call over the segments, each on its simulator's own arrays."""
+    items = List()
+    for seg in segments:
+        items.append(seg.args)
+    result = np.zeros((len(segments), 3), dtype=np.int64)
+    verlet_lanes_batch(items, result)
+    for r, seg in enumerate(segments):
+        seg.result = (int(result[r, 0]), int(result[r, 1]), int(result[r, 2]))

@@ -22,13 +22,14 @@ from .kernels.contact import (
     membrane_hub_energy,
 )
 from .kernels.membrane import membrane_energy, place_membrane
+from .kernels.structs import BoomState, Samples, Scratch, Stretch
 from .kernels.verlet import place_fixed
 from .model.assemble import Model, build_model
 from .model.imperfections import ReleaseDelays
 from .model.membrane import empty_tuple
 from .results import Results
 from .steppers.auto import resolve_stepper
-from .steppers.calls import Segment, StepState
+from .steppers.calls import StepState
 
 MAX_STEPS = 2e9  # steps of one run: hours on the membrane scene at ~50 us a step
 MAX_SAMPLES = 2e7  # samples of one run's history (5.5 h at 1 ms; ~2 GiB for six booms)
@@ -100,8 +101,8 @@ class Simulator:
         self._diag = np.zeros(L.N_DIAG)
         self._W = np.zeros((*self.pos.shape[:2], N_W))
         self._bvec = np.zeros(self.pos.shape[0])
-        self._state = StepState(self.pos, self.vel, self.free_start, self.hub, self._F, self._u, self._ln, self._diag,
-                                self._W, self._bvec, self._mem, self._mdiag, self._con)
+        self._state = StepState(BoomState(self.pos, self.vel, self.free_start, self.hub, self._F, self._diag),
+                                Scratch(self._u, self._ln, self._W, self._bvec), self._mem, self._mdiag, self._con)
         self._cum_length = 0.0
         self._commanded = int(m.n_particles - self.free_start.max())
         self._delays = ReleaseDelays(scene.imperfections, m.n_booms)
@@ -167,8 +168,8 @@ class Simulator:
         m = self.model
         out = np.zeros(L.N_ENERGY)
         ct, st = self._place_riding()
-        boom_energy(self.pos, self.vel, self.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
-                    m.ei_table, m.ei_boom, ct, st, self.hub[L.H_RATE], self.hub[L.H_INERTIA], out)
+        boom_energy(m.arrays, self.pos, self.vel, self.free_start, ct, st, self.hub[L.H_RATE], self.hub[L.H_INERTIA],
+                    out)
         if m.flags[L.F_BOOM_CONTACT]:  # over every pair: the energy must not touch the candidate list
             out[L.E_CONTACT] += boom_contact_energy(self.pos, self.free_start, m.params, self._con, True)
         if m.membrane is not None:
@@ -394,9 +395,9 @@ class Simulator:
         else:
             self._place_riding()
         t0 = time.perf_counter()
-        seg = Segment(self.dt, n_steps, self.stride, self.steps, self._e_ref, self._fresh, out_t, out_hub, out_tip,
-                      out_e)
-        status, done, k = self._spec.call(m, self._state, seg)
+        run = Stretch(float(self.dt), int(n_steps), int(self.stride), int(self.steps), float(self._e_ref),
+                      bool(self._fresh))
+        status, done, k = self._spec.call(m, self._state, run, Samples(out_t, out_hub, out_tip, out_e))
         self.wall_time += time.perf_counter() - t0
         self._fresh = False
         t_fail = (self.steps + done) * self.dt

@@ -30,8 +30,7 @@ def free_forces(sim: Simulator, pos: np.ndarray | None = None) -> np.ndarray:
     ln = np.ones(pos.shape[:2])
     diag = np.zeros(L.N_DIAG)
     ct, st = math.cos(sim.hub[L.H_ANGLE]), math.sin(sim.hub[L.H_ANGLE])
-    boom_forces(pos, np.zeros_like(pos), sim.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
-                m.ei_table, m.ei_boom, m.tip_force, ct, st, 0.0, F, u, ln, diag)
+    boom_forces(m.arrays, pos, np.zeros_like(pos), sim.free_start, ct, st, 0.0, F, u, ln, diag)
     b, i = _free_index(sim)
     return F[b, i].ravel()
 

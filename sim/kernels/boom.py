@@ -53,14 +53,16 @@ from .loads import gravity_force
 
 
 @kernel(inline=True)
-def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom, tip_force,
-                cos_t, sin_t, omega, F, u, ln, diag):
-    """Forces on the free particles and the clamp particles; returns the torque on the hub (N m).
+def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
+    """Forces on the free particles and the clamp particles of the model arrays bm (structs.BoomArrays) at
+    positions pos, velocities vel and hub rate omega; returns the torque on the hub (N m).
 
-    ei_boom (n_booms,) scales each boom's EI law (imperfections).
+    bm.ei_boom (n_booms,) scales each boom's EI law (imperfections).
     diag receives [max |strain|, boom, particle of a strain beyond the limit (-1 if none), damping power W].
-    clamp_dir is in the hub frame and rotated here by the hub angle (cos_t, sin_t).
+    bm.clamp_dir is in the hub frame and rotated here by the hub angle (cos_t, sin_t).
     """
+    params, flags, clamp_dir, r_stow, mass = bm.params, bm.flags, bm.clamp_dir, bm.r_stow, bm.mass
+    ei_boom, tip_force = bm.ei_boom, bm.tip_force
     ea = params[P_EA]
     l0 = params[P_L0]
     c_ax = params[P_C_AXIAL] if flags[F_AXIAL_DAMPING] != 0 else 0.0
@@ -71,7 +73,7 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
     delta = params[P_CONTACT_DELTA]
     gx = params[P_GX]
     gy = params[P_GY]
-    law = ei_law(ei_table)
+    law = ei_law(bm.ei_table)
     lat_damp = flags[F_LATERAL_DAMPING] != 0
     contact = flags[F_CONTACT] != 0
     gravity = flags[F_GRAVITY] != 0
@@ -179,10 +181,12 @@ def boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei
 
 
 @kernel
-def boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
-                cos_t, sin_t, omega, inertia_total, out):
+def boom_energy(bm, pos, vel, free_start, cos_t, sin_t, omega, inertia_total, out):
     """Kinetic, axial, bending (all hinges, constant stowed part included), contact energy (J), angular
-    momentum (kg m^2/s) and max strain into out (layout E_* columns). Fixed particles must be up to date."""
+    momentum (kg m^2/s) and max strain of the model arrays bm (structs.BoomArrays) into out (layout E_* columns).
+    Fixed particles must be up to date."""
+    params, flags, clamp_dir, r_stow, mass = bm.params, bm.flags, bm.clamp_dir, bm.r_stow, bm.mass
+    ei_table, ei_boom = bm.ei_table, bm.ei_boom
     ea = params[P_EA]
     l0 = params[P_L0]
     lref = params[P_EI_REF]

@@ -97,20 +97,21 @@ N_S = 15
 
 
 @kernel
-def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, clamp, cdx, cdy, lo, cos_t, sin_t,
-                omega, out):
+def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_t, omega, out):
     """Forces on the free particles of every lane into FX, FY (exactly zero elsewhere); returns the hub torque,
     N m. out receives [chords beyond the strain limit (NaN counts), damper power W, power of
     gravity and tip forces W]. Arrays are flat,
     k = i * lanes + b; K holds the call's constants (K_* rows), S is a tuple of N_S scratch arrays (S_*
     order, (n + 1) * lanes long, as _scratch makes them; separate allocations, so LLVM can tell them apart);
     clamp[b] is lane b's clamp particle, cdx, cdy its clamp direction in the hub frame; rows from particle lo
-    (the lowest clamp) on are evaluated.
+    (the lowest clamp) on are evaluated; bm (structs.BoomArrays) gives the parameters, flags, EI law and tip
+    forces.
 
     Same terms as kernels/boom.boom_forces: axial spring and dashpot, hinges with the root half-hinge against
     the hub-fixed clamp direction, lateral damping relative to the hub frame, hub contact, in-plane gravity,
     tip force. Each pass is one flat loop of selects, which LLVM vectorizes.
     """
+    params, flags, tip_force = bm.params, bm.flags, bm.tip_force
     nb_lanes = cdx.shape[0]
     n = X.shape[0] // nb_lanes
     # unsigned flat indices: numba wraps negative signed indices with a select, which LLVM cannot vectorize
@@ -129,7 +130,7 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, cla
     lat_damp = flags[F_LATERAL_DAMPING] != 0
     contact = flags[F_CONTACT] != 0
     gravity = flags[F_GRAVITY] != 0
-    law = ei_law(table)
+    law = ei_law(bm.ei_table)
     act_ = K[K_ACT]
     free_ = K[K_FREE]
     ihl_ = K[K_IHL]
@@ -299,9 +300,10 @@ def lane_state(pos, vel, F):
 
 
 @kernel
-def lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, h):
-    """The per-call constant rows K (K_* layout), clamp particles and their hub-frame directions per lane;
-    h is half the step, s."""
+def lane_constants(bm, free_start, h):
+    """The per-call constant rows K (K_* layout) of the model arrays bm (structs.BoomArrays), clamp particles
+    and their hub-frame directions per lane; h is half the step, s."""
+    stow, clamp_dir, r_stow, mass, ei_boom = bm.stow, bm.clamp_dir, bm.r_stow, bm.mass, bm.ei_boom
     nl, n = stow.shape[0], stow.shape[1]
     K = np.zeros((N_K, n * nl))
     clamp = np.empty(nl, dtype=np.int64)
@@ -328,18 +330,16 @@ def lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, h):
 
 
 @kernel
-def lane_boom_forces(pos, vel, free_start, clamp_dir, r_stow, stow, mass, params, flags, table, ei_boom, tip_force,
-                     cos_t, sin_t, omega, F):
+def lane_boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F):
     """lane_forces on the arrays of kernels/boom.boom_forces (same meaning, F (n_booms, n_particles, 2) out,
     zero on riding particles): the lane kernel's forces where the reference's are defined.
     Returns the hub torque, N m."""
     nl, n = pos.shape[0], pos.shape[1]
-    K, clamp, cdx, cdy = lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, 0.0)
+    K, clamp, cdx, cdy = lane_constants(bm, free_start, 0.0)
     X, Y, VX, VY, FX, FY = lane_state(pos, vel, np.zeros_like(pos))
     S = _scratch(n, nl)
     out = np.zeros(3)
-    tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, table, tip_force, clamp, cdx, cdy, clamp.min(),
-                      cos_t, sin_t, omega, out)
+    tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, clamp.min(), cos_t, sin_t, omega, out)
     from_lanes(FX, FY, nl, F)
     return tau
 
@@ -388,16 +388,19 @@ def _place_lanes(X, Y, VX, VY, K, k_lo, k_hi, cos_t, sin_t, omega):
 
 
 @kernel
-def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table, ei_boom,
-                     tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, diag, out_t, out_hub, out_tip, out_e):
-    """``verlet_run`` for boom-only scenes with the booms as SIMD lanes: the same arguments (without the
-    membrane, contact and constraint scratch), state in and out, samples and guard.
-    Returns (status, steps done, samples written)."""
+def verlet_lanes_run(bm, state, run, out):
+    """``verlet_run`` for boom-only scenes with the booms as SIMD lanes: the same model arrays, state, stretch and
+    samples (no membrane, contact or constraint scratch), the same guard. Returns (status, steps done, samples
+    written)."""
+    pos, vel, free_start, hub, F, diag = state
+    dt, n_steps, stride, k0, e_ref, fresh = run
+    out_t, out_hub, out_tip, out_e = out
+    stow, params, flags = bm.stow, bm.params, bm.flags
     nb, n = pos.shape[0], pos.shape[1]
     nl = nb
     size = n * nl
     h = 0.5 * dt
-    K, clamp, cdx, cdy = lane_constants(stow, clamp_dir, r_stow, mass, free_start, ei_boom, h)
+    K, clamp, cdx, cdy = lane_constants(bm, free_start, h)
     S = _scratch(n, nl)
     X, Y, VX, VY, FX, FY = lane_state(pos, vel, F)
     hk = K[K_HALF_KICK]
@@ -422,8 +425,7 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
     diag[D_BAD_BOOM] = -1
     diag[D_BAD_PARTICLE] = -1
     if fresh:
-        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, ei_table, tip_force, clamp, cdx, cdy, lo,
-                          ct, st, omega, fout)
+        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, fout)
     else:
         tau = hub[H_TORQUE]
     n_samples = 0
@@ -448,8 +450,7 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
             st = math.sin(theta)
             w_diss += dt * tau_f * abs(omega) if friction else 0.0
             _place_lanes(X, Y, VX, VY, K, k_place, k_place_end, ct, st, omega)
-        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, params, flags, ei_table, tip_force, clamp, cdx, cdy, lo,
-                          ct, st, omega, fout)
+        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, fout)
         w_diss += dt * fout[1]
         w_ext += dt * fout[2]
         for k in range(kf, ke):
@@ -474,8 +475,7 @@ def verlet_lanes_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, p
             if status != OK:
                 break
             place_fixed(pos, vel, stow, free_start, ct, st, omega, False)
-            boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
-                        ct, st, omega, inertia, energies)
+            boom_energy(bm, pos, vel, free_start, ct, st, omega, inertia, energies)
             status = close_sample(n_samples, (k0 + done) * dt, theta, omega, accel, pos, vel, free_start, energies,
                                   w_diss, w_ext, e_ref, params, diag, out_t, out_hub, out_tip, out_e)
             if status != OK:

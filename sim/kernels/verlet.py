@@ -133,15 +133,14 @@ def store_hub(hub, theta, omega, w_diss, w_ext, accel, tau):
 
 
 @kernel
-def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params, flags, ei_table, ei_boom,
-               tip_force, dt, n_steps, stride, k0, e_ref, fresh, F, u, ln, diag, W, bvec, mem, mdiag, con,
-               out_t, out_hub, out_tip, out_e):
-    """Advance n_steps of size dt (s) from global step k0, sampling when the global step is a multiple of
-    ``stride`` (so samples do not depend on how a run is split into calls).
+def verlet_run(bm, state, scratch, mem, mdiag, con, run, out):
+    """Advance the model arrays bm (structs.BoomArrays) and the state (structs.BoomState) by run.n_steps of size
+    run.dt (s) from global step run.k0, sampling into out (structs.Samples) when the global step is a multiple of
+    run.stride (so samples do not depend on how a run is split into calls); scratch: structs.Scratch.
 
-    hub = [theta rad, omega rad/s, inertia_total kg m^2, dissipated work J, external work J, hub accel
+    state.hub = [theta rad, omega rad/s, inertia_total kg m^2, dissipated work J, external work J, hub accel
     rad/s^2, torque on the hub N m] is updated in place. F and the torque carry over between calls (the
-    dampers saw the half-step velocity), so a run split into calls is bit-identical to one call; ``fresh``
+    dampers saw the half-step velocity), so a run split into calls is bit-identical to one call; run.fresh
     recomputes them (first call, after a release). With the constrained flag the drift is followed by the
     SHAKE projection and the second kick by the RATTLE velocity projection (W, bvec: scratch).
     With the membrane flag the membrane nodes in ``mem`` (membrane_forces) are kicked and drifted with the
@@ -150,6 +149,11 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     Returns (status, steps done, samples written); on a non-OK status the state is the failing one and
     diag[4:6] name the boom and particle (boom -1: membrane node or spring). Samples are written only when finite.
     """
+    pos, vel, free_start, hub, F, diag = state
+    u, ln, W, bvec = scratch
+    dt, n_steps, stride, k0, e_ref, fresh = run
+    out_t, out_hub, out_tip, out_e = out
+    stow, mass, params, flags, tip_force = bm.stow, bm.mass, bm.params, bm.flags, bm.tip_force
     n = pos.shape[1]
     hub_free = flags[F_HUB_FREE] != 0
     constrained = flags[F_CONSTRAINED] != 0
@@ -173,8 +177,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
     ct = math.cos(theta)
     st = math.sin(theta)
     if fresh:
-        tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
-                          tip_force, ct, st, omega, F, u, ln, diag)
+        tau = boom_forces(bm, pos, vel, free_start, ct, st, omega, F, u, ln, diag)
         if bcontact:
             rebuild_pairs(pos, free_start, params, con)
             tau += boom_contact_forces(pos, vel, free_start, params, F, con)
@@ -228,8 +231,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             place_fixed(pos, vel, stow, free_start, ct, st, omega, not (bcontact or mbooms))  # contact sees the coil
             if membrane:
                 place_membrane(mem, ct, st, omega)
-        tau = boom_forces(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
-                          tip_force, ct, st, omega, F, u, ln, diag)
+        tau = boom_forces(bm, pos, vel, free_start, ct, st, omega, F, u, ln, diag)
         w_diss += dt * diag[D_POWER]
         w_ext += dt * external_power(vel, free_start, mass, params, flags, tip_force)
         if bcontact:
@@ -276,8 +278,7 @@ def verlet_run(pos, vel, stow, clamp_dir, r_stow, mass, free_start, hub, params,
             if status != OK:
                 break
             place_fixed(pos, vel, stow, free_start, ct, st, omega, False)
-            boom_energy(pos, vel, free_start, clamp_dir, r_stow, mass, params, flags, ei_table, ei_boom,
-                        ct, st, omega, inertia, energies)
+            boom_energy(bm, pos, vel, free_start, ct, st, omega, inertia, energies)
             if bcontact:
                 energies[E_CONTACT] += boom_contact_energy(pos, free_start, params, con, False)
             if membrane:

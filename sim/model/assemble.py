@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -15,6 +16,7 @@ from ..config.scene import Scene
 from ..errors import SceneError
 from ..kernels import layout as L
 from ..kernels.bending import ei_max, ei_value, law_table
+from ..kernels.structs import BoomArrays
 from .geometry import clamp_directions, root_geometry, stowed_spiral, straight_booms
 from .imperfections import draw_booms
 from .membrane import MembraneModel, build_membrane
@@ -54,6 +56,13 @@ class Model:
     damping_rate_max: float  # upper bound of the damping rate of any mode, 1/s
     first_mode: float  # analytic first bending frequency of the deployed cantilever, rad/s
     membrane: MembraneModel | None = None  # None: no membrane arrays, terms or kernel work
+
+    @cached_property
+    def arrays(self) -> BoomArrays:
+        """The constant arrays the kernels take (kernels/structs.BoomArrays), the model's own (C-contiguous)."""
+        return BoomArrays(*(np.ascontiguousarray(a) for a in (
+            self.stowed, self.clamp_dir, self.r_stow, self.mass, self.params, self.flags, self.ei_table,
+            self.ei_boom, self.tip_force)))
 
     @property
     def stable_dt(self) -> float:

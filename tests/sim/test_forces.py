@@ -14,8 +14,8 @@ from sim.kernels.boom import boom_energy, boom_forces
 def _energy(s: sim.Simulator, pos: np.ndarray, theta: float = 0.0) -> float:
     m = s.model
     out = np.zeros(L.N_ENERGY)
-    boom_energy(pos, np.zeros_like(pos), s.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
-                m.ei_table, m.ei_boom, math.cos(theta), math.sin(theta), 0.0, m.params[L.P_I_HUB], out)
+    boom_energy(m.arrays, pos, np.zeros_like(pos), s.free_start, math.cos(theta), math.sin(theta), 0.0,
+                m.params[L.P_I_HUB], out)
     return out[L.E_AXIAL] + out[L.E_BENDING] + out[L.E_CONTACT]
 
 
@@ -23,9 +23,8 @@ def _forces(s: sim.Simulator, pos: np.ndarray, theta: float = 0.0):
     m = s.model
     F = np.zeros_like(pos)
     diag = np.zeros(8)
-    tau = boom_forces(pos, np.zeros_like(pos), s.free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags,
-                      m.ei_table, m.ei_boom, m.tip_force, math.cos(theta), math.sin(theta), 0.0, F, np.zeros_like(pos),
-                      np.ones(pos.shape[:2]), diag)
+    tau = boom_forces(m.arrays, pos, np.zeros_like(pos), s.free_start, math.cos(theta), math.sin(theta), 0.0, F,
+                      np.zeros_like(pos), np.ones(pos.shape[:2]), diag)
     return F, tau
 
 

@@ -63,12 +63,10 @@ def test_lane_forces_equal_the_reference_forces(variant, seed):
     theta, omega = 0.3 + seed, 2.0 - seed
     ct, st = math.cos(theta), math.sin(theta)
     f_ref = np.zeros_like(pos)
-    tau_ref = boom_forces(pos, vel, free_start, m.clamp_dir, m.r_stow, m.mass, m.params, m.flags, m.ei_table,
-                          m.ei_boom, m.tip_force, ct, st, omega, f_ref, np.zeros_like(pos), np.ones(pos.shape[:2]),
-                          np.zeros(L.N_DIAG))
+    tau_ref = boom_forces(m.arrays, pos, vel, free_start, ct, st, omega, f_ref, np.zeros_like(pos),
+                          np.ones(pos.shape[:2]), np.zeros(L.N_DIAG))
     f = np.zeros_like(pos)
-    tau = lane_boom_forces(pos, vel, free_start, m.clamp_dir, m.r_stow, m.stowed, m.mass, m.params, m.flags,
-                           m.ei_table, m.ei_boom, m.tip_force, ct, st, omega, f)
+    tau = lane_boom_forces(m.arrays, pos, vel, free_start, ct, st, omega, f)
     scale = np.abs(f_ref).max()
     for b, fs in enumerate(free_start):
         assert np.all(np.abs(f[b, fs:] - f_ref[b, fs:]) <= 1e-12 * scale), b
@@ -132,12 +130,11 @@ IN_THE_HUB_KICK = {"bearing_friction"}  # not a force: the hub's half-kick (kern
 def _both_layouts(m, pos, vel, free_start, flags, params, theta, omega):
     ct, st = math.cos(theta), math.sin(theta)
     f_ref = np.zeros_like(pos)
-    tau_ref = boom_forces(pos, vel, free_start, m.clamp_dir, m.r_stow, m.mass, params, flags, m.ei_table,
-                          m.ei_boom, m.tip_force, ct, st, omega, f_ref, np.zeros_like(pos), np.ones(pos.shape[:2]),
+    bm = m.arrays._replace(params=params, flags=flags)
+    tau_ref = boom_forces(bm, pos, vel, free_start, ct, st, omega, f_ref, np.zeros_like(pos), np.ones(pos.shape[:2]),
                           np.zeros(L.N_DIAG))
     f = np.zeros_like(pos)
-    tau = lane_boom_forces(pos, vel, free_start, m.clamp_dir, m.r_stow, m.stowed, m.mass, params, flags,
-                           m.ei_table, m.ei_boom, m.tip_force, ct, st, omega, f)
+    tau = lane_boom_forces(bm, pos, vel, free_start, ct, st, omega, f)
     return f_ref, tau_ref, f, tau
 
 
