@@ -44,17 +44,13 @@ def angle_split(s, c):
 def angle_finish(x, swap, big, s, c):
     """atan2(s, c) from the reduced quotient x = nn / dd of angle_split: the polynomial, then the octant."""
     z = x * x
-    p = _P10
-    p = p * z + _P9
-    p = p * z + _P8
-    p = p * z + _P7
-    p = p * z + _P6
-    p = p * z + _P5
-    p = p * z + _P4
-    p = p * z + _P3
-    p = p * z + _P2
-    p = p * z + _P1
-    p = p * z + _P0
+    # Estrin's scheme: the same polynomial in five dependent steps instead of eleven (a scalar loop waits on it)
+    z2 = z * z
+    z4 = z2 * z2
+    r0 = (_P0 + _P1 * z) + (_P2 + _P3 * z) * z2
+    r1 = (_P4 + _P5 * z) + (_P6 + _P7 * z) * z2
+    r2 = (_P8 + _P9 * z) + _P10 * z2
+    p = (r0 + r1 * z4) + r2 * (z4 * z4)
     r = x * p
     r = (0.25 * math.pi + (r + 0.5 * _MOREBITS)) if big else r
     r = (0.5 * math.pi - r + _MOREBITS) if swap else r

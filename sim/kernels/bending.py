@@ -78,13 +78,16 @@ def ei_law(table):
 
 @kernel(inline=True)
 def ei_at(law, x):
-    """EI at |phi_ref| = x of the coefficients ``law`` (ei_law), N m^2. Rows ascend, so overwriting in order
-    leaves the last row that started: selects, no branches, so lane loops vectorize."""
+    """EI at |phi_ref| = x of the coefficients ``law`` (ei_law), N m^2: the branch x lies on (rows ascend). Its
+    branches hold nothing but arithmetic, so in a lane loop the compiler turns them into selects."""
     x1, x2, x3, a0, b0, c0, a1, b1, c1, a2, b2, c2, a3, b3, c3 = law
-    e = a0 + x * (b0 + x * c0)
-    e = a1 + x * (b1 + x * c1) if x >= x1 else e
-    e = a2 + x * (b2 + x * c2) if x >= x2 else e
-    return a3 + x * (b3 + x * c3) if x >= x3 else e
+    if x < x1:
+        return a0 + x * (b0 + x * c0)
+    if x < x2:
+        return a1 + x * (b1 + x * c1)
+    if x < x3:
+        return a2 + x * (b2 + x * c2)
+    return a3 + x * (b3 + x * c3)
 
 
 @kernel

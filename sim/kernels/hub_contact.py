@@ -28,9 +28,10 @@ def contact_energy(k, delta, pen):
 @kernel(inline=True)
 def hub_contact(x, y, r_stow, k, delta):
     """(fx, fy) N on a particle at (x, y) m with stowed radius r_stow m: radial, zero outside r_stow (and at the
-    axis, where the direction is undefined)."""
+    axis, where the direction is undefined). Contact is rare: the square root and division only on a hit."""
     r2 = x * x + y * y
-    hit = r2 < r_stow * r_stow and r2 > 0.0
-    r = math.sqrt(r2) if hit else 1.0
-    fc = contact_force(k, delta, r_stow - r) / r if hit else 0.0
-    return fc * x, fc * y
+    if r2 < r_stow * r_stow and r2 > 0.0:
+        r = math.sqrt(r2)
+        fc = contact_force(k, delta, r_stow - r) / r
+        return fc * x, fc * y
+    return 0.0, 0.0
