@@ -21,15 +21,14 @@ from .kernels.contact import (
     membrane_boom_energy,
     membrane_hub_energy,
 )
-from .kernels.membrane import membrane_energy, place_membrane
+from .kernels.membrane import membrane_energy
 from .kernels.structs import BoomState, Samples, Scratch, Stretch
-from .kernels.verlet import place_fixed
 from .model.assemble import Model, build_model
 from .model.imperfections import ReleaseDelays
 from .model.membrane import empty_tuple
 from .results import Results
 from .steppers.auto import resolve_stepper
-from .steppers.calls import StepState
+from .steppers.calls import StepState, place_riding
 
 MAX_STEPS = 2e9  # steps of one run: hours on the membrane scene at ~50 us a step
 MAX_SAMPLES = 2e7  # samples of one run's history (5.5 h at 1 ms; ~2 GiB for six booms)
@@ -154,14 +153,9 @@ class Simulator:
         return inertia
 
     def _place_riding(self) -> tuple[float, float]:
-        """Put the riding particles and membrane nodes where the hub carries them (between calls the kernels
-        keep only the clamps up to date); returns (cos, sin) of the hub angle."""
-        m = self.model
-        ct, st = math.cos(self.hub[L.H_ANGLE]), math.sin(self.hub[L.H_ANGLE])
-        place_fixed(self.pos, self.vel, m.stowed, self.free_start, ct, st, self.hub[L.H_RATE], False)
-        if m.membrane is not None:
-            place_membrane(self._mem, ct, st, self.hub[L.H_RATE])
-        return ct, st
+        """Riding particles and nodes where the hub carries them (steppers.calls.place_riding); (cos, sin) of the
+        hub angle."""
+        return place_riding(self.model, self._state)
 
     def energies(self) -> np.ndarray:
         """Current diagnostics (layout.E_* columns): energies J, angular momentum kg m^2/s, max strain."""

@@ -65,7 +65,8 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
     ei_boom, tip_force = bm.ei_boom, bm.tip_force
     ea = params[P_EA]
     l0 = params[P_L0]
-    c_ax = params[P_C_AXIAL] if flags[F_AXIAL_DAMPING] != 0 else 0.0
+    ax_damp = flags[F_AXIAL_DAMPING] != 0
+    c_ax = params[P_C_AXIAL]
     alpha = params[P_ALPHA_LAT]
     k_c = params[P_K_CONTACT]
     lref = params[P_EI_REF]
@@ -120,9 +121,12 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
                 a = strain_limit if a == a else math.inf
             if a > max_strain:
                 max_strain = a
-            rate = (vel[b, j + 1, 0] - vel[b, j, 0]) * qx + (vel[b, j + 1, 1] - vel[b, j, 1]) * qy
-            f = axial_tension(ea, strain, c_ax, rate)
-            power += axial_power(c_ax, rate)
+            if ax_damp:
+                rate = (vel[b, j + 1, 0] - vel[b, j, 0]) * qx + (vel[b, j + 1, 1] - vel[b, j, 1]) * qy
+                f = axial_tension(ea, strain, c_ax, rate)
+                power += axial_power(c_ax, rate)
+            else:
+                f = axial_tension(ea, strain, 0.0, 0.0)
             phi = signed_angle(px * qy - py * qx, px * qx + py * qy)
             if j == c:
                 m = sb * hinge_moment(law, phi, inv_half, lref)

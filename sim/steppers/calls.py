@@ -5,14 +5,17 @@ stepper's spec names its call; the Simulator never chooses a kernel itself.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import batch
+from ..kernels import layout as L
 from ..kernels.lanes import verlet_lanes_run
+from ..kernels.membrane import place_membrane
 from ..kernels.structs import BoomState, Samples, Scratch, Stretch
-from ..kernels.verlet import verlet_run
+from ..kernels.verlet import place_fixed, verlet_run
 from ..model.assemble import Model
 
 Outcome = tuple[int, int, int]  # (status, steps done, samples written)
@@ -41,3 +44,15 @@ def call_lanes(m: Model, s: StepState, run: Stretch, out: Samples) -> Outcome:
     args = (m.arrays, s.boom, run, out)
     shared = batch.current()
     return shared.run(args) if shared is not None else verlet_lanes_run(*args)
+
+
+def place_riding(m: Model, s: StepState) -> tuple[float, float]:
+    """Put the riding particles and membrane nodes where the hub carries them, R(theta) stowed with velocity
+    omega z x r (between calls the kernels keep only the clamps up to date); returns (cos, sin) of the hub
+    angle."""
+    hub = s.boom.hub
+    ct, st = math.cos(hub[L.H_ANGLE]), math.sin(hub[L.H_ANGLE])
+    place_fixed(s.boom.pos, s.boom.vel, m.stowed, s.boom.free_start, ct, st, hub[L.H_RATE], False)
+    if m.membrane is not None:
+        place_membrane(s.mem, ct, st, hub[L.H_RATE])
+    return ct, st
