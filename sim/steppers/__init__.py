@@ -50,9 +50,9 @@ class StepperSpec:
             return f"a stepper without cyclic reduction: {why}"
         if term := self.missing(scene):
             instead = next((s.name for s in SPECS if not (s.cyclic or s.inextensible) and s.missing(scene) is None),
-                           "none")
+                           None)
             return (f"a stepper that carries the term {term!r} (on by {TERMS[term]}), which '{self.name}' does "
-                    f"not: e.g. '{instead}'")
+                    "not: " + (f"e.g. '{instead}'" if instead else "no stepper carries it yet (leave it out)"))
         return None
 
 

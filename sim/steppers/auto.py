@@ -94,7 +94,10 @@ def resolve_stepper(scene: Scene, run: Run | None = None) -> str:
     if scene.run.stepper != "auto":
         return scene.run.stepper
     if scene.run.tolerance is None:
-        return next(name for name in DEFAULT if REGISTRY[name].refuses(scene) is None)
+        name = next((name for name in DEFAULT if REGISTRY[name].refuses(scene) is None), None)
+        if name is None:
+            raise SceneError("run.stepper", "auto", REGISTRY[REFERENCE].refuses(scene))
+        return name
     if run is None:
         raise ValueError("resolve_stepper needs run=sim.simulate to measure the steppers for run.tolerance")
     errors = measured_errors(scene, run)

@@ -125,6 +125,7 @@ def test_ensemble_statistics_equal_the_reference():
 LANES = steppers.get("verlet_lanes")
 BY_LAW = {"boom_axial": "EA", "boom_bending": "EI", "boom_root_clamp": "EI"}  # springs isolated by their law
 IN_THE_HUB_KICK = {"bearing_friction"}  # not a force: the hub's half-kick (kernels/verlet.hub_kick), shared
+TERMS_ON = {"loads.gravity": (0.7, -0.4, -9.81), "loads.tip_force": (0.3, -0.2)}  # the paper scene has the rest
 
 
 def _both_layouts(m, pos, vel, free_start, flags, params, theta, omega):
@@ -146,8 +147,7 @@ def test_each_term_agrees_between_the_layouts(term, seed):
     forces on the free particles and its hub torque in the lane layout equal the scalar layout's to 1e-12 of its
     own largest force, on random bent states with the booms at different release stages. A term declared for the
     lanes that this test cannot isolate fails it."""
-    scene = sim.load_scene("booms_rotatable_hub").replace(**{"loads.gravity": (0.7, -0.4, -9.81),
-                                                             "loads.tip_force": (0.3, -0.2)})
+    scene = sim.load_scene("booms_rotatable_hub").replace(**TERMS_ON)
     free_start = np.array([1, 5, 12, 20, 31, 32])
     m, pos, vel = _bent_state(scene, free_start, seed)
     assert term in TERM_FLAGS or term in BY_LAW, f"{term}: declared by verlet_lanes, but not isolated here"
@@ -165,7 +165,7 @@ def test_each_term_agrees_between_the_layouts(term, seed):
         m = dataclasses.replace(m, ei_table=table)
     f_ref, tau_ref, f, tau = _both_layouts(m, pos, vel, free_start, flags, params, 0.3 + seed, 2.0 - seed)
     scale = np.abs(f_ref).max()
-    assert scale > 0.0, term
+    assert scale > 0.0, f"{term} exerts no force here: set what turns it on in TERMS_ON"
     for b, fs in enumerate(free_start):
         assert np.all(np.abs(f[b, fs:] - f_ref[b, fs:]) <= 1e-12 * scale), (term, b)
     assert abs(tau - tau_ref) <= 1e-12 * max(abs(tau_ref), scale * m.element_length), term

@@ -1,6 +1,8 @@
 """Steppers: the cyclic reduction is exact for symmetric scenes and refused otherwise; ``auto`` never assumes
 the symmetry (the symmetric solution is unstable: docs/ensemble_bias.md)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -111,3 +113,17 @@ def test_every_stepper_runs_every_bundled_scene_or_names_why_not(name, variant):
                 sim.Simulator(s)
             text = str(err.value)
             assert "cyclic reduction" in text or any(repr(t) in text for t in TERMS), text
+
+
+def test_a_term_no_stepper_carries_is_a_clear_error(monkeypatch):
+    """A term the scene needs that no stepper declares: `auto` and every named stepper refuse the scene with a
+    SceneError naming the term (never a traceback, never the term silently dropped)."""
+    from sim import steppers
+
+    for spec in steppers.SPECS:
+        monkeypatch.setitem(steppers.REGISTRY, spec.name, dataclasses.replace(
+            spec, terms=spec.terms - {"boom_lateral_damping"}))
+    monkeypatch.setattr(steppers, "SPECS", tuple(steppers.REGISTRY.values()))
+    for name in ("auto", *steppers.REGISTRY):
+        with pytest.raises(sim.SceneError, match="boom_lateral_damping.*no stepper carries it"):
+            sim.Simulator(sim.load_scene("booms_rotatable_hub").ideal(), stepper=name)
