@@ -474,14 +474,13 @@ class Simulator:
         tip = self._expand(tip, 1)
         e = self._scale_energy(e)
         m = self.model
-        conserves = not (m.flags[L.F_FRICTION] or m.flags[L.F_GRAVITY] or m.flags[L.F_TIP_FORCE])
         jumps = [j * m.copies for j in self.release_energy_jumps]
         mm = m.membrane
         return Results(
             scene_name=self.scene.name, t=t, hub_angle=hub[:, 0], hub_rate=hub[:, 1], hub_accel=hub[:, 2], tip=tip,
             energy=e, releases=list(self.releases), release_energy_jumps=jumps, snapshots=list(self.snapshots),
             stepper=self.stepper, dt=self.dt, steps=self.steps, wall_time=self.wall_time,
-            active_terms=m.active_terms, conserves_angular_momentum=bool(conserves),
+            active_terms=m.active_terms, conserves_angular_momentum=m.conserves_angular_momentum,
             hub_inertia=self.scene.hub.inertia, membrane_snapshots=list(self.membrane_snapshots),
             membrane_triangles=None if mm is None else mm.mesh.triangles, membrane_info=self.membrane_info(),
             contact_info=self.contact_info(),

@@ -125,6 +125,15 @@ def hinge_moment(law, phi, inv_hinge_len, ref_len):
     return ei_at(law, x) * phi * inv_hinge_len
 
 
+@kernel(inline=True)
+def hinge_dashpot(beta_ei, rate, inv_hinge_len):
+    """Moment (N m) and dissipated power (W) of a hinge's material (Kelvin-Voigt) damping at hinge angle rate
+    ``rate`` rad/s: c = beta EI0 / hinge_len, stiffness proportional, so a bending mode of frequency omega gets a
+    damping ratio beta omega / 2 (beta_ei = beta EI0, N m^2 s)."""
+    c = beta_ei * inv_hinge_len
+    return c * rate, c * rate * rate
+
+
 @kernel
 def hinge_moment_of(table, phi, hinge_len, ref_len):
     """hinge_moment of a branch table and a hinge length (m), N m (for callers outside the loops)."""

@@ -17,7 +17,7 @@ import math
 
 from .angles import signed_angle
 from .axial import axial_energy, axial_power, axial_strain, axial_tension
-from .bending import ei_law, hinge_energy, hinge_moment
+from .bending import ei_law, hinge_dashpot, hinge_energy, hinge_moment
 from .damping import lateral_damping, tangent_inverse
 from .hub_contact import contact_energy, hub_contact
 from .jit import kernel
@@ -33,12 +33,14 @@ from .layout import (
     E_KINETIC,
     E_MAX_STRAIN,
     F_AXIAL_DAMPING,
+    F_BENDING_DAMPING,
     F_CONTACT,
     F_GRAVITY,
     F_HUB_FREE,
     F_LATERAL_DAMPING,
     F_TIP_FORCE,
     P_ALPHA_LAT,
+    P_BETA_BENDING,
     P_C_AXIAL,
     P_CONTACT_DELTA,
     P_EA,
@@ -75,6 +77,8 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
     gx = params[P_GX]
     gy = params[P_GY]
     law = ei_law(bm.ei_table)
+    bend_damp = flags[F_BENDING_DAMPING] != 0
+    beta_ei = params[P_BETA_BENDING] * law[3]  # beta EI0 (EI0: the law's small-angle value), N m^2 s
     lat_damp = flags[F_LATERAL_DAMPING] != 0
     contact = flags[F_CONTACT] != 0
     gravity = flags[F_GRAVITY] != 0
@@ -102,6 +106,7 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
         px = cos_t * clamp_dir[b, c, 0] - sin_t * clamp_dir[b, c, 1]
         py = sin_t * clamp_dir[b, c, 0] + cos_t * clamp_dir[b, c, 1]
         pinv = 0.0
+        wprev = omega  # angular rate of the direction before chord j: the clamp's, turning with the hub
         for j in range(c, n - 1):
             ex = pos[b, j + 1, 0] - pos[b, j, 0]
             ey = pos[b, j + 1, 1] - pos[b, j, 1]
@@ -128,12 +133,18 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
             else:
                 f = axial_tension(ea, strain, 0.0, 0.0)
             phi = signed_angle(px * qy - py * qx, px * qx + py * qy)
+            inv_h = inv_half if j == c else inv_l0
+            m = sb * hinge_moment(law, phi, inv_h, lref)
+            if bend_damp:  # d(phi)/dt = rate of chord j - rate of the direction before it
+                w = (qx * (vel[b, j + 1, 1] - vel[b, j, 1]) - qy * (vel[b, j + 1, 0] - vel[b, j, 0])) * inv
+                md, pw = hinge_dashpot(sb * beta_ei, w - wprev, inv_h)
+                m += md
+                power += pw
+                wprev = w
             if j == c:
-                m = sb * hinge_moment(law, phi, inv_half, lref)
                 tau += m  # the clamp direction turns with the hub: d(phi)/d(theta) = -1
                 g1 = 0.0
             else:
-                m = sb * hinge_moment(law, phi, inv_l0, lref)
                 g1 = m * pinv
             g2 = m * inv
             # -M grad(phi): grad wrt x_{j-1} = n_{j-1}/l_{j-1}, x_{j+1} = n_j/l_j, x_j = minus both; n = (-uy, ux)

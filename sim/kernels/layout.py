@@ -29,7 +29,8 @@ P_HUB_RADIUS = 20  # m
 P_K_MEMBRANE_BOOMS = 21  # membrane-boom contact penalty stiffness per node mass, N/m/kg = 1/s^2
 P_MB_RADIUS = 22  # in-plane half thickness of a boom ribbon seen by a membrane node, m
 P_MB_HALF_WIDTH = 23  # half width of a boom ribbon along the hub axis, m
-N_PARAMS = 24
+P_BETA_BENDING = 24  # stiffness-proportional bending damping time beta (modal damping ratio beta omega / 2), s
+N_PARAMS = 25
 
 # integer flags (0/1): a term whose flag is 0 is never evaluated
 F_HUB_FREE = 0
@@ -44,7 +45,8 @@ F_MEMBRANE = 8  # membrane springs, dampers and ties
 F_BOOM_CONTACT = 9  # boom against boom (kernels/contact.py)
 F_MEMBRANE_HUB = 10  # membrane nodes against the hub cylinder
 F_MEMBRANE_BOOMS = 11  # membrane nodes against the boom ribbons
-N_FLAGS = 12
+F_BENDING_DAMPING = 12  # hinge dashpots (material damping of bending)
+N_FLAGS = 13
 
 # energy/diagnostic columns recorded at every sample
 E_KINETIC = 0  # kinetic energy of free particles and of the hub with its riding particles, J

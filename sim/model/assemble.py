@@ -65,6 +65,12 @@ class Model:
             self.ei_boom, self.tip_force)))
 
     @property
+    def conserves_angular_momentum(self) -> bool:
+        """Whether the physics conserves the total angular momentum about the hub axis (no EXTERNAL_TORQUE term
+        active)."""
+        return not EXTERNAL_TORQUE.intersection(self.active_terms)
+
+    @property
     def stable_dt(self) -> float:
         """Largest stable explicit step (s): 2/omega_max reduced for damping, (sqrt(1+z^2)-z)."""
         z = self.damping_rate_max / (2.0 * self.omega_max)
@@ -95,6 +101,7 @@ TERMS = {
     "boom_root_clamp": "always",
     "boom_axial_damping": "booms.axial_damping_ratio > 0",
     "boom_lateral_damping": "booms.damping_ratio > 0",
+    "boom_bending_damping": "booms.bending_damping_ratio > 0",
     "hub_contact": "hub.contact",
     "hub_rotation": "hub.rotatable",
     "bearing_friction": "hub.friction_coefficient, hub.friction_radius and the normal load > 0",
@@ -108,7 +115,11 @@ TERMS = {
     "membrane_hub_contact": "contact.membrane_hub",
     "membrane_boom_contact": "contact.membrane_booms",
 }
+# terms that put a torque about the hub axis on the system from outside: with any of them active, the total angular
+# momentum is not conserved by the physics (the conservation checks and Results say so)
+EXTERNAL_TORQUE = frozenset({"bearing_friction", "gravity", "tip_force"})
 TERM_FLAGS = {"boom_axial_damping": L.F_AXIAL_DAMPING, "boom_lateral_damping": L.F_LATERAL_DAMPING,
+              "boom_bending_damping": L.F_BENDING_DAMPING,
               "hub_contact": L.F_CONTACT, "hub_rotation": L.F_HUB_FREE, "bearing_friction": L.F_FRICTION,
               "gravity": L.F_GRAVITY, "tip_force": L.F_TIP_FORCE, "boom_contact": L.F_BOOM_CONTACT,
               "membrane_hub_contact": L.F_MEMBRANE_HUB, "membrane_boom_contact": L.F_MEMBRANE_BOOMS}
@@ -126,6 +137,7 @@ def scene_terms(scene: Scene, inextensible: bool = False) -> tuple[str, ...]:
         "boom_root_clamp": True,
         "boom_axial_damping": bm.axial_damping_ratio > 0.0 and not inextensible,
         "boom_lateral_damping": bm.damping_ratio > 0.0,
+        "boom_bending_damping": bm.bending_damping_ratio > 0.0,
         "hub_contact": hub.contact,
         "hub_rotation": hub.rotatable,
         "bearing_friction": (hub.rotatable and hub.friction_coefficient > 0.0 and hub.friction_radius > 0.0
@@ -185,6 +197,8 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     omega1 = first_bending_frequency(ei0, rho_a, bm.length)
     c_ax = bm.axial_damping_ratio * math.sqrt(k_ax * m_e)  # zeta at the chain's top axial mode 2 sqrt(k/m)
     alpha = 2.0 * bm.damping_ratio * omega1  # mass-proportional: zeta_1 = alpha / (2 omega_1)
+    omega_bend_top = 4.0 * math.sqrt(ei0 / (m_e * l0**3))  # the chain's highest bending mode (small angles)
+    beta_b = 2.0 * bm.bending_damping_ratio / omega_bend_top  # stiffness proportional: zeta = beta omega / 2
     k_c = (hub.contact_stiffness or CONTACT_BENDING_FACTOR * ei_max(table) / l0**3) if "hub_contact" in terms else 0.0
 
     # the fold is laid on the nominal stowage: the ties are slack cords, so sub-millimetre stowage offsets of the
@@ -209,6 +223,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     params[L.P_L0] = l0
     params[L.P_C_AXIAL] = c_ax
     params[L.P_ALPHA_LAT] = alpha
+    params[L.P_BETA_BENDING] = beta_b
     params[L.P_K_CONTACT] = k_c
     params[L.P_EI_REF] = bm.ei_reference_length
     params[L.P_TAU_FRICTION] = tau_f
@@ -253,7 +268,8 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     interior = (4.0 * k_axial + 24.0 * k_b + k_c + 2.0 * k_booms) / m_e
     tip_row = (4.0 * k_axial + 8.0 * k_b + 2.0 * k_c + 4.0 * k_booms) / m_e
     omega_max = math.sqrt(max(interior, tip_row))
-    damping_rate = (0.0 if inextensible else 4.0 * c_ax / m_e) + alpha
+    # the hinge dashpots damp the top bending mode at rate beta omega^2 (bounded with the stencil's EI_max)
+    damping_rate = (0.0 if inextensible else 4.0 * c_ax / m_e) + alpha + beta_b * 24.0 * k_b / m_e
     if membrane is not None:  # the ties add to the rows of the tied boom particles (the tip has half mass)
         m_omega = membrane.omega_max * math.sqrt(1.0 + flags[L.F_MEMBRANE_HUB] / 16.0
                                                  + flags[L.F_MEMBRANE_BOOMS] / MEMBRANE_BOOM_FRACTION)

@@ -92,3 +92,36 @@ def test_internal_forces_exert_no_net_torque():
     free_torque = np.sum(s.pos[:, fs:, 0] * F[:, fs:, 1] - s.pos[:, fs:, 1] * F[:, fs:, 0])
     scale = np.sum(np.abs(F[:, fs:]) * np.abs(s.pos[:, fs:]))
     assert abs(tau + free_torque) < 1e-12 * scale
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_hinge_dashpot_power_is_minus_its_forces_work(seed):
+    """The hinge dashpots (booms.bending_damping_ratio) alone, at random velocities and hub rate: the power the
+    kernel books equals minus the rate of work of the forces and hub torque they add (a generalized force
+    -c phi' grad(phi)), and it is positive."""
+    s = _random_state("smooth", seed, 20)
+    on = sim.Simulator(s.scene.replace(**{"booms.bending_damping_ratio": 0.3}))
+    on.release_particles(20)
+    m = on.model
+    rng = np.random.default_rng(seed)
+    vel = rng.normal(scale=0.5, size=s.pos.shape)
+    omega = rng.normal()
+    fs = s.free_start[0]
+    vel[:, :fs, 0], vel[:, :fs, 1] = -omega * s.pos[:, :fs, 1], omega * s.pos[:, :fs, 0]  # riding: with the hub
+    flags = m.flags.copy()
+    flags[:] = 0
+    flags[L.F_HUB_FREE] = 1
+    out = {}
+    for bend in (0, 1):
+        flags[L.F_BENDING_DAMPING] = bend
+        F = np.zeros_like(s.pos)
+        diag = np.zeros(L.N_DIAG)
+        params = m.params.copy()
+        params[L.P_EA] = 0.0
+        tau = boom_forces(m.arrays._replace(flags=flags.copy(), params=params), s.pos, vel, s.free_start, 1.0, 0.0,
+                          omega, F, np.zeros_like(s.pos), np.ones(s.pos.shape[:2]), diag)
+        out[bend] = (F, tau, diag[L.D_POWER])
+    dF, dtau = out[1][0] - out[0][0], out[1][1] - out[0][1]
+    work = float(np.sum(dF[:, fs:] * vel[:, fs:])) + dtau * omega
+    assert out[1][2] > 0.0 and out[0][2] == 0.0
+    assert work == pytest.approx(-out[1][2], rel=1e-9)
