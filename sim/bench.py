@@ -350,6 +350,11 @@ def build_parser() -> Parser:
     _report_out(cv, "case C and a two-release schedule on 3 draws for 1.2 s at 8 and 16 particles: a smoke test")
     cv.add_argument("--replicas", type=int, default=32, help="draws of the acceptance rows")
     cv.add_argument("--seed", type=int, default=200, help="seed of the draws")
+    hd = sub.add_parser("hinge-damping", help="hinge dashpots: does the answer stop moving with EA, mesh and "
+                        "contact, and does RATTLE run the measured law (hinge_damping.md)")
+    _report_out(hd, "3 draws for 1.2 s, 48 particles: a smoke test")
+    hd.add_argument("--replicas", type=int, default=16, help="draws per ensemble")
+    hd.add_argument("--seed", type=int, default=200, help="seed of the draws")
     stb = sub.add_parser("stability", help="stiff and extreme cases x steppers (docs/stability.md)")
     _report_out(stb, "eight cases for 0.2 s with the two explicit steppers")
     return p
@@ -406,6 +411,14 @@ def main(argv: list[str] | None = None) -> int:
         cfg = QUICK if args.quick else replace(Settings(), replicas=args.replicas, seed=args.seed)
         path = convergence_report(args.out, cfg, progress=not args.quick)
         print(f"wrote {path}, convergence.csv and convergence.png")
+    if args.cmd == "hinge-damping":
+        from dataclasses import replace
+
+        from .reports.hinge_damping import QUICK, Settings, hinge_damping_report
+
+        cfg = QUICK if args.quick else replace(Settings(), replicas=args.replicas, seed=args.seed)
+        path = hinge_damping_report(args.out, cfg, progress=not args.quick)
+        print(f"wrote {path} and hinge_damping.csv")
     if args.cmd == "contact":
         from .reports.contact import contact_report
 

@@ -116,9 +116,10 @@ class BoomParams:
     ei_reference_length: float = _num(0.826 / 31, 0.0, 100.0, lo_open=True)  # m, paper's element length
     damping_ratio: float = _num(0.035, 0.0, 10.0)  # first bending mode of the deployed cantilever
     axial_damping_ratio: float = _num(0.1, 0.0, 10.0)  # highest axial mode of the chain
-    # hinge dashpots, stiffness proportional (material damping): this ratio at the chain's highest bending mode,
-    # omega / omega_top of it at a lower one (0: the paper's model, none)
-    bending_damping_ratio: float = _num(0.0, 0.0, 2.0)
+    # hinge dashpots (Kelvin-Voigt material damping of bending), s: a bending mode of frequency omega gets the
+    # damping ratio beta omega / 2 (1.85e-5 s: 0.1 at the 32-particle chain's highest bending mode, 9e-5 at the
+    # first mode); a material property, so it stays when the mesh is refined. 0: the paper's model, none
+    bending_damping_time: float = _num(0.0, 0.0, 1e-3)
     # numerical: the chords' axial stiffness is this times E A, toward the inextensible limit (docs/convergence.md);
     # the EI floor, boom-boom contact and the stowed geometry keep the physical E A
     axial_stiffening: float = _num(1.0, 1.0, 1e6)

@@ -40,8 +40,8 @@ from .layout import (
     F_LATERAL_DAMPING,
     F_TIP_FORCE,
     P_ALPHA_LAT,
-    P_BETA_BENDING,
     P_C_AXIAL,
+    P_C_BENDING,
     P_CONTACT_DELTA,
     P_EA,
     P_EI_REF,
@@ -78,7 +78,7 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
     gy = params[P_GY]
     law = ei_law(bm.ei_table)
     bend_damp = flags[F_BENDING_DAMPING] != 0
-    beta_ei = params[P_BETA_BENDING] * law[3]  # beta EI0 (EI0: the law's small-angle value), N m^2 s
+    beta_ei = params[P_C_BENDING]
     lat_damp = flags[F_LATERAL_DAMPING] != 0
     contact = flags[F_CONTACT] != 0
     gravity = flags[F_GRAVITY] != 0

@@ -19,7 +19,7 @@ import numpy as np
 
 from .angles import angle_finish, angle_split
 from .axial import axial_power, axial_strain, axial_tension
-from .bending import ei_at, ei_law
+from .bending import ei_at, ei_law, hinge_dashpot
 from .boom import boom_energy
 from .damping import lateral_damping
 from .hub_contact import hub_contact
@@ -32,6 +32,7 @@ from .layout import (
     D_POWER,
     DIVERGED_STRAIN,
     F_AXIAL_DAMPING,
+    F_BENDING_DAMPING,
     F_CONTACT,
     F_FRICTION,
     F_GRAVITY,
@@ -49,6 +50,7 @@ from .layout import (
     OK,
     P_ALPHA_LAT,
     P_C_AXIAL,
+    P_C_BENDING,
     P_CONTACT_DELTA,
     P_EA,
     P_EI_REF,
@@ -93,7 +95,8 @@ S_TORQUE = 11  # torque on the hub of the lateral damping at particle i, N m
 S_EX = 12  # chord vector (the clamp direction, unit, before the root chord), shifted, m
 S_EY = 13
 S_LEN = 14  # chord length (1 for the clamp direction), shifted, m
-N_S = 15
+S_CROSS = 15  # chord x its velocity difference, l^2 times its angular rate (the hub rate for the clamp), shifted
+N_S = 16
 
 
 @kernel
@@ -131,13 +134,15 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
     contact = flags[F_CONTACT] != 0
     gravity = flags[F_GRAVITY] != 0
     law = ei_law(bm.ei_table)
+    bend_damp = flags[F_BENDING_DAMPING] != 0
+    beta_ei = params[P_C_BENDING]
     act_ = K[K_ACT]
     free_ = K[K_FREE]
     ihl_ = K[K_IHL]
     sb_ = K[K_EI_SCALE]
     mass_ = K[K_MASS]
     rs_ = K[K_R_STOW]
-    qx_, qy_, tx_, ty_, inv_, fax_, mom_, tinv_, bad_, pw_, pwl_, tq_, ex_, ey_, len_ = S
+    qx_, qy_, tx_, ty_, inv_, fax_, mom_, tinv_, bad_, pw_, pwl_, tq_, ex_, ey_, len_, cr_ = S
     k0 = np.uint64(lo) * nl
     k1 = np.uint64(n - 1) * nl
     k2 = np.uint64(n) * nl
@@ -149,12 +154,15 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
         ex_[k + nl] = ex
         ey_[k + nl] = ey
         len_[k + nl] = l
+        if bend_damp:
+            cr_[k + nl] = ex * (VY[k + nl] - VY[k]) - ey * (VX[k + nl] - VX[k])
         bad_[k] = 0.0 if (abs(axial_strain(l, l0)) < limit or act_[k] == 0.0) else 1.0
     for b in range(nb_lanes):  # the direction before the root chord: the clamp's (unit), turning with the hub
         kc = clamp[b] * nb_lanes + b
         ex_[kc] = cos_t * cdx[b] - sin_t * cdy[b]
         ey_[kc] = sin_t * cdx[b] + cos_t * cdy[b]
         len_[kc] = 1.0
+        cr_[kc] = omega
     # chord i: unit vector, axial spring and dashpot (eq. 1); hinge at particle i between chord i - 1 (or the
     # clamp direction) and chord i (eq. 3, EI law eq. 7). One division gives 1 / l_i, the angle's quotient and
     # 1 / |q_{i-1} + q_i|^2 of the lateral damping's tangent: with w = l_{i-1} l_i (1 + cos phi),
@@ -188,6 +196,10 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
         fax_[k] = f if act else 0.0
         ihl = ihl_[k] * inv_l0
         m = sb_[k] * ei_at(law, abs(phi) * lref * ihl) * phi * ihl
+        if bend_damp:  # d(phi)/dt = angular rate of chord i - that of the direction before it
+            md, pwb = hinge_dashpot(sb_[k] * beta_ei, cr_[k + nl] * inv * inv - cr_[k] / (pl * pl), ihl)
+            m += md
+            pw_[k] += pwb if act else 0.0
         mom_[k] = m if act else 0.0
     # chord forces T_i = f_i q_i + Q_i (q_iy, -q_ix), shear Q_i = (M_{i+1} - M_i) / l_i (eq. 2)
     for k in range(k0, k1):
@@ -353,7 +365,7 @@ def _scratch(n, nl):
     tinv[(n - 1) * nl:] = 1.0
     return (np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
             np.zeros(size), tinv, np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
-            np.zeros(size), np.ones(size))
+            np.zeros(size), np.ones(size), np.zeros(size))
 
 
 @kernel

@@ -29,7 +29,7 @@ P_HUB_RADIUS = 20  # m
 P_K_MEMBRANE_BOOMS = 21  # membrane-boom contact penalty stiffness per node mass, N/m/kg = 1/s^2
 P_MB_RADIUS = 22  # in-plane half thickness of a boom ribbon seen by a membrane node, m
 P_MB_HALF_WIDTH = 23  # half width of a boom ribbon along the hub axis, m
-P_BETA_BENDING = 24  # stiffness-proportional bending damping time beta (modal damping ratio beta omega / 2), s
+P_C_BENDING = 24  # hinge dashpot beta EI0 (beta: stiffness-proportional damping time, zeta = beta omega / 2), N m^2 s
 N_PARAMS = 25
 
 # integer flags (0/1): a term whose flag is 0 is never evaluated

@@ -101,7 +101,7 @@ TERMS = {
     "boom_root_clamp": "always",
     "boom_axial_damping": "booms.axial_damping_ratio > 0",
     "boom_lateral_damping": "booms.damping_ratio > 0",
-    "boom_bending_damping": "booms.bending_damping_ratio > 0",
+    "boom_bending_damping": "booms.bending_damping_time > 0",
     "hub_contact": "hub.contact",
     "hub_rotation": "hub.rotatable",
     "bearing_friction": "hub.friction_coefficient, hub.friction_radius and the normal load > 0",
@@ -137,7 +137,7 @@ def scene_terms(scene: Scene, inextensible: bool = False) -> tuple[str, ...]:
         "boom_root_clamp": True,
         "boom_axial_damping": bm.axial_damping_ratio > 0.0 and not inextensible,
         "boom_lateral_damping": bm.damping_ratio > 0.0,
-        "boom_bending_damping": bm.bending_damping_ratio > 0.0,
+        "boom_bending_damping": bm.bending_damping_time > 0.0,
         "hub_contact": hub.contact,
         "hub_rotation": hub.rotatable,
         "bearing_friction": (hub.rotatable and hub.friction_coefficient > 0.0 and hub.friction_radius > 0.0
@@ -197,8 +197,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     omega1 = first_bending_frequency(ei0, rho_a, bm.length)
     c_ax = bm.axial_damping_ratio * math.sqrt(k_ax * m_e)  # zeta at the chain's top axial mode 2 sqrt(k/m)
     alpha = 2.0 * bm.damping_ratio * omega1  # mass-proportional: zeta_1 = alpha / (2 omega_1)
-    omega_bend_top = 4.0 * math.sqrt(ei0 / (m_e * l0**3))  # the chain's highest bending mode (small angles)
-    beta_b = 2.0 * bm.bending_damping_ratio / omega_bend_top  # stiffness proportional: zeta = beta omega / 2
+    beta_b = bm.bending_damping_time  # stiffness proportional: zeta = beta omega / 2
     k_c = (hub.contact_stiffness or CONTACT_BENDING_FACTOR * ei_max(table) / l0**3) if "hub_contact" in terms else 0.0
 
     # the fold is laid on the nominal stowage: the ties are slack cords, so sub-millimetre stowage offsets of the
@@ -223,7 +222,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     params[L.P_L0] = l0
     params[L.P_C_AXIAL] = c_ax
     params[L.P_ALPHA_LAT] = alpha
-    params[L.P_BETA_BENDING] = beta_b
+    params[L.P_C_BENDING] = beta_b * ei0  # a hinge of length h: dashpot beta EI0 / h
     params[L.P_K_CONTACT] = k_c
     params[L.P_EI_REF] = bm.ei_reference_length
     params[L.P_TAU_FRICTION] = tau_f

@@ -21,9 +21,9 @@ from ..model.symmetry import cyclic_obstacle
 from .calls import call_lanes, call_verlet
 
 BOOM_TERMS = frozenset({"boom_axial", "boom_bending", "boom_root_clamp", "boom_axial_damping", "boom_lateral_damping",
-                        "hub_contact", "hub_rotation", "bearing_friction", "gravity", "tip_force"})
-SCALAR_TERMS = BOOM_TERMS | {"boom_bending_damping"}  # what kernels/boom.py carries beyond the lanes
-INEXTENSIBLE_TERMS = SCALAR_TERMS - {"boom_axial", "boom_axial_damping"} | {"boom_axial_constraint"}
+                        "boom_bending_damping", "hub_contact", "hub_rotation", "bearing_friction", "gravity",
+                        "tip_force"})
+INEXTENSIBLE_TERMS = BOOM_TERMS - {"boom_axial", "boom_axial_damping"} | {"boom_axial_constraint"}
 MEMBRANE_TERMS = frozenset({"membrane_springs", "membrane_buckling", "membrane_damping", "membrane_ties",
                             "membrane_hub_contact", "membrane_boom_contact"})
 
@@ -59,11 +59,11 @@ class StepperSpec:
 
 SPECS = (
     StepperSpec("verlet", "explicit velocity Verlet on every boom (the reference)", call_verlet,
-                SCALAR_TERMS | MEMBRANE_TERMS | {"boom_contact"}),
+                BOOM_TERMS | MEMBRANE_TERMS | {"boom_contact"}),
     StepperSpec("verlet_lanes", "the same explicit Verlet on every boom, the booms as SIMD lanes (booms and hub "
                 "only)", call_lanes, BOOM_TERMS),
     StepperSpec("verlet_cyclic", "explicit velocity Verlet on one boom standing for all (ideal scenes only)",
-                call_verlet, SCALAR_TERMS, cyclic=True),
+                call_verlet, BOOM_TERMS, cyclic=True),
     StepperSpec("rattle", "velocity Verlet with inextensible chords (RATTLE) on every boom", call_verlet,
                 INEXTENSIBLE_TERMS | {"boom_contact"}, inextensible=True),
     StepperSpec("rattle_cyclic", "RATTLE on one boom standing for all (ideal scenes only)", call_verlet,

@@ -96,11 +96,11 @@ def test_internal_forces_exert_no_net_torque():
 
 @pytest.mark.parametrize("seed", range(3))
 def test_hinge_dashpot_power_is_minus_its_forces_work(seed):
-    """The hinge dashpots (booms.bending_damping_ratio) alone, at random velocities and hub rate: the power the
+    """The hinge dashpots (booms.bending_damping_time) alone, at random velocities and hub rate: the power the
     kernel books equals minus the rate of work of the forces and hub torque they add (a generalized force
     -c phi' grad(phi)), and it is positive."""
     s = _random_state("smooth", seed, 20)
-    on = sim.Simulator(s.scene.replace(**{"booms.bending_damping_ratio": 0.3}))
+    on = sim.Simulator(s.scene.replace(**{"booms.bending_damping_time": 5e-5}))
     on.release_particles(20)
     m = on.model
     rng = np.random.default_rng(seed)

@@ -125,7 +125,8 @@ def test_ensemble_statistics_equal_the_reference():
 LANES = steppers.get("verlet_lanes")
 BY_LAW = {"boom_axial": "EA", "boom_bending": "EI", "boom_root_clamp": "EI"}  # springs isolated by their law
 IN_THE_HUB_KICK = {"bearing_friction"}  # not a force: the hub's half-kick (kernels/verlet.hub_kick), shared
-TERMS_ON = {"loads.gravity": (0.7, -0.4, -9.81), "loads.tip_force": (0.3, -0.2)}  # the paper scene has the rest
+TERMS_ON = {"loads.gravity": (0.7, -0.4, -9.81), "loads.tip_force": (0.3, -0.2),  # the paper scene has the rest
+            "booms.bending_damping_time": 4e-5}
 
 
 def _both_layouts(m, pos, vel, free_start, flags, params, theta, omega):
