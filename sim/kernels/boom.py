@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from .angles import signed_angle
+from .angles import angle_finish, angle_split, signed_angle
 from .axial import axial_energy, axial_power, axial_strain, axial_tension
 from .bending import ei_law, hinge_dashpot, hinge_energy, hinge_moment
 from .damping import lateral_damping, tangent_inverse
@@ -111,7 +111,14 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
             ex = pos[b, j + 1, 0] - pos[b, j, 0]
             ey = pos[b, j + 1, 1] - pos[b, j, 1]
             l = math.sqrt(ex * ex + ey * ey)
-            inv = 1.0 / l
+            # the hinge angle from the unnormalized chord (atan2 is scale free) and one division for both 1 / l
+            # and the angle's quotient: r = 1 / (dd l) makes 1 / l = dd r and nn / dd = nn l r
+            sn = px * ey - py * ex
+            cs = px * ex + py * ey
+            nn, dd, swap, big = angle_split(sn, cs)
+            r = 1.0 / (dd * l)
+            inv = dd * r
+            phi = angle_finish(nn * l * r, swap, big, sn, cs)
             qx = ex * inv
             qy = ey * inv
             u[b, j, 0] = qx
@@ -132,7 +139,6 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
                 power += axial_power(c_ax, rate)
             else:
                 f = axial_tension(ea, strain, 0.0, 0.0)
-            phi = signed_angle(px * qy - py * qx, px * qx + py * qy)
             inv_h = inv_half if j == c else inv_l0
             m = sb * hinge_moment(law, phi, inv_h, lref)
             if bend_damp:  # d(phi)/dt = rate of chord j - rate of the direction before it
