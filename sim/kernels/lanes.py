@@ -154,15 +154,12 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
         ex_[k + nl] = ex
         ey_[k + nl] = ey
         len_[k + nl] = l
-        if bend_damp:
-            cr_[k + nl] = ex * (VY[k + nl] - VY[k]) - ey * (VX[k + nl] - VX[k])
         bad_[k] = 0.0 if (abs(axial_strain(l, l0)) < limit or act_[k] == 0.0) else 1.0
     for b in range(nb_lanes):  # the direction before the root chord: the clamp's (unit), turning with the hub
         kc = clamp[b] * nb_lanes + b
         ex_[kc] = cos_t * cdx[b] - sin_t * cdy[b]
         ey_[kc] = sin_t * cdx[b] + cos_t * cdy[b]
         len_[kc] = 1.0
-        cr_[kc] = omega
     # chord i: unit vector, axial spring and dashpot (eq. 1); hinge at particle i between chord i - 1 (or the
     # clamp direction) and chord i (eq. 3, EI law eq. 7). One division gives 1 / l_i, the angle's quotient and
     # 1 / |q_{i-1} + q_i|^2 of the lateral damping's tangent: with w = l_{i-1} l_i (1 + cos phi),
@@ -196,11 +193,20 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
         fax_[k] = f if act else 0.0
         ihl = ihl_[k] * inv_l0
         m = sb_[k] * ei_at(law, abs(phi) * lref * ihl) * phi * ihl
-        if bend_damp:  # d(phi)/dt = angular rate of chord i - that of the direction before it
-            md, pwb = hinge_dashpot(sb_[k] * beta_ei, cr_[k + nl] * inv * inv - cr_[k] / (pl * pl), ihl)
-            m += md
-            pw_[k] += pwb if act else 0.0
         mom_[k] = m if act else 0.0
+    if bend_damp:  # hinge dashpots, passes of their own: d(phi)/dt = rate of chord i - that of the one before
+        for k in range(k0, k1):
+            cr_[k + nl] = ex_[k + nl] * (VY[k + nl] - VY[k]) - ey_[k + nl] * (VX[k + nl] - VX[k])
+        for b in range(nb_lanes):  # before the root chord: the clamp direction, turning at the hub's rate
+            cr_[clamp[b] * nb_lanes + b] = omega
+        for k in range(k0, k1):
+            act = act_[k] != 0.0
+            inv = inv_[k]
+            pl = len_[k]
+            md, pwb = hinge_dashpot(sb_[k] * beta_ei, cr_[k + nl] * inv * inv - cr_[k] / (pl * pl),
+                                    ihl_[k] * inv_l0)
+            mom_[k] += md if act else 0.0
+            pw_[k] += pwb if act else 0.0
     # chord forces T_i = f_i q_i + Q_i (q_iy, -q_ix), shear Q_i = (M_{i+1} - M_i) / l_i (eq. 2)
     for k in range(k0, k1):
         sh = (mom_[k + nl] - mom_[k]) * inv_[k]
