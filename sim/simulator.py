@@ -94,14 +94,11 @@ class Simulator:
         self.steps = 0
         self.wall_time = 0.0
         self.diverged: SimulationDiverged | None = None
-        self._F = np.zeros_like(self.pos)
-        self._u = np.zeros_like(self.pos)
-        self._ln = np.ones(self.pos.shape[:2])
         self._diag = np.zeros(L.N_DIAG)
-        self._W = np.zeros((*self.pos.shape[:2], N_W))
-        self._bvec = np.zeros(self.pos.shape[0])
-        self._state = StepState(BoomState(self.pos, self.vel, self.free_start, self.hub, self._F, self._diag),
-                                Scratch(self._u, self._ln, self._W, self._bvec), self._mem, self._mdiag, self._con)
+        scratch = Scratch(np.zeros_like(self.pos), np.ones(self.pos.shape[:2]), np.zeros((*self.pos.shape[:2], N_W)),
+                          np.zeros(self.pos.shape[0]))
+        self._state = StepState(BoomState(self.pos, self.vel, self.free_start, self.hub, np.zeros_like(self.pos),
+                                          self._diag), scratch, self._mem, self._mdiag, self._con)
         self._cum_length = 0.0
         self._commanded = int(m.n_particles - self.free_start.max())
         self._delays = ReleaseDelays(scene.imperfections, m.n_booms)

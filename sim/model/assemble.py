@@ -122,7 +122,8 @@ TERM_FLAGS = {"boom_axial_damping": L.F_AXIAL_DAMPING, "boom_lateral_damping": L
               "boom_bending_damping": L.F_BENDING_DAMPING,
               "hub_contact": L.F_CONTACT, "hub_rotation": L.F_HUB_FREE, "bearing_friction": L.F_FRICTION,
               "gravity": L.F_GRAVITY, "tip_force": L.F_TIP_FORCE, "boom_contact": L.F_BOOM_CONTACT,
-              "membrane_hub_contact": L.F_MEMBRANE_HUB, "membrane_boom_contact": L.F_MEMBRANE_BOOMS}
+              "membrane_hub_contact": L.F_MEMBRANE_HUB, "membrane_boom_contact": L.F_MEMBRANE_BOOMS,
+              "boom_axial_constraint": L.F_CONSTRAINED, "membrane_springs": L.F_MEMBRANE}
 
 
 def scene_terms(scene: Scene, inextensible: bool = False) -> tuple[str, ...]:
@@ -252,9 +253,6 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     flags = np.zeros(L.N_FLAGS, dtype=np.int64)
     for name, flag in TERM_FLAGS.items():
         flags[flag] = name in terms
-    flags[L.F_CONSTRAINED] = inextensible
-    flags[L.F_MEMBRANE] = membrane is not None
-    active = terms
 
     # Gershgorin bound on omega^2 (rows of M^-1 K): axial 4k/m, bending stencil 16 (+8 at the root half-hinge)
     # EI/l0^3, contact; the tip has half mass but fewer neighbours. Boom-boom contact: one contact puts 2 k_booms
@@ -274,5 +272,5 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
                                                  + flags[L.F_MEMBRANE_BOOMS] / MEMBRANE_BOOM_FRACTION)
         omega_max = max(omega_max, m_omega, math.sqrt(max(interior, tip_row) + 2.0 * membrane.tie_row))
         damping_rate = max(damping_rate, membrane.damping_rate_max)
-    return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, ei_boom, tip, free0, active,
+    return Model(scene, nb, n, l0, stowed, clamp, r_stow, mass, params, flags, table, ei_boom, tip, free0, terms,
                  copies, omega_max, damping_rate, omega1, membrane)

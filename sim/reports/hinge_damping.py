@@ -81,25 +81,22 @@ def hinge_damping_report(out: Path, s: Settings = Settings(), progress: bool = T
         p, wall = runs[label]
         ok = np.isfinite(p).all(axis=1)
         means = [estimate(p[ok, k]) for k in range(steps)]
-        diffs = []
-        for k in range(steps):
-            if not base:
-                diffs.append(None)
-                continue
+        diffs: list[Estimate | None] = [None] * steps
+        if base:
             q = runs[base][0]
             both = ok & np.isfinite(q).all(axis=1)
-            diffs.append(paired_difference(p[both, k], q[both, k]))
+            diffs = [paired_difference(p[both, k], q[both, k]) for k in range(steps)]
         rows.append([label, *(f"{m.mean:.2f} +- {m.se:.2f}" for m in means),
                      *("-" if d is None else _cell(d, runs[base][0][:, k].mean()) for k, d in enumerate(diffs)),
                      f"{ok.sum()}/{len(p)}", f"{wall:.0f}"])
         csv_rows.append([label, base, *(m.mean for m in means), *(m.se for m in means),
-                         *((np.nan, np.nan) if d is None else (d.mean, d.se) for d in diffs), int(ok.sum()), wall])
-    flat = [[*r[: 2 + 2 * steps], *[x for pair in r[2 + 2 * steps: 2 + 3 * steps] for x in pair], *r[-2:]]
-            for r in csv_rows]
+                         *(x for d in diffs for x in ((np.nan, np.nan) if d is None else (d.mean, d.se))),
+                         int(ok.sum()), wall])
     write_csv(out / "hinge_damping.csv",
               ["ensemble", "base", *(f"step{k + 1}_mean" for k in range(steps)),
                *(f"step{k + 1}_se" for k in range(steps)),
-               *(f"step{k + 1}_{x}" for k in range(steps) for x in ("diff", "diff_se")), "finished", "wall_s"], flat)
+               *(f"step{k + 1}_{x}" for k in range(steps) for x in ("diff", "diff_se")), "finished", "wall_s"],
+              csv_rows)
     text = (f"# Hinge dashpots and the reference\n\n`{s.schedule}` on `{s.scene}`, {s.replicas} common imperfection "
             f"draws (seed {s.seed}), {s.t_end:g} s, per-step peak |hub rate|; paired differences with 95 % CIs "
             f"(Student t) and their size relative to the base's mean. Hinge dashpots: beta = {s.beta:.3g} s "
