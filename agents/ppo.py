@@ -23,7 +23,7 @@ import yaml
 from deploy_env import MAKE_ID
 from sim.config.schedule import Schedule
 from sim.errors import SceneError, is_real
-from sim.tables import write_atomic
+from sim.tables import save_figure, write_atomic
 
 from .base import Agent, AgentSpecError, EnvFacts
 
@@ -270,7 +270,6 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     if progress:
         print(f"training PPO on {env_kwargs.get('scene')} for {timesteps} decisions into {out} "
               f"({hp.get('n_envs')} environments, {vec_name}; compiling or loading the kernels first)", flush=True)
-    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
     warm_kernels(env_kwargs)
     n_envs = int(hp.pop("n_envs"))
     eval_freq = int(hp.pop("eval_freq"))
@@ -289,8 +288,6 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
                         vec_env_cls=VEC_ENVS[vec_name], **wrap)
     eval_env = evaluation_env(env_kwargs, seed, eval_episodes, hp["gamma"], wrap)
     described = venv.envs[0].residual.describe() if residual is not None else None
-    if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
-        raise TrainingError(f"--timesteps = {timesteps!r}: an integer >= 1 (decisions to train on)")
     start = resume_point(out) if resume else None
     if resume and start is None:
         raise TrainingError(f"--resume: {out} holds no model this trainer saved (final/ or checkpoints/ listed in "
@@ -380,6 +377,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         def _on_training_end(self) -> None:
             self.bar.close()
 
+    (out / "checkpoints").mkdir(parents=True, exist_ok=True)  # only once the model is built: a refused run leaves none
     callbacks = [*([ProgressBar()] if progress else []), LogEpisodes(),
         CheckpointCallback(max(1, ckpt_freq // n_envs), str(out / "checkpoints"), name_prefix="rl_model",
                            save_vecnormalize=True),
@@ -439,7 +437,7 @@ def plot_learning_curve(out: Path) -> Path | None:
     ax.set(xlabel="decisions trained", ylabel="episode return", title="PPO learning curve")
     ax.legend(fontsize=8)
     path = out / "learning_curve.png"
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, 120)
     plt.close(fig)
     return path
 

@@ -15,6 +15,7 @@ is that of its own call, so results are those of running the tasks one after ano
 from __future__ import annotations
 
 import os
+import signal
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -22,6 +23,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from numba.typed import List
 
+from .errors import Cancelled, Interrupted
 from .kernels.batch import verlet_lanes_batch
 
 _local = threading.local()
@@ -57,6 +59,7 @@ class KernelBatch:
         self._waiting: list[_Segment] = []
         self._idle = 0  # core threads waiting for segments
         self._closing = False
+        self._cancelled = False
         self._core_threads: list[threading.Thread] = []
         self._pool: ThreadPoolExecutor | None = None
         self._threads = 0
@@ -64,6 +67,7 @@ class KernelBatch:
         self.segments = 0  # segments run so far
 
     def _start(self, n: int) -> ThreadPoolExecutor:
+        self._cancelled = False
         if not self._core_threads:
             self._closing = False
             self._core_threads = [threading.Thread(target=self._core_loop, name=f"kernel-batch-core-{j}",
@@ -80,7 +84,9 @@ class KernelBatch:
     def map(self, fn: Callable, items: Sequence, on_done: Callable[[], object] | None = None) -> list:
         """[fn(item) for item in items], the tasks on threads and their lane-kernel segments batched; the first
         exception a task raises is raised here once every task has ended. on_done() is called as each task
-        finishes (a progress bar's update)."""
+        finishes (a progress bar's update). Ctrl-C (KeyboardInterrupt here) cancels the batch: the queued
+        segments are dropped, each running task stops when its kernel call returns, and Interrupted carries the
+        results of the tasks that finished."""
         n = len(items)
         if n == 0:
             return []
@@ -99,12 +105,41 @@ class KernelBatch:
             finally:
                 _local.batch = None
 
-        for f in [pool.submit(task, i) for i in range(n)]:
-            f.result()
+        futures = [pool.submit(task, i) for i in range(n)]
+        try:
+            for f in futures:
+                f.result()
+        except KeyboardInterrupt:
+            self._interrupt(futures)
+            raise Interrupted([r if e is None else None for r, e in zip(results, errors, strict=True)]) from None
         for e in errors:
             if e is not None:
                 raise e
         return results
+
+    def _interrupt(self, futures: list) -> None:
+        """Cancel the batch and wait for its tasks to end (a second Ctrl-C must not break the clean-up)."""
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            self.cancel()
+            for f in futures:
+                f.cancel()
+            for f in futures:
+                if not f.cancelled():
+                    f.exception()
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, previous)
+
+    def cancel(self) -> None:
+        """Drop the queued segments (their tasks get Cancelled) and refuse new ones until the next map."""
+        with self._cv:
+            self._cancelled = True
+            for seg in self._waiting:
+                seg.error, seg.done = Cancelled("the batch was cancelled"), True
+            self._waiting = []
+            self._cv.notify_all()
 
     def run(self, args: tuple) -> tuple[int, int, int]:
         """Called by a simulator in a task's thread: queue its kernel call (verlet_lanes_run's arguments: model
@@ -112,6 +147,8 @@ class KernelBatch:
         written)."""
         seg = _Segment(args)
         with self._cv:
+            if self._cancelled:
+                raise Cancelled("the batch was cancelled")
             self._waiting.append(seg)
             self._cv.notify_all()
             self._cv.wait_for(lambda: seg.done)

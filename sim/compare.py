@@ -17,7 +17,7 @@ from .config.schedule import parse_schedule
 from .ensembles import Ensemble, ensemble
 from .errors import SceneError
 from .stats import cvar, estimate, paired_difference
-from .tables import markdown, write_atomic, write_csv
+from .tables import markdown, save_figure, write_atomic, write_csv
 
 
 @dataclass
@@ -98,7 +98,7 @@ def _figure(rows: list[dict], baseline: str, path: Path) -> Path:
     ax.set_title(f"{rows[0]['worst'].n} draws each, the same for every schedule; grey: the baseline", fontsize=9)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, 120)
     plt.close(fig)
     return Path(path)
 

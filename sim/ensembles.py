@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 from .config.scene import Scene, load_scene
 from .config.schedule import Schedule, parse_schedule
-from .errors import SceneError, SimulationDiverged
+from .errors import Interrupted, SceneError, SimulationDiverged
 from .model.imperfections import replica_seed
 from .simulator import Simulator, check_t_end, simulate
 from .stats import cvar, estimate
@@ -227,16 +227,6 @@ def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replica
     return Ensemble(scene, sched, t_end, seed, runs, workers, time.perf_counter() - t0)
 
 
-class Interrupted(KeyboardInterrupt):
-    """Ctrl-C during a parallel map or an ensemble. ``results``: the map's results in task order, None where a
-    task had not finished; ``ensemble``: the finished replicas as an Ensemble (set by ``ensemble``), or None."""
-
-    def __init__(self, results: list, ensemble: Ensemble | None = None):
-        super().__init__("interrupted")
-        self.results = results
-        self.ensemble = ensemble
-
-
 def _ignore_sigint() -> None:  # workers leave Ctrl-C to the parent, which ends them
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -293,7 +283,9 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
 
 def batched_map(fn, tasks: list[tuple], cores: int, progress: str | None = None) -> list:
     """[fn(*task) for task in tasks] in this process, the tasks on threads and their simulators advanced together
-    (sim.batch.KernelBatch, ``cores`` kernel calls at a time), with a progress bar labelled ``progress``."""
+    (sim.batch.KernelBatch, ``cores`` kernel calls at a time), with a progress bar labelled ``progress``. Ctrl-C
+    cancels the batch (each task stops at the end of its kernel call) and raises Interrupted with the finished
+    results."""
     from .batch import KernelBatch
 
     batch = KernelBatch(cores)

@@ -33,3 +33,18 @@ class SimulationDiverged(RuntimeError):
         where = (f"membrane item {particle[1]}" if particle[0] < 0
                  else f"boom {particle[0]}, particle {particle[1]}")
         super().__init__(f"simulation diverged at t = {time:.6g} s in term '{term}' at {where}: {detail}. {advice}")
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a parallel or batched map or an ensemble. ``results``: the map's results in task order, None
+    where a task had not finished; ``ensemble``: the finished replicas as an Ensemble (set by ``ensemble``), or
+    None."""
+
+    def __init__(self, results: list, ensemble=None):
+        super().__init__("interrupted")
+        self.results = results
+        self.ensemble = ensemble
+
+
+class Cancelled(Exception):
+    """Raised in a batched task when its batch was cancelled (Ctrl-C in the thread that waits for the batch)."""

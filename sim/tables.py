@@ -1,4 +1,4 @@
-"""One writer for the tables a person reads: CSV files and markdown tables, written atomically."""
+"""One writer for the files a person reads: CSV files, markdown tables and figures, written atomically."""
 
 from __future__ import annotations
 
@@ -6,7 +6,8 @@ import csv
 import io
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -17,23 +18,40 @@ def umask() -> int:
     return mask
 
 
-def write_atomic(path: Path, text: str) -> Path:
-    """Write text to path through a temporary file in the same folder, fsync and rename: an interruption
-    leaves the old file or the new one, never a truncated one."""
+@contextmanager
+def atomic_target(path: Path) -> Iterator[Path]:
+    """A temporary file beside ``path`` with its suffix (a writer that picks the format from the name still
+    does), to be written inside the block; fsynced and renamed onto path when the block ends, deleted when it
+    raises: an interruption leaves the old file or the new one, never a truncated one."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
+    tmp = Path(name)
     try:
         os.fchmod(fd, 0o666 & ~umask())  # mkstemp makes 0600; a result file is as readable as any other
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-            fh.flush()
+        os.close(fd)
+        yield tmp
+        with tmp.open("rb+") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
-    return path
+
+
+def write_atomic(path: Path, text: str) -> Path:
+    """Write text to path atomically (atomic_target)."""
+    with atomic_target(path) as tmp:
+        with tmp.open("w", newline="") as fh:
+            fh.write(text)
+    return Path(path)
+
+
+def save_figure(fig, path: Path, dpi: int = 120) -> Path:
+    """fig.savefig(path) atomically (atomic_target); the figure stays open."""
+    with atomic_target(path) as tmp:
+        fig.savefig(tmp, dpi=dpi)
+    return Path(path)
 
 
 def json_text(obj, indent: int = 2) -> str:

@@ -23,7 +23,7 @@ from ..config.schedule import parse_schedule
 from ..ensembles import default_workers, ensemble, parallel_map, run_replica
 from ..model.imperfections import symmetric_ei_scales
 from ..stats import Estimate, estimate, paired_difference, welch_difference
-from ..tables import markdown, write_atomic, write_csv
+from ..tables import markdown, save_figure, write_atomic, write_csv
 
 TOLERANCE = 0.02  # relative bias accepted when the sampling error is smaller than this
 
@@ -225,7 +225,7 @@ def _figure(plot: dict, path: Path) -> None:
             legend.setdefault(lab, h)
     fig.legend(list(legend.values()), list(legend), loc="lower center", ncol=3, fontsize=7, frameon=False)
     fig.tight_layout(rect=(0, 0.12, 1, 1))
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, 120)
     plt.close(fig)
 
 

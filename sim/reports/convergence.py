@@ -27,7 +27,7 @@ from ..kernels import layout as L
 from ..kernels.bending import ei_max
 from ..model.assemble import build_model
 from ..stats import Estimate, estimate, paired_difference
-from ..tables import json_text, markdown, write_atomic, write_csv
+from ..tables import json_text, markdown, save_figure, write_atomic, write_csv
 
 CASES = ("case_a", "case_b", "case_c")
 BEST = "examples/best_schedule.toml"  # the best open-loop schedule found (docs/results.md)
@@ -421,7 +421,7 @@ def _figure(study: Study, path: Path) -> None:
     axes[1, 0].set_ylabel("best schedule vs case C [%]\n(paired, 95 % CI)")
     axes[0, 0].legend(fontsize=7, frameon=False)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, 120)
     plt.close(fig)
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from ..model.membrane_mesh import rectangle, spring_constants
 from ..results import Results
 from ..simulator import simulate
-from ..tables import markdown, write_atomic, write_csv
+from ..tables import markdown, save_figure, write_atomic, write_csv
 from .workprecision import compare
 
 TABLE3 = {"particles": 1386, "springs": 4008, "triangles": 2622}
@@ -66,7 +66,7 @@ def _compare_figure(mem: Results, bare: Results, path: Path) -> Path:
     ax.set(xlabel="time [s]", ylabel="mean tip radius [m]", title="fixed hub, paper schedule (Figs. 13 and 20)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, 120)
     plt.close(fig)
     return path
 

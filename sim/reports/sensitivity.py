@@ -23,7 +23,7 @@ from ..ensembles import default_workers, parallel_map, run_replica
 from ..model.imperfections import symmetric_ei_scales
 from ..simulator import simulate
 from ..stats import estimate
-from ..tables import markdown, write_atomic, write_csv
+from ..tables import markdown, save_figure, write_atomic, write_csv
 
 SIZES = (1e-12, 1e-9, 1e-6, 1e-4, 1e-2)
 LAWS = ("paper", "smooth", "constant")
@@ -162,7 +162,7 @@ def _figures(rows: list[dict], curves: dict, out: Path) -> list[Path]:
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     paths.append(out / "sensitivity_spread.png")
-    fig.savefig(paths[-1], dpi=120)
+    save_figure(fig, paths[-1], 120)
     plt.close(fig)
 
     fig, axes = plt.subplots(1, len(curves), figsize=(2.6 * len(curves) + 0.4, 3.0), sharey=True, squeeze=False)
@@ -175,7 +175,7 @@ def _figures(rows: list[dict], curves: dict, out: Path) -> list[Path]:
     axes[0].set_ylabel("tip distance of a pair [m]")
     fig.tight_layout()
     paths.append(out / "sensitivity_growth.png")
-    fig.savefig(paths[-1], dpi=120)
+    save_figure(fig, paths[-1], 120)
     plt.close(fig)
     return paths
 

@@ -24,7 +24,7 @@ from ..config.scene import load_scene
 from ..errors import SimulationDiverged
 from ..results import Results
 from ..simulator import simulate
-from ..tables import markdown, write_atomic, write_csv
+from ..tables import markdown, save_figure, write_atomic, write_csv
 from .machine import machine
 
 REFERENCE = ("verlet_cyclic", 0.225)  # explicit stepper at a quarter of its stable step (cfl 0.9 / 4)
@@ -173,7 +173,7 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
             ax.axvline(0.2, color="0.7", lw=0.8, ls=":")
             _style(ax, "relative error", f"{law} EI: {label}")
     fig.tight_layout()
-    fig.savefig(out_dir / "work_precision.png", dpi=110)
+    save_figure(fig, out_dir / "work_precision.png", 110)
     plt.close(fig)
     fig, axes = plt.subplots(1, len(laws), figsize=(5 * len(laws), 4), squeeze=False)
     for k, law in enumerate(laws):
@@ -185,7 +185,7 @@ def _write(points, space, refs, scene, first_end, particles_ref, out_dir, plt) -
                 ax.annotate(str(p.particles), (p.wall_s, p.err_short), fontsize=7)
         _style(ax, f"relative error vs {particles_ref} particles", f"{law} EI: over particles per boom (0-{SHORT:g} s)")
     fig.tight_layout()
-    fig.savefig(out_dir / "work_precision_particles.png", dpi=110)
+    save_figure(fig, out_dir / "work_precision_particles.png", 110)
     plt.close(fig)
     lines = [
         "# Work-precision: error against run time",

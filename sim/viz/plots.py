@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..results import Results  # noqa: E402
+from ..tables import atomic_target, save_figure  # noqa: E402
 
 
 def _releases(ax, res: Results) -> None:
@@ -34,7 +35,7 @@ def plot_tip_radius(res: Results, path: Path) -> Path:
         ax.plot(res.t, r[:, 0], lw=1.0, color="C0")
     ax.set(xlabel="time [s]", ylabel="tip radius [m]", title=f"{res.scene_name}: radius of tip ends")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, 120)
     plt.close(fig)
     return Path(path)
 
@@ -49,7 +50,7 @@ def plot_hub(res: Results, path: Path) -> Path:
     a2.plot(res.t, res.hub_rate, lw=0.9)
     a2.set(xlabel="time [s]", ylabel="angular velocity [rad/s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, 120)
     plt.close(fig)
     return Path(path)
 
@@ -124,7 +125,7 @@ def plot_snapshots(res: Results, hub_radius: float, path: Path, extent: float | 
         ax.axis("off")
     fig.suptitle(f"{res.scene_name}: top view", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, 120)
     plt.close(fig)
     return Path(path)
 
@@ -148,7 +149,8 @@ def animate(frames: list[tuple[float, float, np.ndarray, np.ndarray | None]], tr
         ax.set_title(f"{title}  t = {t:.2f} s", fontsize=9)
 
     anim = FuncAnimation(fig, draw, frames=len(frames))
-    anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+    with atomic_target(path) as tmp:
+        anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)
     plt.close(fig)
     return Path(path)
 
@@ -184,7 +186,7 @@ def plot_ensemble(ens, path: Path) -> Path:
     a1.legend(fontsize=7, loc="upper right")
     a2.set_xlabel("time [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, 120)
     plt.close(fig)
     return Path(path)
 
@@ -212,6 +214,6 @@ def small_multiples(panels: list[tuple[str, np.ndarray, np.ndarray]], ylabel: st
         ax.set_ylabel(ylabel, fontsize=8)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, 110)
     plt.close(fig)
     return Path(path)

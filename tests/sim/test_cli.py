@@ -190,6 +190,30 @@ def test_ctrl_c_twice_stops_an_ensemble_at_once_and_keeps_its_finished_replicas(
     assert 2 <= len(rows) < 8 and all(r.endswith(",ok") for r in rows)
 
 
+def test_ctrl_c_twice_stops_a_batched_ensemble_at_once(tmp_path):
+    """The same for --batched (the replicas as threads of one process, advanced together): Ctrl-C twice while
+    the batch runs ends it within 5 s, code 130, one line, no thread or process left holding the exit."""
+    p = subprocess.Popen([sys.executable, "-m", "sim", "run", "booms_rotatable_hub", "--replicas", "8", "--t-end",
+                          "20", "--batched", "--out", str(tmp_path / "ens")], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, start_new_session=True)
+    os.set_blocking(p.stderr.fileno(), False)
+    err, t0 = b"", time.monotonic()
+    while b" 0/8 " not in err and time.monotonic() - t0 < 300 and p.poll() is None:
+        time.sleep(0.05)
+        err += p.stderr.read() or b""
+    assert b" 0/8 " in err, err[-500:]
+    time.sleep(3.0)  # inside the batch's kernel calls
+    p.send_signal(signal.SIGINT)
+    time.sleep(0.2)
+    p.send_signal(signal.SIGINT)
+    t1 = time.monotonic()
+    rc = p.wait(timeout=60)
+    assert time.monotonic() - t1 < 5.0
+    assert rc in (130, -signal.SIGINT)
+    err += p.stderr.read() or b""
+    assert b"interrupted:" in err and b"Traceback" not in err, err[-800:]
+
+
 def test_compare_refuses_a_baseline_it_does_not_compare(capsys):
     rc = main(["compare", "booms_rotatable_hub", "--schedules", "case_c,case_a", "--baseline", "case_b",
                "--replicas", "2", "--quiet"])
