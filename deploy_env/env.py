@@ -140,6 +140,9 @@ class StepwiseDeploymentEnv(gym.Env):
                     or not 0.0 < rng[0] <= rng[1]:
                 raise ValueError(f"randomize[{name!r}] = {rng!r}: (low, high), finite, with 0 < low <= high")
         self.base_scene = sim.load_scene(scene).replace(**{"run.stepper": stepper})
+        if self.base_scene.booms.layout != "spiral":
+            raise ValueError(f"scene {self.base_scene.name!r}: booms.layout = {self.base_scene.booms.layout!r} has "
+                             "nothing stowed to release; the environment needs wound booms (layout 'spiral')")
         self.max_releases = int(max_releases)
         self.delay_min, self.delay_max = float(delay_min), float(delay_max)
         self.settle_time = float(settle_time)

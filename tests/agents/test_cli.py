@@ -50,7 +50,7 @@ def test_an_unknown_agent_late_in_the_list_stops_before_any_episode(tmp_path, ca
     (["evaluate", "--agents", "case_c,ppo:/nonexistent/run"], "ppo:/nonexistent/run"),
     (["evaluate", "--agents", "case_c,equal", "--baseline", "case_b"], "--baseline"),
     (["sweep", "--schedules", "case_c,case_a", "--baseline", "case_b"], "--baseline"),
-    (["evaluate", "--agents", " , "], "--agents")])
+    (["evaluate", "--agents", " , "], "--agents"), (["evaluate", "--agents", "case_c,equal,case_c"], "case_c")])
 def test_missing_files_and_absent_baselines_stop_before_any_work(tmp_path, capsys, argv, named):
     """A hyperparameter file or policy folder that is not there, or a baseline that is not compared: one error
     line naming it, nothing written."""

@@ -307,6 +307,7 @@ def test_history_of_a_step_without_samples_is_zero():
     ({"delay_max": 1e4}, "delay_max"), ({"delay_max": "1"}, "delay"),
     ({"randomize": {"damping": (1.0, float("inf"))}}, "randomize"), ({"randomize": {"damping": 2.0}}, "randomize"),
     ({"randomize": [("damping", (0.8, 1.2))]}, "randomize"),
+    ({"scene": "cantilever"}, "nothing stowed to release"),
 ])
 def test_constructor_refuses_what_it_cannot_honour(kw, match):
     """A bool is not a count, a string not a time, an infinite range not a draw, and a wait of hours per decision
