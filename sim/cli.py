@@ -77,7 +77,7 @@ def _cmd_ensemble(args, scene, out: Path, final: Path) -> int:
           f"(95 % CI {ci[0]:.3f} .. {ci[1]:.3f}); final mean tip radius {s['final_tip_radius_mean']:.4f} m")
     if s["diverged"]:
         print(f"  {s['diverged']} replicas diverged (summary.json lists them)", file=sys.stderr)
-    print("wrote " + ", ".join(str(p) for p in paths))
+    print("wrote " + ", ".join(str(final / Path(p).name) for p in paths))
     return 0
 
 
@@ -87,6 +87,10 @@ def _cmd_compare(args) -> int:
     scene = _scene_from_args(args)
     sep = ";" if ";" in args.schedules else ","
     names = [x.strip() for x in args.schedules.split(sep) if x.strip()]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise SceneError("--schedules", args.schedules, f"each schedule once (given more than once: "
+                         f"{', '.join(twice)})")
     if args.baseline is not None and args.baseline not in names:
         raise SceneError("--baseline", args.baseline, f"one of --schedules {names}")
     with staged_output(args.out, "compare", args.force) as stage:

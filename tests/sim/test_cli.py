@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -218,6 +219,20 @@ def test_compare_refuses_a_baseline_it_does_not_compare(capsys):
     rc = main(["compare", "booms_rotatable_hub", "--schedules", "case_c,case_a", "--baseline", "case_b",
                "--replicas", "2", "--quiet"])
     assert rc == 2 and "baseline" in capsys.readouterr().err
+    rc = main(["compare", "booms_rotatable_hub", "--schedules", "case_c,case_a,case_c", "--replicas", "2", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--schedules" in err and "case_c" in err  # a schedule named twice is not compared once
+
+
+def test_an_ensemble_names_the_files_where_they_end_up(tmp_path, capsys):
+    """The run writes into a staged folder and moves it into place: the line that says what it wrote names the
+    final folder, not the staged one."""
+    out = tmp_path / "ens"
+    assert main(["run", "booms_rotatable_hub", "--set", "booms.particles=8", "--replicas", "2", "--t-end", "0.3",
+                 "--quiet", "--out", str(out)]) == 0
+    wrote = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("wrote ")][0]
+    files = [Path(p) for p in wrote[len("wrote "):].split(", ")]
+    assert files and all(p.parent == out and p.exists() for p in files), wrote
 
 
 @pytest.mark.parametrize("flags", [["--fps", "0"], ["--fps", "-5"], ["--speed", "0"], ["--speed", "1e-7"],
