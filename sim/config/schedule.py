@@ -37,6 +37,22 @@ class Schedule:
     def lengths(self) -> np.ndarray:
         return np.array([s for _, s in self.releases], dtype=float)
 
+    def on_grid(self, element_length: float, n_free_max: int) -> Schedule:
+        """The releases as a model of that element length (m) applies them: each cumulative length rounded to
+        whole elements (particles_to_free). A mesh nested in it (element length / 2, / 4) applies these lengths
+        exactly, so a mesh study compares one physical schedule, not each mesh's rounding of it. A SceneError if
+        a release rounds to no element (the model would skip it)."""
+        out, done, total = [], 0, 0.0
+        for k, (t, s) in enumerate(self.releases):
+            total += s
+            n = particles_to_free(total, element_length, n_free_max)
+            if n <= done:
+                raise SceneError(f"schedule.releases[{k}].length", s, f"at least one element "
+                                 f"({element_length:.6g} m) after rounding")
+            out.append((t, (n - done) * element_length))
+            done = n
+        return Schedule(tuple(out), self.name)
+
     def validate(self, boom_length: float, element_length: float) -> None:
         """Times non-negative and strictly increasing, lengths positive, total within the boom.
 

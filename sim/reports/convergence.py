@@ -21,13 +21,14 @@ from pathlib import Path
 import numpy as np
 
 from ..config.scene import Scene, load_scene
-from ..config.schedule import parse_schedule
+from ..config.schedule import Schedule, parse_schedule
 from ..ensembles import ensemble
 from ..kernels import layout as L
 from ..kernels.bending import ei_max
 from ..model.assemble import build_model
 from ..stats import Estimate, estimate, paired_difference
 from ..tables import json_text, markdown, save_figure, write_atomic, write_csv
+from .hinge_damping import BETA
 
 CASES = ("case_a", "case_b", "case_c")
 BEST = "examples/best_schedule.toml"  # the best open-loop schedule found (docs/results.md)
@@ -44,6 +45,7 @@ class Variant:
     fields: tuple[tuple[str, object], ...] = ()
     schedules: tuple[str, ...] | None = None  # None: the study's
     replicas: int | None = None  # None: the study's
+    own_rounding: bool = False  # run the schedules as given (rounded on this mesh), not on the reference's grid
 
     @property
     def overrides(self) -> dict:
@@ -60,57 +62,50 @@ class Settings:
     replicas: int = 32
     seed: int = 200
     t_end: float = 3.0
-    particles: tuple[int, ...] = (16, 32, 64)
+    particles: tuple[int, ...] = (16, 63, 125)  # 63 and 125: nested in 32 (62 and 124 elements), the same releases
     contact: tuple[float, ...] = (0.25, 4.0)
     axial: tuple[float, ...] = (4.0,)
     step: tuple[float, ...] = (0.5,)
     dashpot: tuple[float, ...] = (0.0, 0.2)  # axial dashpot ratios at the chain's top axial mode (reference 0.1)
-    heavy_particles: int = 64  # meshes at or above this run case C and the best schedule only, on heavy_replicas
-    heavy_replicas: int = 8
+    heavy_particles: int = 125  # meshes at or above this run case C and the best schedule only, on heavy_replicas
+    heavy_replicas: int = 16
     mechanism_replicas: int = 16  # the rows beyond the acceptance's (contact / 4, step, dashpot): case C only
     energy_draws: int = 3
     spectra_particles: tuple[int, ...] = (32, 64, 128)
-    sweep_factors: tuple[float, ...] = (1.0, 16.0, 64.0, 256.0, 1024.0)  # hub contact x the paper model's penalty
-    sweep_case: str = "case_a"  # its first release is the shortest (220 mm): the highest axial modes
-    sweep_t_end: float = 1.0  # s: the first step only
+    sweep_factors: tuple[float, ...] = (1.0, 4.0, 16.0, 64.0, 256.0, 1024.0)  # hub contact x the default penalty
+    mesh_mechanism: tuple[int, int] = (63, 64)  # nested and not: the rounding of the releases, and the EI law
 
 
-QUICK = Settings(cases=("case_c",), best="0:0.4,0.3:0.426", replicas=3, t_end=1.2, particles=(8, 16), contact=(4.0,),
-                 axial=(4.0,), step=(), dashpot=(0.0,), heavy_particles=16, heavy_replicas=2, mechanism_replicas=2,
-                 energy_draws=1, spectra_particles=(16, 32), sweep_factors=(1.0, 256.0), sweep_t_end=0.5)
+QUICK = Settings(cases=("case_c",), best="0:0.4,0.3:0.426", replicas=3, t_end=1.2, particles=(15,), contact=(4.0,),
+                 axial=(4.0,), step=(), dashpot=(0.0,), heavy_particles=15, heavy_replicas=2, mechanism_replicas=2,
+                 energy_draws=1, spectra_particles=(16, 32), sweep_factors=(1.0, 256.0), mesh_mechanism=(15, 16))
 
 
-CONTACT_FACTOR = 1024.0  # reference hub contact penalty: 1024 x the default 24 EI_max / l0^3, above the axial modes
-AXIAL_MARGIN = 2.5  # reference axial stiffening: the lowest axial mode at 2.5 x the chain's highest bending mode
+CONTACT_FACTOR = 64.0  # reference hub contact penalty: 64 x the default 24 EI_max / l0^3, on the stiff plateau
 PAPER = "paper model"
-
-
-def limit_stiffening(scene: Scene) -> float:
-    """Axial stiffening that puts the booms' lowest axial mode (clamped-free rod, (pi/2) sqrt(EA / rho A) / L)
-    at AXIAL_MARGIN times the chain's highest bending mode (4 sqrt(EI_max / (m l0^3)), the Gershgorin bound of
-    the hinge stencil): above the 1:1 and 2:1 resonances through which the axial dashpot damps grid-scale bending
-    (docs/convergence.md). 15.7 at 32 particles, 1 at 16, 251 at 64: it grows as l0^-4."""
-    bm = scene.booms
-    model = build_model(scene.replace(**{"booms.axial_stiffening": 1.0}))
-    m_e = bm.density * bm.area * bm.element_length
-    w_cut = 4.0 * math.sqrt(ei_max(model.ei_table) * float(model.ei_boom.max()) / (m_e * bm.element_length**3))
-    w_axial = 0.5 * math.pi * math.sqrt(bm.youngs_modulus / bm.density) / bm.length
-    return max(1.0, (AXIAL_MARGIN * w_cut / w_axial) ** 2)
+MECHANISMS = ("mechanism", "mesh mechanism")  # experiment rows: neither refinements of the reference nor panels
 
 
 def reference_scene(scene: Scene | str, particles: int | None = None) -> Scene:
-    """The converged reference of a boom scene: hub contact at CONTACT_FACTOR x its default penalty and the
-    chords' axial stiffness in its inextensible limit (limit_stiffening), at ``particles`` per boom (default:
-    the scene's). The same as ``--set hub.contact_stiffness=K --set booms.axial_stiffening=S``."""
+    """The reference of a boom scene: hinge dashpots (``booms.bending_damping_time`` = BETA, the grid-scale
+    bending damped by a mesh-independent material constant, which takes the axial stiffness out of the answer)
+    and the hub contact at CONTACT_FACTOR x its default penalty, at ``particles`` per boom (default: the scene's).
+    The same as ``--set booms.bending_damping_time=BETA --set hub.contact_stiffness=K``."""
     base = load_scene(scene)
     if particles is not None:
         base = base.replace(**{"booms.particles": particles})
-    plain = base.replace(**{"hub.contact_stiffness": None, "booms.axial_stiffening": 1.0})
-    k = float(build_model(plain).params[L.P_K_CONTACT])
-    fields = {"booms.axial_stiffening": limit_stiffening(plain)}
+    fields: dict = {"booms.bending_damping_time": BETA}
+    k = float(build_model(base.replace(**{"hub.contact_stiffness": None})).params[L.P_K_CONTACT])
     if k > 0.0:
         fields["hub.contact_stiffness"] = CONTACT_FACTOR * k
     return base.replace(**fields)
+
+
+def on_reference_grid(scene: Scene, schedule: str | Schedule) -> Schedule:
+    """The schedule as the reference mesh applies it (Schedule.on_grid): the releases every nested mesh then
+    applies exactly."""
+    bm = scene.booms
+    return parse_schedule(schedule).on_grid(bm.element_length, bm.particles - 1)
 
 
 def reference_values(scene: Scene) -> dict[str, float]:
@@ -119,25 +114,27 @@ def reference_values(scene: Scene) -> dict[str, float]:
     model = build_model(scene)
     bm = scene.booms
     return {"contact_stiffness": float(model.params[L.P_K_CONTACT]), "axial_stiffening": bm.axial_stiffening,
-            "cfl": scene.run.cfl, "particles": bm.particles, "axial_damping_ratio": bm.axial_damping_ratio}
+            "cfl": scene.run.cfl, "particles": bm.particles, "axial_damping_ratio": bm.axial_damping_ratio,
+            "bending_damping_time": bm.bending_damping_time}
 
 
 def variants(scene: Scene, s: Settings) -> list[Variant]:
     """The reference (``scene``, already the reference) and every refinement of s around it, each as absolute
-    scene fields. A mesh row is the reference rebuilt at that mesh (its contact and axial limit follow the
-    element length); the paper-model row is the bundled scene's own numerical parameters."""
+    scene fields. A mesh row is the reference rebuilt at that mesh (its contact penalty follows the element
+    length); the paper-model row is the bundled scene's own numerical parameters (no hinge dashpots, the default
+    contact penalty)."""
     ref = reference_values(scene)
     heavy = (s.cases[-1],) + ((s.best,) if s.best else ())
     out = [Variant("reference", 1.0, "reference")]
-    for n in s.particles:  # the finest meshes: case C only
+    for n in s.particles:
         if n == ref["particles"]:
             continue
         r = reference_values(reference_scene(load_scene(s.scene), n))
+        nested = (n - 1) % (ref["particles"] - 1) == 0
         big = n >= s.heavy_particles
-        out.append(Variant("mesh", n / ref["particles"], f"{n} particles (EA x{r['axial_stiffening']:.3g})",
-                           (("booms.particles", n), ("hub.contact_stiffness", r["contact_stiffness"]),
-                            ("booms.axial_stiffening", r["axial_stiffening"])),
-                           heavy[:1] if big else None, s.heavy_replicas if big else None))
+        out.append(Variant("mesh", n / ref["particles"], f"{n} particles" + ("" if nested else " (not nested)"),
+                           (("booms.particles", n), ("hub.contact_stiffness", r["contact_stiffness"])),
+                           heavy if big else None, s.heavy_replicas if big else None))
     for f in s.contact:
         out.append(Variant("hub contact", f, f"hub contact x{f:g}",
                            (("hub.contact_stiffness", f * ref["contact_stiffness"]),),
@@ -155,21 +152,34 @@ def variants(scene: Scene, s: Settings) -> list[Variant]:
     plain = load_scene(s.scene)
     out.append(Variant("paper model", 1.0, PAPER,
                        (("hub.contact_stiffness", plain.hub.contact_stiffness),
-                        ("booms.axial_stiffening", plain.booms.axial_stiffening))))
+                        ("booms.bending_damping_time", plain.booms.bending_damping_time))))
     return out
 
 
 def mechanism_variants(scene: Scene, s: Settings) -> list[Variant]:
-    """The 2 x 2 experiment that decides the axial-stiffness mechanism, on the paper model (physical EA, default
-    contact), case C: the axial dashpot on (0.1) and off, at EA x1 and x4."""
+    """The experiments that decide the mechanisms, case C, mechanism_replicas draws: (1) the axial dashpot on
+    (0.1) and off at EA x1 and x4, on the paper model (no hinge dashpots, default contact); (2) the mesh: the
+    finer, not nested mesh with the releases rounded on its own grid (against the nested one, the rounding), and
+    the constant EI law at the reference mesh and the nested one (a law without the softening of eq. 7)."""
     plain = load_scene(s.scene)
+    paper = (("hub.contact_stiffness", plain.hub.contact_stiffness), ("booms.bending_damping_time", 0.0))
     out = []
     for ratio in (0.1, 0.0):
         for f in (1.0, 4.0):
             out.append(Variant("mechanism", f, f"dashpot {ratio:g}, EA x{f:g}",
-                               (("hub.contact_stiffness", plain.hub.contact_stiffness),
-                                ("booms.axial_stiffening", f), ("booms.axial_damping_ratio", ratio)),
+                               paper + (("booms.axial_stiffening", f), ("booms.axial_damping_ratio", ratio)),
                                (s.cases[-1],), s.mechanism_replicas))
+    nested, own = s.mesh_mechanism
+    k_own = reference_values(reference_scene(load_scene(s.scene), own))["contact_stiffness"]
+    out.append(Variant("mesh mechanism", own / scene.booms.particles, f"{own} particles, own rounding",
+                       (("booms.particles", own), ("hub.contact_stiffness", k_own)), (s.cases[-1],),
+                       s.mechanism_replicas, own_rounding=True))
+    k_nested = reference_values(reference_scene(load_scene(s.scene), nested))["contact_stiffness"]
+    for n, k in ((scene.booms.particles, None), (nested, k_nested)):
+        fields = (("booms.ei_law", "constant"),) + ((("booms.particles", n), ("hub.contact_stiffness", k)) if k
+                                                   else ())
+        out.append(Variant("mesh mechanism", n / scene.booms.particles, f"constant EI, {n} particles", fields,
+                           (s.cases[-1],), s.mechanism_replicas))
     return out
 
 
@@ -183,16 +193,16 @@ class Run:
 
 def run_variant(scene: Scene, v: Variant, schedule: str, replicas: int, seed: int, t_end: float,
                 cache: Path | None, progress: bool) -> Run:
-    """One ensemble, kept in ``cache`` (the file name hashes everything the numbers depend on), so an interrupted
+    """One ensemble of ``schedule`` on the reference's grid (on_reference_grid; as given when the variant says
+    own_rounding), kept in ``cache`` (the file name hashes everything the numbers depend on), so an interrupted
     report resumes where it stopped."""
-    sched_text = Path(schedule).read_text() if Path(schedule).is_file() else schedule
-    key = hashlib.sha256(repr((v.fields, sched_text, replicas, seed, t_end, repr(scene))).encode()).hexdigest()[:16]
+    sched = parse_schedule(schedule) if v.own_rounding else on_reference_grid(scene, schedule)
+    key = hashlib.sha256(repr((v.fields, sched.releases, replicas, seed, t_end, repr(scene))).encode()).hexdigest()[:16]
     path = None if cache is None else Path(cache) / f"{key}.json"
     if path is not None and path.exists():
         got = json.loads(path.read_text())
         return Run(np.array(got["peaks"], dtype=float), got["wall"])
-    ens = ensemble(scene, schedule, replicas=replicas, seed=seed, t_end=t_end,
-                   progress=progress, **v.overrides)
+    ens = ensemble(scene, sched, replicas=replicas, seed=seed, t_end=t_end, progress=progress, **v.overrides)
     steps = max((len(r.step_peaks) for r in ens.ok), default=0)
     peaks = np.array([r.step_peaks if r.status == "ok" else np.full(steps, np.nan) for r in ens.runs])
     run = Run(peaks.reshape(replicas, steps), ens.wall_time)
@@ -270,7 +280,7 @@ def run_study(s: Settings, cache: Path | None = None, progress: bool = True) -> 
     scene = reference_scene(s.scene)
     vs = variants(scene, s) + mechanism_variants(scene, s)
     study = Study(s, scene, vs)
-    order = sorted(vs, key=lambda v: (v.parameter == "mesh" and v.factor > 1, v.parameter == "mechanism"))
+    order = sorted(vs, key=lambda v: (v.parameter == "mesh" and v.factor > 1, v.parameter in MECHANISMS))
     for v in order:
         for sched in study.schedules(v):
             study.runs[(v.label, sched)] = run_variant(scene, v, sched, v.replicas or s.replicas, s.seed, s.t_end,
@@ -309,24 +319,19 @@ def spectra(scene_name: str = "cantilever", particles=(32, 64, 128), factors=(1.
 
 
 def contact_sweep(s: Settings, cache: Path | None, progress: bool) -> list[dict]:
-    """Step 1 of sweep_case (mechanism_replicas draws, sweep_t_end s) against the hub contact penalty (factors of
-    the paper model's), at the reference's axial stiffening and at 4x it: a penalty whose contact frequency
-    sqrt(k / m) meets the released part's lowest axial mode ((pi/2) sqrt(EA / rho A) / l, l its free length)
-    moves the peak; one far above or below it does not."""
+    """Case C's per-step means on the reference (mechanism_replicas draws) against the hub contact penalty, in
+    factors of the default 24 EI_max / l0^3, with the contact frequency sqrt(k / m) of one particle (rad/s): where
+    the answer stops moving as the contact stiffens (the plateau the reference sits on)."""
     scene = reference_scene(s.scene)
-    plain = float(build_model(load_scene(s.scene)).params[L.P_K_CONTACT])
+    plain = float(build_model(scene.replace(**{"hub.contact_stiffness": None})).params[L.P_K_CONTACT])
     bm = scene.booms
     m_e = bm.density * bm.area * bm.element_length
-    first = parse_schedule(s.sweep_case).releases[0][1]  # the first release's length, m
     out = []
-    for stiff in (bm.axial_stiffening, 4.0 * bm.axial_stiffening):
-        w_axial = 0.5 * math.pi * math.sqrt(stiff * bm.youngs_modulus / bm.density) / first
-        for f in s.sweep_factors:
-            v = Variant("contact sweep", f, f"contact x{f:g}, EA x{stiff:.3g}",
-                        (("hub.contact_stiffness", f * plain), ("booms.axial_stiffening", stiff)))
-            run = run_variant(scene, v, s.sweep_case, s.mechanism_replicas, s.seed, s.sweep_t_end, cache, progress)
-            out.append({"stiffening": stiff, "factor": f, "contact_w": math.sqrt(f * plain / m_e),
-                        "axial_w": w_axial, "step1": estimate(run.peaks[:, 0])})
+    for f in s.sweep_factors:
+        v = Variant("contact sweep", f, f"contact x{f:g}", (("hub.contact_stiffness", f * plain),))
+        run = run_variant(scene, v, s.cases[-1], s.mechanism_replicas, s.seed, s.t_end, cache, progress)
+        out.append({"factor": f, "contact_w": math.sqrt(f * plain / m_e),
+                    "steps": [estimate(run.peaks[:, k]) for k in range(run.peaks.shape[1])]})
     return out
 
 
@@ -381,7 +386,7 @@ def _figure(study: Study, path: Path) -> None:
     from ..viz.plots import plt
 
     s = study.settings
-    params = [p for p in dict.fromkeys(v.parameter for v in study.variants) if p not in ("reference", "mechanism")]
+    params = [p for p in dict.fromkeys(v.parameter for v in study.variants) if p != "reference" and p not in MECHANISMS]
     best = {r["variant"].label: r for r in study.best_rows()}
     case = s.cases[-1]
     fig, axes = plt.subplots(2, len(params), figsize=(3.0 * len(params), 5.6), squeeze=False, sharey="row")
@@ -434,7 +439,7 @@ def acceptance_rows(study: Study) -> list[list]:
     out = []
     for r in study.rows():
         v = r["variant"]
-        if v.parameter in ("reference", "mechanism"):
+        if v.parameter == "reference" or v.parameter in MECHANISMS:
             continue
         d = r["diff"]
         verdict = "no change" if r["within"] else "moves"
@@ -463,11 +468,37 @@ def mechanism_rows(study: Study) -> list[list]:
     return out
 
 
+def mesh_mechanism_rows(study: Study) -> list[list]:
+    """The mesh experiment, case C, per step: the reference mesh against the nested finer mesh (same releases),
+    the not-nested one with its own rounding of the releases, and the constant EI law on both nested meshes."""
+    s = study.settings
+    case = s.cases[-1]
+    nested, own = s.mesh_mechanism
+    n_ref = study.scene.booms.particles
+    pairs = [(f"paper EI law (eq. 7): {nested} vs {n_ref} particles, the same releases", f"{nested} particles",
+              "reference"),
+             (f"paper EI law: {own} particles (releases rounded on its grid) vs {nested} (the reference's)",
+              f"{own} particles, own rounding", f"{nested} particles"),
+             (f"constant EI: {nested} vs {n_ref} particles, the same releases", f"constant EI, {nested} particles",
+              f"constant EI, {n_ref} particles")]
+    out = []
+    for what, a, b in pairs:
+        if (a, case) not in study.runs or (b, case) not in study.runs:
+            continue
+        pa, pb = study.runs[(a, case)].peaks, study.runs[(b, case)].peaks
+        for k in range(pb.shape[1]):
+            d = _paired(pa[:, k], pb[:, k])
+            out.append([what, k + 1, _mean_cell(estimate(pb[:, k])), _mean_cell(estimate(pa[:, k])),
+                        _fmt_diff(d, float(np.nanmean(pb[:, k]))), d.n])
+    return out
+
+
 def richardson(study: Study) -> list[list]:
-    """Per step of the last case: the means at the meshes run (coarse to fine) and, with three meshes in ratio 2,
-    the observed order and the order-p extrapolation (Richardson), rad/s."""
+    """Per step of the last case: the means at the nested meshes run (coarse to fine; the same releases on each)
+    and, with three meshes in ratio 2, the observed order and the order-p extrapolation (Richardson), rad/s."""
     case = study.settings.cases[-1]
-    ms = sorted([v for v in study.variants if v.parameter in ("mesh", "reference")], key=lambda v: v.factor)
+    ms = sorted([v for v in study.variants if v.parameter == "reference" or (v.parameter == "mesh" and "not nested"
+                                                                            not in v.label)], key=lambda v: v.factor)
     ms = [v for v in ms if (v.label, case) in study.runs]
     out = []
     k_steps = study.runs[("reference", case)].peaks.shape[1]
@@ -518,8 +549,8 @@ def convergence_report(out: Path, s: Settings = Settings(), progress: bool = Tru
                   f"{r['axial_lowest'] / r['bending_top']:.2f}", r["bending_above"]] for r in spec]
     energy = energy_diagnostic(s)
     sweep = contact_sweep(s, out / "convergence_runs", progress)
-    sweep_rows = [[f"x{r['factor']:g}", f"{r['stiffening']:.3g}", f"{r['contact_w']:.3g}", f"{r['axial_w']:.3g}",
-                   _mean_cell(r["step1"])] for r in sweep]
+    sweep_rows = [[f"x{r['factor']:g}", f"{r['contact_w']:.3g}", *(_mean_cell(e) for e in r["steps"])]
+                  for r in sweep]
     energy_rows = [[f"{r['dashpot']:g}", f"x{r['factor']:g}", f"{1e3 * r['axial_J']:.2f}", f"{r['kinetic_J']:.3f}",
                     f"{r['dissipated_J']:.2f}"] for r in energy]
     _figure(study, out / "convergence.png")
@@ -527,8 +558,7 @@ def convergence_report(out: Path, s: Settings = Settings(), progress: bool = Tru
     ref = reference_values(study.scene)
     text = _TEXT.format(
         machine=machine(), scene=s.scene, cases=", ".join(s.cases), best=s.best, replicas=s.replicas, seed=s.seed,
-        t_end=s.t_end, k=ref["contact_stiffness"], stiff=ref["axial_stiffening"], factor=CONTACT_FACTOR,
-        margin=AXIAL_MARGIN,
+        t_end=s.t_end, k=ref["contact_stiffness"], beta=ref["bending_damping_time"], factor=CONTACT_FACTOR,
         reference=markdown(["case", "step", "mean peak [rad/s] (95 % CI)", "replicas"], ref_rows),
         acceptance=markdown(head, rows),
         best_table=markdown(["parameter", "variant", "best schedule worst-step peak [rad/s]", "case C worst-step peak",
@@ -541,9 +571,11 @@ def convergence_report(out: Path, s: Settings = Settings(), progress: bool = Tru
                           "bending modes above the lowest axial"], spec_rows),
         energy=markdown(["axial dashpot", "EA", "mean axial energy, second step [mJ]", "mean kinetic energy [J]",
                          "dissipated by 2 s [J]"], energy_rows),
-        sweep=markdown(["hub contact (x paper model)", "EA stiffening", "contact sqrt(k/m) [rad/s]",
-                        "lowest axial mode of the first release [rad/s]", f"{s.sweep_case} step 1 peak [rad/s]"],
-                       sweep_rows), sweep_case=s.sweep_case,
+        sweep=markdown(["hub contact (x default)", "contact sqrt(k/m) [rad/s]",
+                        *(f"step {k + 1} mean [rad/s]" for k in range(len(sweep[0]["steps"])))], sweep_rows),
+        mesh_mech=markdown(["comparison (first vs second)", "step", "second mean [rad/s]", "first mean [rad/s]",
+                            "paired difference first - second [rad/s] (95 % CI)", "replicas"],
+                           mesh_mechanism_rows(study)),
         mesh=markdown(rich[0], rich[1:]), mech_replicas=s.mechanism_replicas, draws=s.energy_draws, z=Z_ACCEPT)
     write_atomic(out / "convergence.md", text)
     return out / "convergence.md"
@@ -554,25 +586,26 @@ _TEXT = """# Convergence of the reference: do the statistics move with numerical
 Generated by `python -m sim.bench convergence --docs` on {machine}. Scene `{scene}` with its imperfections,
 schedules {cases} and the best schedule (`{best}`), {t_end:g} s, {replicas} imperfection draws (seed {seed}) unless
 a row says otherwise; every row runs the same draws (common random numbers), so each difference is paired replica
-by replica. A parameter has converged when refining it changes no per-step mean by {z:g} standard errors of the
-paired difference or more; "detectable effect" is the true change such a test finds 80 % of the time (2.8 SE).
+by replica. Every row runs the schedules as the reference mesh applies them (each cumulative length rounded to
+whole elements of 26.6 mm, `Schedule.on_grid`), so a finer nested mesh (63, 125 particles: 62, 124 elements)
+runs the same releases. A parameter has converged when refining it changes no per-step mean by {z:g} standard
+errors of the paired difference or more; "detectable effect" is the true change such a test finds 80 % of the
+time (2.8 SE).
 
 ## The reference
 
-The bundled scenes keep the paper's model (32 particles, the booms' physical EA, hub contact 24 EI_max / l0^3).
-The reference changes two numerical parameters (`sim.reports.convergence.reference_scene`). It removes the
-largest effect (the axial dashpot's drain, up to 30 % on the later steps); the acceptance table below shows what
-still moves, so it is the best reference this model affords, not yet a converged one:
+The bundled scenes keep the paper's model (32 particles, no hinge dashpots, hub contact 24 EI_max / l0^3). The
+reference (`sim.reports.convergence.reference_scene`) changes two parameters:
 
 | parameter | paper model | reference | why (section) |
 |---|---|---|---|
+| hinge dashpots `booms.bending_damping_time` | 0 | {beta:.3g} s (damping ratio beta omega / 2: 0.1 at the 32-particle chain's top bending mode, 9e-5 at the first) | "Axial stiffness" |
 | hub contact penalty | 24 EI_max / l0^3 (1.1e5 N/m at 32 particles) | {factor:g} x that ({k:.3g} N/m) | "Hub contact" |
-| chords' axial stiffness | E A | {stiff:.3g} E A: axial modes >= {margin:g} x bending | "Axial stiffness" |
-| mesh | 32 particles | 32 particles; 2x moves step 1 (see "Mesh"): not converged | "Mesh" |
-| step, axial dashpot | cfl 0.9, ratio 0.1 | the same (see the acceptance table) | table below |
+| mesh | 32 particles | 32 particles: the mesh on which eq. 7 was measured (see "Mesh": the law's reference length is a physical length) | "Mesh" |
+| axial stiffness, step, axial dashpot | E A, cfl 0.9, ratio 0.1 | the same (the acceptance table) | table below |
 
 ```sh
-python -m sim run {scene} --replicas 32 --set hub.contact_stiffness={k!r} --set booms.axial_stiffening={stiff!r}
+python -m sim run {scene} --replicas 32 --set booms.bending_damping_time={beta!r} --set hub.contact_stiffness={k!r}
 ```
 
 ![convergence](convergence.png)
@@ -590,8 +623,7 @@ python -m sim run {scene} --replicas 32 --set hub.contact_stiffness={k!r} --set 
 ## What each refinement costs
 
 Wall time of the variant's ensembles on this machine (both cores), per replica relative to the reference's; dt is
-the explicit step (cfl x the stable bound). The axial limit costs its square root in the step: 4x at 32
-particles, and 16x more at 64, where the chain's bending cutoff is 4x higher (the limit grows as l0^-4).
+the explicit step (cfl x the stable bound, which counts the hinge dashpots and the contact penalty).
 
 {cost}
 
@@ -599,9 +631,9 @@ particles, and 16x more at 64, where the chain's bending cutoff is 4x higher (th
 
 ### Axial stiffness: the axial dashpot drains grid-scale bending through a spectral overlap
 
-Today's steps 2 and 3 fall by 17-26 % when EA is made 4x stiffer, with nothing from x1 to x2 and a plateau from
-x4 to x16. The experiment that decides it switches the axial dashpot (ratio 0.1 at the chain's top axial mode, a
-numerical damper) off, on the paper model, case C, {mech_replicas} draws:
+On the paper model, steps 2 and 3 fall by about 20 % when EA is made 4x stiffer, with nothing from x1 to x2 and
+a plateau from x4 to x16. The experiment that decides it switches the axial dashpot (ratio 0.1 at the chain's top
+axial mode, a numerical damper) off, on the paper model, case C, {mech_replicas} draws:
 
 {mech}
 
@@ -612,51 +644,63 @@ model's own stiffness matrix (a mode is axial when most of its kinetic energy li
 
 {spectra}
 
-At 32 particles the lowest axial mode (6.8e3 rad/s, 1.1 kHz) lies inside the chain's bending spectrum, whose top is
-the grid's zigzag mode (1.08e4 rad/s, where the discrete spectrum bunches); from EA x3 on it lies above it, and no
-bending mode shares a frequency with an axial one: the threshold between x2 and x4. At 64 particles the bending
-cutoff is 4x higher, so the threshold moves to EA x16-x64 (measured while building this report: EA x4 -1.5 / -1.5
-rad/s on steps 2 / 3, EA x64 -6.5 / -4.0, 16 draws). What the drain does, single runs of case C ({draws} draws):
+At 32 particles the lowest axial mode lies inside the chain's bending spectrum, whose top is the grid's zigzag
+mode; from EA x3 on it lies above it, and no bending mode shares a frequency with an axial one: the threshold
+between x2 and x4. What the drain does, single runs of case C on the paper model ({draws} draws):
 
 {energy}
 
-With the dashpot on, the stiffer booms dissipate less by 2 s and keep more kinetic energy; with it off, the axial
-modes hold tens of times more vibration energy (a quasi-static stretch would hold less, not more) and the
-dissipation falls by about 2 J of ~4: that energy is what the dashpot drains from the bending modes. Without the
-dashpot the axial modes keep it, and explicit Verlet's energy ledger drifts (13 % by 3 s at 32 particles; at 64
-particles the guard stops the run at 0.65 s).
+With the dashpot on, the stiffer booms dissipate less and keep more kinetic energy; with it off, the axial modes
+hold tens of times more vibration energy (a quasi-static stretch would hold less, not more): that energy is what
+the dashpot drains from the bending modes.
 
-Which is physics: the dashpot is numerical (its ratio is set on the chain's top axial mode, and its equivalent
-material viscosity c l0 vanishes as the mesh is refined), and the modes it reaches are the grid's highest bending
-modes. So the drain is discretization, and the answer without it is the one a converged model must give: the
-axial stiffness in its inextensible limit (the axial modes above the bending spectrum, where the dashpot still
-quiets the chords' own rattle and touches nothing else). That is the reference's `booms.axial_stiffening`; a
-stepper with inextensible chords (RATTLE) is the same limit without the cost.
+Which is physics: the axial dashpot is numerical (its ratio is set on the chain's top axial mode), and the modes
+it reaches are the grid's highest bending modes, which the paper model leaves undamped otherwise (its lateral
+damping is mass-proportional: zeta falls as 1/omega). So the paper model's answer depends on how the grid-scale
+bending is damped, and it gets that damping only by accident of its axial discretization. The reference damps it
+explicitly: a dashpot on every hinge's angle rate, stiffness proportional (Kelvin-Voigt material damping), so a
+bending mode of frequency omega gets a damping ratio beta omega / 2 with a material constant beta that stays
+when the mesh is refined. At beta = {beta:.3g} s the hub rate's band (below 20 Hz) gets at most 0.006, against the
+0.035 of the lateral damping; the grid's top mode gets 0.1. With it the axial stiffness leaves the answer (the
+acceptance table's EA x4 row) without stiffening the booms, so at the paper model's cost. The dashpots are a
+modelling choice the paper's measured law does not fix: how much the laminate damps bending at kHz. The earlier
+reference, EA stiffened 16x to its inextensible limit, removed the same drain at 4.5x the cost.
 
 ### Hub contact: the first step's peak against the penalty
 
-Today's first step follows the penalty (+-5-7 % per factor 4). The sweep ({sweep_case}, whose first release is the
-shortest, {mech_replicas} draws, step 1 only), at the reference's axial stiffening and at 4x it:
+The sweep, case C on the reference, {mech_replicas} draws:
 
 {sweep}
 
-The peak rises from the default penalty to a maximum near 16-64x and falls back at 256x and beyond, where 256x and
-1024x agree within a few per cent: the stiff-contact limit exists. The bump does not move when the axial modes
-move up 2x (the second half of the table), so it is not a resonance with the axial modes, as first supposed; what
-sets it is still open (a candidate to test next: the regime of the contact law's quadratic onset, which ramps the
-force over 10 % of the stowed thickness, against the penetration, which shrinks as the penalty grows). The
-reference takes {factor:g}x the default, in the stiff limit; it shortens the explicit step by 7 % and would bound a
-long step with inextensible chords at about 5e-6 s, so a long-step stepper wants contact as a constraint (an
-impact law) rather than a penalty. On the reference, a further 4x still moves some later steps by 4-7 % (the
-acceptance table): the later steps are not converged in the penalty at this resolution.
+The first step rises by a few per cent from the default penalty to 16x and then stays on a plateau, where a
+further factor 4 moves it by 1-2 % either way without a trend (a deterministic wobble: the first step's spread
+over the draws is small, so these differences are many standard errors); the later steps do not follow the
+penalty. The reference sits on the plateau ({factor:g}x, 8 % shorter step than the default). What is left (about
++-1.5 % on step 1) is what a penalty contact leaves uncertain; contact as a constraint (an impact law) would
+remove it, and a long-step stepper wants that anyway, because a stiff penalty bounds its step.
 
-### Mesh
+### Mesh: the rounding of the releases, and the softening of eq. 7
 
-The reference at 16, 32 and 64 particles (each with its own contact penalty and axial limit), case C:
+A release frees whole particles, so a model applies each release length rounded to its element length (26.6 mm
+at 32 particles): two meshes that are not nested run different schedules (at 64 particles case C's releases are
+341 / 328 / 157 mm, at 32 they are 346 / 320 / 160 mm), and the second step's peak follows the first release's
+length through the phase of the hub's oscillation when the second release comes. The experiment, case C,
+{mech_replicas} draws:
+
+{mesh_mech}
+
+With the constant EI law the nested mesh changes nothing beyond a per cent: all of that law's mesh effect was the
+rounding, which the grid-aligned schedules remove. With the paper's law (eq. 7) steps 1 and 3 still fall with the
+mesh. Eq. 7 softens: EI drops 4x at pi/30 and the moment EI(phi) phi falls between pi/30 and pi/9, so a bend
+localises into a fold, and a fold's length in the model is a whole number of elements. The paper measured eq. 7
+as a function of the hinge angle of its 32-particle model, so the law describes folds one element (26.6 mm)
+long; evaluated on curvature at a finer mesh (`booms.ei_reference_length`) it lets folds shorter than that form,
+and their moment-rotation relation is not the measured one. That is physics the law does not contain (a
+tape-spring fold has a length of its own, of the order of its cross-section's radius), not a discretization error
+that refinement removes: the softening law is only defined at its reference length. The reference therefore stays
+at 32 particles; the nested-mesh sequence below (the same releases) shows what refining with the pointwise law
+does, and what remains uncertain is a fold-length regularization (a non-local curvature over
+`ei_reference_length`) that would let the mesh converge to the measured fold:
 
 {mesh}
-
-Step 1 moves with the mesh, and the axial limit at 64 particles costs about 100x the paper model's replica: the
-mesh's convergence is what the long step has to make affordable. Until then, the mesh is the reference's open
-numerical parameter, and its size is this table's difference.
 """

@@ -1,5 +1,5 @@
-"""The converged reference: its numerical parameters, the mechanism behind the axial-stiffness effect, and
-statistical tests that refining the converged parameters does not move the reference (docs/convergence.md)."""
+"""The reference: its parameters, the mechanisms behind the axial-stiffness and mesh effects, and statistical
+tests that refining the converged parameters does not move the reference (docs/convergence.md)."""
 
 import math
 
@@ -10,14 +10,16 @@ from sim import SceneError, load_scene
 from sim.ensembles import ensemble
 from sim.kernels import layout as L
 from sim.model.assemble import build_model
+from sim.config.schedule import parse_schedule
 from sim.reports.convergence import (
     CONTACT_FACTOR,
     QUICK,
     convergence_report,
-    limit_stiffening,
+    on_reference_grid,
     reference_scene,
     spectra,
 )
+from sim.reports.hinge_damping import BETA
 from sim.stats import paired_difference, t_quantile
 
 SCENE = "booms_rotatable_hub"
@@ -36,39 +38,53 @@ def _unchanged(a, b) -> None:
         assert abs(d.mean) <= max(0.02 * b[:, k].mean(), T_ALARM * d.se), (k, d)
 
 
-def test_reference_puts_the_axial_spectrum_above_the_bending_spectrum():
-    """The axial limit is defined by the model's own spectrum: with the reference's stiffening the lowest axial
-    mode of the straight clamped boom is 2.5x its highest bending mode (the formulas are the continuum rod's
-    first mode and the Gershgorin bound of the hinge stencil, both within 1 % of the eigenvalues at 32 particles),
-    and without it the two spectra overlap (the drain of docs/convergence.md)."""
-    s = limit_stiffening(load_scene(SCENE))
-    assert 10.0 < s < 30.0
-    stiffest = 0.0879 * float(build_model(load_scene(SCENE)).ei_boom.max())  # the limit is set on the stiffest boom
-    plain, stiff = spectra(particles=(32,), factors=(1.0, s), ei=stiffest)
-    assert plain["axial_lowest"] < plain["bending_top"]
-    assert stiff["axial_lowest"] / stiff["bending_top"] == pytest.approx(2.5, rel=0.02)
-    # the limit grows as l0^-4: the bending cutoff goes as 1/l0^2, the axial mode as sqrt(EA)
-    s64 = limit_stiffening(load_scene(SCENE).replace(**{"booms.particles": 64}))
-    assert s64 / s == pytest.approx((63 / 31) ** 4, rel=0.01)
+def test_the_axial_spectrum_overlaps_the_bending_spectrum_only_below_ea_x3():
+    """The drain's precondition (docs/convergence.md): at 32 particles the straight clamped boom's lowest axial
+    mode lies inside the chain's bending spectrum at the physical EA and above it at EA x4 (the threshold the
+    paper model shows between x2 and x4); at 64 particles the bending cutoff is (63/31)^2 higher."""
+    plain, stiff = spectra(particles=(32,), factors=(1.0, 4.0))
+    assert plain["axial_lowest"] < plain["bending_top"] < stiff["axial_lowest"]
+    fine = spectra(particles=(64,), factors=(1.0,))[0]
+    assert fine["bending_top"] / plain["bending_top"] == pytest.approx((63 / 31) ** 2, rel=0.02)
 
 
 def test_reference_scene_fields():
-    ref = reference_scene(SCENE)
-    plain = build_model(load_scene(SCENE))
-    assert ref.hub.contact_stiffness == pytest.approx(CONTACT_FACTOR * plain.params[L.P_K_CONTACT])
-    assert build_model(ref).params[L.P_EA] == pytest.approx(ref.booms.axial_stiffening * plain.params[L.P_EA])
-    # the stiffening is numerical: the EI floor (flattened section) and boom-boom contact keep the physical EA
-    assert ref.booms.flattened_ei == load_scene(SCENE).booms.flattened_ei
-    with_contact = {"contact.booms": True}
-    assert build_model(ref.replace(**with_contact)).params[L.P_K_BOOMS] == pytest.approx(
-        build_model(load_scene(SCENE).replace(**with_contact)).params[L.P_K_BOOMS])
+    """Hinge dashpots at BETA and the contact penalty CONTACT_FACTOR x the default of the mesh it is built on;
+    everything else (EA, the step, the axial dashpot) the bundled scene's."""
+    base = load_scene(SCENE)
+    for n in (None, 63):
+        ref = reference_scene(SCENE, n)
+        plain = build_model(base if n is None else base.replace(**{"booms.particles": n}))
+        assert ref.booms.bending_damping_time == BETA
+        assert ref.hub.contact_stiffness == pytest.approx(CONTACT_FACTOR * plain.params[L.P_K_CONTACT])
+        assert ref.booms.axial_stiffening == 1.0 and ref.run.cfl == base.run.cfl
     with pytest.raises(SceneError, match="booms.axial_stiffening"):
-        load_scene(SCENE).replace(**{"booms.axial_stiffening": 0.5})
+        base.replace(**{"booms.axial_stiffening": 0.5})
+
+
+def test_schedules_on_the_reference_grid_are_applied_exactly_by_nested_meshes():
+    """Case C's releases rounded to whole 32-particle elements: the 63- and 125-particle meshes (62 and 124
+    elements) apply exactly those lengths, while 64 particles applies its own rounding (what the mesh rows
+    of docs/convergence.md remove)."""
+    from sim.simulator import Simulator
+
+    ref = reference_scene(SCENE)
+    grid = on_reference_grid(ref, "case_c")
+    assert [round(x / ref.booms.element_length, 9) for x in grid.lengths] == [13, 12, 6]
+    for n, exact in ((32, True), (63, True), (125, True), (64, False)):
+        sim = Simulator(ref.replace(**{"booms.particles": n}).ideal())
+        for t, length in grid.releases:
+            sim.advance(t)
+            sim.release(length)
+        applied = np.diff([0.0, *np.cumsum([r.applied_length for r in sim.releases])])
+        assert np.allclose(applied, grid.lengths, atol=1e-9) == exact, (n, applied)
+    with pytest.raises(SceneError, match="releases"):
+        parse_schedule("0:0.3,1:0.001").on_grid(ref.booms.element_length, 31)
 
 
 @pytest.mark.slow
 def test_axial_stiffness_acts_only_through_the_axial_dashpot():
-    """The mechanism (paper model, case C, 8 draws): with the axial dashpot on, EA x4 lowers step 2 (measured
+    """The mechanism (paper model: no hinge dashpots, case C, 8 draws): with the axial dashpot on, EA x4 lowers step 2 (measured
     -4.5 rad/s, -22 %, on 16 draws; sd of a paired difference about 3 rad/s, so SE 1.1 on 8): asserted one-sided
     at the 5 % level (1.89 SE), which such an effect passes about 98 % of the time; with the dashpot off,
     EA x4 changes nothing within max(2 %, 4.44 SE)."""
@@ -89,20 +105,30 @@ def reference_peaks():
 
 @pytest.mark.slow
 def test_reference_does_not_move_with_a_stiffer_hub_contact(reference_peaks):
-    """Hub contact x4 on the reference: every per-step mean within max(2 %, 4.44 SE) (8 draws detect about 10 %;
-    docs/convergence.md's 32 draws resolve the 4-7 % that still move on some later steps)."""
+    """Hub contact x4 on the reference: every per-step mean within max(2 %, 4.44 SE) (8 draws detect about 10 %
+    on the later steps; the first step's 1-2 % wobble on the plateau, docs/convergence.md, is within the 2 %)."""
     ref, peaks = reference_peaks
     k = ref.hub.contact_stiffness
     _unchanged(_steps(ensemble(ref, "case_c", **DRAWS, **{"hub.contact_stiffness": 4.0 * k})), peaks)
 
 
 @pytest.mark.slow
-def test_reference_does_not_move_with_a_stiffer_axial_limit(reference_peaks):
-    """EA x4 beyond the reference's axial limit: every per-step mean within max(2 %, 4.44 SE) (8 draws detect
-    about 10 %, against the 17-26 % the same change makes on the paper model)."""
+def test_reference_does_not_move_with_a_stiffer_axial_chord(reference_peaks):
+    """EA x4 on the reference (hinge dashpots): every per-step mean within max(2 %, 4.44 SE) (8 draws detect
+    about 10 %, against the 17-26 % the same change makes on the paper model, which the previous test shows)."""
     ref, peaks = reference_peaks
-    s = ref.booms.axial_stiffening
-    _unchanged(_steps(ensemble(ref, "case_c", **DRAWS, **{"booms.axial_stiffening": 4.0 * s})), peaks)
+    _unchanged(_steps(ensemble(ref, "case_c", **DRAWS, **{"booms.axial_stiffening": 4.0})), peaks)
+
+
+@pytest.mark.slow
+def test_a_nested_mesh_leaves_the_constant_law_unchanged():
+    """The mesh mechanism's control: with the constant EI law (no softening) and the releases on the reference's
+    grid, the nested 63-particle mesh changes no per-step mean beyond max(2 %, 4.44 SE) on 8 draws (measured on
+    16: +0.6 / +0.7 / -0.2 %); the paper law's fold localisation is what moves (docs/convergence.md)."""
+    ref = reference_scene(SCENE).replace(**{"booms.ei_law": "constant"})
+    fine = reference_scene(SCENE, 63).replace(**{"booms.ei_law": "constant"})
+    grid = on_reference_grid(ref, "case_c")
+    _unchanged(_steps(ensemble(fine, grid, **DRAWS)), _steps(ensemble(ref, grid, **DRAWS)))
 
 
 def test_convergence_report_quick(tmp_path):
@@ -115,7 +141,7 @@ def test_convergence_report_quick(tmp_path):
     path = convergence_report(tmp_path, replace(QUICK, scene=coarse, spectra_particles=(8,)), progress=False)
     text = path.read_text()
     for section in ("## The reference", "## Does the reference move", "## What each refinement costs",
-                    "### Axial stiffness", "### Hub contact", "### Mesh"):
+                    "### Axial stiffness", "### Hub contact", "### Mesh", "constant EI: 15 vs 8 particles"):
         assert section in text
     assert (tmp_path / "convergence.png").stat().st_size > 0
     rows = (tmp_path / "convergence.csv").read_text().splitlines()
