@@ -24,7 +24,6 @@ from ..config.scene import Scene, load_scene
 from ..config.schedule import Schedule, parse_schedule
 from ..ensembles import ensemble
 from ..kernels import layout as L
-from ..kernels.bending import ei_max
 from ..model.assemble import build_model
 from ..stats import Estimate, estimate, paired_difference
 from ..tables import json_text, markdown, save_figure, write_atomic, write_csv
@@ -599,9 +598,9 @@ reference (`sim.reports.convergence.reference_scene`) changes two parameters:
 
 | parameter | paper model | reference | why (section) |
 |---|---|---|---|
-| hinge dashpots `booms.bending_damping_time` | 0 | {beta:.3g} s (damping ratio beta omega / 2: 0.1 at the 32-particle chain's top bending mode, 9e-5 at the first) | "Axial stiffness" |
+| hinge dashpots (`booms.bending_damping_time`) | 0 | {beta:.3g} s (zeta 0.1 at the top mode) | "Axial stiffness" |
 | hub contact penalty | 24 EI_max / l0^3 (1.1e5 N/m at 32 particles) | {factor:g} x that ({k:.3g} N/m) | "Hub contact" |
-| mesh | 32 particles | 32 particles: the mesh on which eq. 7 was measured (see "Mesh": the law's reference length is a physical length) | "Mesh" |
+| mesh | 32 particles | 32 particles: the mesh eq. 7 was measured on (its fold length) | "Mesh" |
 | axial stiffness, step, axial dashpot | E A, cfl 0.9, ratio 0.1 | the same (the acceptance table) | table below |
 
 ```sh

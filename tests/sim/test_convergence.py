@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from sim import SceneError, load_scene
+from sim.config.schedule import parse_schedule
 from sim.ensembles import ensemble
 from sim.kernels import layout as L
 from sim.model.assemble import build_model
-from sim.config.schedule import parse_schedule
 from sim.reports.convergence import (
     CONTACT_FACTOR,
     QUICK,
@@ -84,7 +84,8 @@ def test_schedules_on_the_reference_grid_are_applied_exactly_by_nested_meshes():
 
 @pytest.mark.slow
 def test_axial_stiffness_acts_only_through_the_axial_dashpot():
-    """The mechanism (paper model: no hinge dashpots, case C, 8 draws): with the axial dashpot on, EA x4 lowers step 2 (measured
+    """The mechanism (paper model, no hinge dashpots, case C, 8 draws): with the axial dashpot on, EA x4 lowers
+    step 2 (measured
     -4.5 rad/s, -22 %, on 16 draws; sd of a paired difference about 3 rad/s, so SE 1.1 on 8): asserted one-sided
     at the 5 % level (1.89 SE), which such an effect passes about 98 % of the time; with the dashpot off,
     EA x4 changes nothing within max(2 %, 4.44 SE)."""
