@@ -82,7 +82,8 @@ def default_workers(replicas: int) -> int:
 
 def check_workers(workers: int | None, name: str = "workers") -> None:
     """None (one per core) or an integer >= 1, else a SceneError naming ``name``."""
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int | np.integer)
+                                or workers < 1):
         raise SceneError(name, workers, "an integer >= 1")
 
 
@@ -196,6 +197,8 @@ def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replica
     scene = load_scene(scene)
     if overrides:
         scene = scene.replace(**overrides)
+    replicas = int(replicas) if isinstance(replicas, np.integer) else replicas
+    seed = int(seed) if isinstance(seed, np.integer) else seed
     if isinstance(replicas, bool) or not isinstance(replicas, int) or replicas < 1:
         raise SceneError("replicas", replicas, "an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
@@ -211,7 +214,7 @@ def ensemble(scene: Scene | str, schedule: Schedule | str | None = None, replica
     sched.validate(probe.scene.booms.length, probe.model.element_length)
     probe.advance(probe.dt * 2)
     seeds = [replica_seed(seed, r) for r in range(replicas)]
-    workers = default_workers(replicas) if workers is None else min(workers, replicas)
+    workers = default_workers(replicas) if workers is None else min(int(workers), replicas)
     if not isinstance(batched, bool):
         raise SceneError("batched", batched, "true or false")
     tasks = [(scene, sched, t_end, r, s) for r, s in enumerate(seeds)]

@@ -249,17 +249,26 @@ class Simulator:
                   membrane_pos: np.ndarray | None = None, membrane_vel: np.ndarray | None = None) -> None:
         """Overwrite free-particle positions (m) and velocities (m/s), shapes (n_booms, n_particles, 2), and of the
         membrane's free nodes, shape (nodes, 3), e.g. to start from a static solution; riding particles and
-        nodes are placed back on the hub."""
-        if pos is not None:
-            self.pos[:] = pos
-        if vel is not None:
-            self.vel[:] = vel
+        nodes are placed back on the hub. Every array is checked (shape, finite) before any is written."""
         if (membrane_pos is not None or membrane_vel is not None) and self.model.membrane is None:
             raise SceneError("membrane", None, "a scene with a [membrane] section to set membrane nodes")
-        if membrane_pos is not None:
-            self.membrane_pos[:] = membrane_pos
-        if membrane_vel is not None:
-            self._mem[L.M_V][:] = membrane_vel
+        targets = (("pos", pos, self.pos), ("vel", vel, self.vel),
+                   ("membrane_pos", membrane_pos, None if membrane_pos is None else self.membrane_pos),
+                   ("membrane_vel", membrane_vel, None if membrane_vel is None else self._mem[L.M_V]))
+        checked = []
+        for name, value, into in targets:
+            if value is None:
+                continue
+            try:
+                arr = np.asarray(value, dtype=float)
+            except (TypeError, ValueError):
+                raise SceneError(f"set_state.{name}", type(value).__name__, "an array of numbers") from None
+            if arr.shape != into.shape or not np.isfinite(arr).all():
+                raise SceneError(f"set_state.{name}", f"shape {arr.shape}" + ("" if np.isfinite(arr).all() else
+                                 ", not finite"), f"a finite array of shape {into.shape}")
+            checked.append((arr, into))
+        for arr, into in checked:
+            into[:] = arr
         self._fresh = True
         self._record_sample()
 

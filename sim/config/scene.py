@@ -60,10 +60,13 @@ def _validate(obj, section: str) -> None:
             object.__setattr__(obj, f.name, plain)
             value = plain
         if "range" in f.metadata:
-            if value is None:
-                continue
             lo, hi, lo_open, hi_open = f.metadata["range"]
             allowed = _range_text(lo, hi, lo_open, hi_open)
+            if value is None:
+                if f.default is None:  # None means "derive it" only where it is the default
+                    continue
+                raise SceneError(name, value, f"{'an integer' if f.metadata['integer'] else 'a number'} in "
+                                 f"{allowed} (it has no default to derive)")
             if f.metadata["integer"]:
                 if isinstance(value, bool) or not isinstance(value, int):
                     raise SceneError(name, value, f"an integer in {allowed}")

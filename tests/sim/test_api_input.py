@@ -71,3 +71,30 @@ def test_runs_of_days_or_of_a_history_beyond_memory_are_refused_before_the_work(
     with pytest.raises(SceneError, match="steps"):
         s.advance(t_end)
     assert s.steps == 0
+
+
+@pytest.mark.parametrize("bad", ["shape", "nan", "text"])
+def test_set_state_refuses_a_wrong_shape_or_a_non_finite_state_and_writes_nothing(bad):
+    """A state the integration cannot start from (NaN, the wrong shape, not numbers) is refused naming the
+    argument; the other array given in the same call is not written either."""
+    s = Simulator("booms_rotatable_hub", **COARSE)
+    before = s.vel.copy()
+    pos = {"shape": np.zeros(3), "nan": np.full_like(s.pos, np.nan), "text": "here"}[bad]
+    with pytest.raises(SceneError, match="set_state.pos"):
+        s.set_state(pos=pos, vel=before + 1.0)
+    assert np.array_equal(s.vel, before)
+
+
+def test_none_is_refused_where_a_field_has_nothing_to_derive():
+    """None means "derive it" (the contact penalty from the mesh); for a field without such a default it is an
+    error naming the field, not a TypeError later."""
+    base = sim.load_scene("booms_rotatable_hub")
+    assert base.replace(**{"hub.contact_stiffness": None}).hub.contact_stiffness is None
+    with pytest.raises(SceneError, match="booms.particles"):
+        base.replace(**{"booms.particles": None})
+
+
+def test_ensemble_takes_numpy_integers_for_its_counts():
+    ens = sim.ensemble("booms_rotatable_hub", "case_c", replicas=np.int64(2), seed=np.int64(3),
+                       workers=np.int64(1), t_end=0.02, **COARSE)
+    assert len(ens.runs) == 2
