@@ -347,7 +347,7 @@ def build_parser() -> Parser:
     co.add_argument("--workers", type=int, help="processes (default: one per core)")
     cv = sub.add_parser("convergence", help="does the reference move with mesh, contact penalty, axial stiffness, "
                         "step, axial dashpot: ensembles, mechanisms, cost (docs/convergence.md)")
-    _report_out(cv, "case C and a two-release schedule on 3 draws for 1.2 s at 8 and 16 particles: a smoke test")
+    _report_out(cv, "case C and a two-release schedule on 3 draws for 1.2 s, a 15-particle mesh row: a smoke test")
     cv.add_argument("--replicas", type=int, default=32, help="draws of the acceptance rows")
     cv.add_argument("--seed", type=int, default=200, help="seed of the draws")
     hd = sub.add_parser("hinge-damping", help="hinge dashpots: does the answer stop moving with EA, mesh and "
