@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -120,11 +121,29 @@ def main(argv: list[str] | None = None) -> int:
     """Run a command; a user error (bad scene, schedule, agent spec, unreachable cluster) is one line on stderr
     and exit code 2."""
     args = build_parser().parse_args(argv)
+    out = getattr(args, "out", None)
+    existed = out is not None and Path(out).exists()
     try:
         return _run(args)
     except (SceneError, AgentSpecError, RayUnavailable, TrainingError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the first Ctrl-C is being honoured
+        if out is not None and not existed and Path(out).is_dir() and not any(Path(out).iterdir()):
+            Path(out).rmdir()
+        print(f"interrupted: {INTERRUPTED.get(args.cmd, 'stopped')}".replace("OUT", str(out)), file=sys.stderr)
+        return 130
+
+
+INTERRUPTED = {  # what an interrupted command leaves, per command
+    "evaluate": "no report written (it is written once every agent has played)",
+    "train": "the checkpoints saved so far are in OUT/checkpoints; continue with --resume",
+    "optimize": "no schedule written (it is written when the search ends)",
+    "sweep": "the rows evaluated so far are in OUT/results.csv; the same command evaluates the rest",
+    "tune": "no trials.csv or best_ppo.yaml written (they are written when the search ends)",
+    "demo": "stopped after the parts printed above",
+}
 
 
 def _check_out(path: Path, is_file: bool = False) -> None:

@@ -251,3 +251,8 @@ def main(argv: list[str] | None = None) -> int:
     except SceneError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # an ensemble keeps its finished replicas itself (_cmd_ensemble)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        print("interrupted: nothing written (a run moves its folder into place only when it completes)",
+              file=sys.stderr)
+        return 130

@@ -215,6 +215,28 @@ def test_ctrl_c_twice_stops_a_batched_ensemble_at_once(tmp_path):
     assert b"interrupted:" in err and b"Traceback" not in err, err[-800:]
 
 
+def test_ctrl_c_stops_a_single_run_with_one_line_and_no_folder(tmp_path):
+    """Ctrl-C during one run: exit 130 at once, one line (a run's folder is moved into place only when it
+    completes, so nothing half-written is left)."""
+    out = tmp_path / "one"
+    p = subprocess.Popen([sys.executable, "-m", "sim", "run", "booms_rotatable_hub", "--t-end", "30", "--out",
+                          str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    os.set_blocking(p.stderr.fileno(), False)
+    err, t0 = b"", time.monotonic()
+    while b"sim s" not in err and time.monotonic() - t0 < 300 and p.poll() is None:
+        time.sleep(0.05)
+        err += p.stderr.read() or b""
+    assert b"sim s" in err, err[-500:]
+    time.sleep(1.0)
+    p.send_signal(signal.SIGINT)
+    t1 = time.monotonic()
+    rc = p.wait(timeout=30)
+    assert time.monotonic() - t1 < 5.0 and rc == 130
+    err += p.stderr.read() or b""
+    assert b"interrupted: nothing written" in err and b"Traceback" not in err, err[-800:]
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
 def test_compare_refuses_a_baseline_it_does_not_compare(capsys):
     rc = main(["compare", "booms_rotatable_hub", "--schedules", "case_c,case_a", "--baseline", "case_b",
                "--replicas", "2", "--quiet"])
