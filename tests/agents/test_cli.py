@@ -3,13 +3,13 @@ one line naming the flag (property tests over the invalid ranges)."""
 
 import contextlib
 import io
-import os
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.cli import main
+from tests.interrupt import interrupt
 
 NEEDS = {"evaluate": ["--agents", "case_c"], "sweep": ["--schedules", "case_c"]}
 OUT = {"optimize": "/tmp/stepwise-deploy-never-written/s.toml"}
@@ -82,28 +82,9 @@ def test_evaluate_runs_on_the_stepper_it_is_given_and_says_so(tmp_path, coarse_s
 def test_ctrl_c_stops_an_evaluation_at_once_with_one_line(tmp_path):
     """Ctrl-C twice during `agents evaluate`: exit 130 within 5 s, one line saying what was kept, no worker left,
     and no empty folder left behind."""
-    import signal
-    import subprocess
-    import sys
-    import time
-
     out = tmp_path / "ev"
-    p = subprocess.Popen([sys.executable, "-m", "agents", "evaluate", "--agents", "case_c,case_a", "--episodes", "8",
-                          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    os.set_blocking(p.stderr.fileno(), False)
-    err, t0 = b"", time.monotonic()
-    while b" 1/8 " not in err and time.monotonic() - t0 < 300 and p.poll() is None:
-        time.sleep(0.05)
-        err += p.stderr.read() or b""
-    assert b" 1/8 " in err, err[-500:]
-    p.send_signal(signal.SIGINT)
-    time.sleep(0.2)
-    p.send_signal(signal.SIGINT)
-    t1 = time.monotonic()
-    rc = p.wait(timeout=30)
-    assert time.monotonic() - t1 < 5.0 and rc == 130
-    err += p.stderr.read() or b""
-    assert b"interrupted: no report written" in err and b"Traceback" not in err, err[-800:]
-    time.sleep(0.3)
-    assert subprocess.run(["pgrep", "-g", str(p.pid)], capture_output=True, text=True).stdout.split() == []
+    end = interrupt(["agents", "evaluate", "--agents", "case_c,case_a", "--episodes", "8", "--out", str(out)],
+                    b" 1/8 ")
+    assert end.seconds < 5.0 and end.rc == 130 and end.left == []
+    assert b"interrupted: no report written" in end.err and b"Traceback" not in end.err, end.err[-800:]
     assert not out.exists()

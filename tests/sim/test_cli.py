@@ -4,14 +4,12 @@ import csv
 import json
 import os
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from sim.cli import main
+from tests.interrupt import interrupt
 
 
 def test_run_writes_files(tmp_path):
@@ -165,28 +163,10 @@ def test_ctrl_c_twice_stops_an_ensemble_at_once_and_keeps_its_finished_replicas(
     """Ctrl-C (twice) during an 8-replica ensemble: exit within 5 s with code 130, no worker left behind, and the
     replicas that had finished written (ensemble.csv, summary.json), with one line saying so."""
     out = tmp_path / "ens"
-    p = subprocess.Popen([sys.executable, "-m", "sim", "run", "booms_rotatable_hub", "--replicas", "8", "--t-end",
-                          "4", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         start_new_session=True)
-    os.set_blocking(p.stderr.fileno(), False)
-    err, t0 = b"", time.monotonic()
-    started = (b" 2/8 ", b" 3/8 ", b" 4/8 ")
-    while not any(s in err for s in started) and time.monotonic() - t0 < 300 and p.poll() is None:
-        time.sleep(0.05)
-        err += p.stderr.read() or b""
-    assert any(s in err for s in started), err[-500:]
-    p.send_signal(signal.SIGINT)
-    time.sleep(0.2)
-    p.send_signal(signal.SIGINT)
-    t1 = time.monotonic()
-    rc = p.wait(timeout=30)
-    assert time.monotonic() - t1 < 5.0
-    assert rc in (130, -signal.SIGINT)
-    time.sleep(0.3)
-    left = subprocess.run(["pgrep", "-g", str(p.pid)], capture_output=True, text=True).stdout.split()
-    assert left == [], left
-    err += p.stderr.read() or b""
-    assert b"interrupted: kept the" in err, err[-500:]
+    end = interrupt(["sim", "run", "booms_rotatable_hub", "--replicas", "8", "--t-end", "4", "--out", str(out)],
+                    b" 2/8 ")
+    assert end.seconds < 5.0 and end.rc in (130, -signal.SIGINT) and end.left == []
+    assert b"interrupted: kept the" in end.err, end.err[-500:]
     rows = (out / "ensemble.csv").read_text().splitlines()[1:]
     assert 2 <= len(rows) < 8 and all(r.endswith(",ok") for r in rows)
 
@@ -194,46 +174,20 @@ def test_ctrl_c_twice_stops_an_ensemble_at_once_and_keeps_its_finished_replicas(
 def test_ctrl_c_twice_stops_a_batched_ensemble_at_once(tmp_path):
     """The same for --batched (the replicas as threads of one process, advanced together): Ctrl-C twice while
     the batch runs ends it within 5 s, code 130, one line, no thread or process left holding the exit."""
-    p = subprocess.Popen([sys.executable, "-m", "sim", "run", "booms_rotatable_hub", "--replicas", "8", "--t-end",
-                          "20", "--batched", "--out", str(tmp_path / "ens")], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, start_new_session=True)
-    os.set_blocking(p.stderr.fileno(), False)
-    err, t0 = b"", time.monotonic()
-    while b" 0/8 " not in err and time.monotonic() - t0 < 300 and p.poll() is None:
-        time.sleep(0.05)
-        err += p.stderr.read() or b""
-    assert b" 0/8 " in err, err[-500:]
-    time.sleep(3.0)  # inside the batch's kernel calls
-    p.send_signal(signal.SIGINT)
-    time.sleep(0.2)
-    p.send_signal(signal.SIGINT)
-    t1 = time.monotonic()
-    rc = p.wait(timeout=60)
-    assert time.monotonic() - t1 < 5.0
-    assert rc in (130, -signal.SIGINT)
-    err += p.stderr.read() or b""
-    assert b"interrupted:" in err and b"Traceback" not in err, err[-800:]
+    end = interrupt(["sim", "run", "booms_rotatable_hub", "--replicas", "8", "--t-end", "20", "--batched", "--out",
+                     str(tmp_path / "ens")], b" 0/8 ", settle=3.0)
+    assert end.seconds < 5.0 and end.rc in (130, -signal.SIGINT) and end.left == []
+    assert b"interrupted:" in end.err and b"Traceback" not in end.err, end.err[-800:]
 
 
 def test_ctrl_c_stops_a_single_run_with_one_line_and_no_folder(tmp_path):
     """Ctrl-C during one run: exit 130 at once, one line (a run's folder is moved into place only when it
     completes, so nothing half-written is left)."""
     out = tmp_path / "one"
-    p = subprocess.Popen([sys.executable, "-m", "sim", "run", "booms_rotatable_hub", "--t-end", "30", "--out",
-                          str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    os.set_blocking(p.stderr.fileno(), False)
-    err, t0 = b"", time.monotonic()
-    while b"sim s" not in err and time.monotonic() - t0 < 300 and p.poll() is None:
-        time.sleep(0.05)
-        err += p.stderr.read() or b""
-    assert b"sim s" in err, err[-500:]
-    time.sleep(1.0)
-    p.send_signal(signal.SIGINT)
-    t1 = time.monotonic()
-    rc = p.wait(timeout=30)
-    assert time.monotonic() - t1 < 5.0 and rc == 130
-    err += p.stderr.read() or b""
-    assert b"interrupted: nothing written" in err and b"Traceback" not in err, err[-800:]
+    end = interrupt(["sim", "run", "booms_rotatable_hub", "--t-end", "30", "--out", str(out)], b"sim s", times=1,
+                    settle=1.0)
+    assert end.seconds < 5.0 and end.rc == 130 and end.left == []
+    assert b"interrupted: nothing written" in end.err and b"Traceback" not in end.err, end.err[-800:]
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 

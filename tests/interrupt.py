@@ -1,0 +1,48 @@
+"""Ctrl-C as a user gives it: start a command in its own session, wait until its stderr shows a marker, send
+SIGINT (once or twice), and report how it ended."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+
+
+@dataclass
+class Ended:
+    """How an interrupted command ended: exit code, seconds from the (last) SIGINT to exit, its stderr, and the
+    processes of its session still alive 0.3 s later."""
+
+    rc: int
+    seconds: float
+    err: bytes
+    left: list[str]
+
+
+def interrupt(module_argv: list[str], marker: bytes, times: int = 2, settle: float = 0.0,
+              timeout: float = 60.0) -> Ended:
+    """``python -m *module_argv``; once ``marker`` is on its stderr (and ``settle`` s more), SIGINT ``times``
+    times 0.2 s apart."""
+    p = subprocess.Popen([sys.executable, "-m", *module_argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         start_new_session=True)
+    os.set_blocking(p.stderr.fileno(), False)
+    err, t0 = b"", time.monotonic()
+    while marker not in err and time.monotonic() - t0 < 300 and p.poll() is None:
+        time.sleep(0.05)
+        err += p.stderr.read() or b""
+    assert marker in err, err[-500:]
+    time.sleep(settle)
+    for k in range(times):
+        if k:
+            time.sleep(0.2)
+        p.send_signal(signal.SIGINT)
+    t1 = time.monotonic()
+    rc = p.wait(timeout=timeout)
+    seconds = time.monotonic() - t1
+    time.sleep(0.3)
+    err += p.stderr.read() or b""
+    left = subprocess.run(["pgrep", "-g", str(p.pid)], capture_output=True, text=True).stdout.split()
+    return Ended(rc, seconds, err, left)
