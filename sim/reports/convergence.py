@@ -32,6 +32,7 @@ from .hinge_damping import BETA
 CASES = ("case_a", "case_b", "case_c")
 BEST = "examples/best_schedule.toml"  # the best open-loop schedule found (docs/results.md)
 Z_ACCEPT = 2.0  # a refinement changes nothing when |paired difference| < 2 SE of that difference
+MIN_ORDER = 0.5  # Richardson extrapolates only when each doubling shrinks the change by 2^0.5 or more
 
 
 @dataclass(frozen=True)
@@ -507,8 +508,9 @@ def richardson(study: Study) -> list[list]:
         if len(means) >= 3:
             d1, d2 = means[-2] - means[-3], means[-1] - means[-2]
             p = math.log2(abs(d1 / d2)) if d2 != 0 and d1 != 0 and d1 * d2 > 0 else math.nan
+            converging = math.isfinite(p) and p >= MIN_ORDER  # below it the differences do not shrink: no limit
             row += [f"{p:.1f}" if math.isfinite(p) else "no monotone sequence",
-                    f"{means[-1] + d2 / (2**p - 1):.2f}" if math.isfinite(p) and p > 0 else "-"]
+                    f"{means[-1] + d2 / (2**p - 1):.2f}" if converging else "- (no convergence)"]
         else:
             row += ["-", "-"]
         out.append(row)
@@ -660,9 +662,10 @@ bending is damped, and it gets that damping only by accident of its axial discre
 explicitly: a dashpot on every hinge's angle rate, stiffness proportional (Kelvin-Voigt material damping), so a
 bending mode of frequency omega gets a damping ratio beta omega / 2 with a material constant beta that stays
 when the mesh is refined. At beta = {beta:.3g} s the hub rate's band (below 20 Hz) gets at most 0.006, against the
-0.035 of the lateral damping; the grid's top mode gets 0.1. With it the axial stiffness leaves the answer (the
-acceptance table's EA x4 row) without stiffening the booms, so at the paper model's cost. The dashpots are a
-modelling choice the paper's measured law does not fix: how much the laminate damps bending at kHz. The earlier
+0.035 of the lateral damping; the grid's top mode gets 0.1. With it the axial stiffness leaves the answer
+without stiffening the booms, so at the paper model's cost (the acceptance table's EA x4 rows: a few per cent at
+most, where the paper model moved by 20 %). The dashpots are a modelling choice the paper's measured law does not
+fix (how much the laminate damps bending at kHz), and they change the answer: the paper-model rows. The earlier
 reference, EA stiffened 16x to its inextensible limit, removed the same drain at 4.5x the cost.
 
 ### Hub contact: the first step's peak against the penalty
@@ -682,24 +685,26 @@ remove it, and a long-step stepper wants that anyway, because a stiff penalty bo
 
 A release frees whole particles, so a model applies each release length rounded to its element length (26.6 mm
 at 32 particles): two meshes that are not nested run different schedules (at 64 particles case C's releases are
-341 / 328 / 157 mm, at 32 they are 346 / 320 / 160 mm), and the second step's peak follows the first release's
-length through the phase of the hub's oscillation when the second release comes. The experiment, case C,
-{mech_replicas} draws:
+341 / 328 / 157 mm, at 32 they are 346 / 320 / 160 mm), and a step's peak follows its release's length and the
+phase of the hub's oscillation when it comes. The experiment, case C, {mech_replicas} draws:
 
 {mesh_mech}
 
-With the constant EI law the nested mesh changes nothing beyond a per cent: all of that law's mesh effect was the
-rounding, which the grid-aligned schedules remove. With the paper's law (eq. 7) steps 1 and 3 still fall with the
-mesh. Eq. 7 softens: EI drops 4x at pi/30 and the moment EI(phi) phi falls between pi/30 and pi/9, so a bend
+The rounding alone moves the means by a few per cent (the second comparison), which the grid-aligned schedules
+remove from every mesh row. With the constant EI law the nested mesh then changes nothing beyond about a per cent:
+the model converges with the mesh when its law does not soften. With the paper's law (eq. 7) the means still fall
+with the mesh. Eq. 7 softens: EI drops 4x at pi/30 and the moment EI(phi) phi falls between pi/30 and pi/9, so a bend
 localises into a fold, and a fold's length in the model is a whole number of elements. The paper measured eq. 7
 as a function of the hinge angle of its 32-particle model, so the law describes folds one element (26.6 mm)
 long; evaluated on curvature at a finer mesh (`booms.ei_reference_length`) it lets folds shorter than that form,
 and their moment-rotation relation is not the measured one. That is physics the law does not contain (a
 tape-spring fold has a length of its own, of the order of its cross-section's radius), not a discretization error
 that refinement removes: the softening law is only defined at its reference length. The reference therefore stays
-at 32 particles; the nested-mesh sequence below (the same releases) shows what refining with the pointwise law
-does, and what remains uncertain is a fold-length regularization (a non-local curvature over
-`ei_reference_length`) that would let the mesh converge to the measured fold:
+at 32 particles. The nested-mesh sequence below (the same releases) shows what refining with the pointwise law
+does: the first step falls by about the same amount at each doubling, so there is no limit to extrapolate to, as
+a localising law gives. What remains open is a fold-length regularization (a non-local curvature over
+`ei_reference_length`, with a fold length measured on the boom) that would let the mesh converge to the measured
+fold; until then the mesh is the model's, not a numerical, parameter, and the size of its effect is this table:
 
 {mesh}
 """
