@@ -22,18 +22,19 @@ class Ended:
     left: list[str]
 
 
-def interrupt(module_argv: list[str], marker: bytes, times: int = 2, settle: float = 0.0,
+def interrupt(module_argv: list[str], marker: bytes | tuple[bytes, ...], times: int = 2, settle: float = 0.0,
               timeout: float = 60.0) -> Ended:
-    """``python -m *module_argv``; once ``marker`` is on its stderr (and ``settle`` s more), SIGINT ``times``
-    times 0.2 s apart."""
+    """``python -m *module_argv``; once ``marker`` (or any of several: a progress bar may skip a count) is on its
+    stderr (and ``settle`` s more), SIGINT ``times`` times 0.2 s apart."""
+    markers = (marker,) if isinstance(marker, bytes) else marker
     p = subprocess.Popen([sys.executable, "-m", *module_argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          start_new_session=True)
     os.set_blocking(p.stderr.fileno(), False)
     err, t0 = b"", time.monotonic()
-    while marker not in err and time.monotonic() - t0 < 300 and p.poll() is None:
+    while not any(m in err for m in markers) and time.monotonic() - t0 < 300 and p.poll() is None:
         time.sleep(0.05)
         err += p.stderr.read() or b""
-    assert marker in err, err[-500:]
+    assert any(m in err for m in markers), err[-500:]
     time.sleep(settle)
     for k in range(times):
         if k:

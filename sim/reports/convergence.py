@@ -677,7 +677,7 @@ The sweep, case C on the reference, {mech_replicas} draws:
 The first step rises by a few per cent from the default penalty to 16x and then stays on a plateau, where a
 further factor 4 moves it by 1-2 % either way without a trend (a deterministic wobble: the first step's spread
 over the draws is small, so these differences are many standard errors); the later steps do not follow the
-penalty. The reference sits on the plateau ({factor:g}x, 8 % shorter step than the default). What is left (about
+penalty. The reference sits on the plateau ({factor:g}x, 11 % shorter step than the default). What is left (about
 +-1.5 % on step 1) is what a penalty contact leaves uncertain; contact as a constraint (an impact law) would
 remove it, and a long-step stepper wants that anyway, because a stiff penalty bounds its step.
 

@@ -84,7 +84,7 @@ def test_ctrl_c_stops_an_evaluation_at_once_with_one_line(tmp_path):
     and no empty folder left behind."""
     out = tmp_path / "ev"
     end = interrupt(["agents", "evaluate", "--agents", "case_c,case_a", "--episodes", "8", "--out", str(out)],
-                    b" 1/8 ")
+                    (b" 1/8 ", b" 2/8 ", b" 3/8 "))
     assert end.seconds < 5.0 and end.rc == 130 and end.left == []
     assert b"interrupted: no report written" in end.err and b"Traceback" not in end.err, end.err[-800:]
     assert not out.exists()

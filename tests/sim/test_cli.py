@@ -164,7 +164,7 @@ def test_ctrl_c_twice_stops_an_ensemble_at_once_and_keeps_its_finished_replicas(
     replicas that had finished written (ensemble.csv, summary.json), with one line saying so."""
     out = tmp_path / "ens"
     end = interrupt(["sim", "run", "booms_rotatable_hub", "--replicas", "8", "--t-end", "4", "--out", str(out)],
-                    b" 2/8 ")
+                    (b" 2/8 ", b" 3/8 ", b" 4/8 "))
     assert end.seconds < 5.0 and end.rc in (130, -signal.SIGINT) and end.left == []
     assert b"interrupted: kept the" in end.err, end.err[-500:]
     rows = (out / "ensemble.csv").read_text().splitlines()[1:]
