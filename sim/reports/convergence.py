@@ -666,7 +666,11 @@ when the mesh is refined. At beta = {beta:.3g} s the hub rate's band (below 20 H
 without stiffening the booms, so at the paper model's cost (the acceptance table's EA x4 rows: a few per cent at
 most, where the paper model moved by 20 %). The dashpots are a modelling choice the paper's measured law does not
 fix (how much the laminate damps bending at kHz), and they change the answer: the paper-model rows. The earlier
-reference, EA stiffened 16x to its inextensible limit, removed the same drain at 4.5x the cost.
+reference, EA stiffened 16x to its inextensible limit, removed the same drain at 4.5x the cost. What EA x4 still
+moves on the reference, case A's first step by a few per cent, is the booms' real axial compliance, not the
+drain: measured while building this report (case A, first step, 16 draws), EA x2 / x4 / x16 raise it by +3.1 /
++3.8 / +4.3 %, saturating toward the inextensible limit, and the same with the axial dashpot off (+3.4 % at x4;
+the dashpot off alone +0.7 %, not significant). The physical EA is the model's, so the reference keeps it.
 
 ### Hub contact: the first step's peak against the penalty
 
