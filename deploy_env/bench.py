@@ -1,4 +1,6 @@
-"""``python -m deploy_env.bench``: decisions per second and simulated seconds per wall second per scene."""
+"""``python -m deploy_env.bench``: decisions per second and simulated seconds per wall second per scene; with
+``--vector N``, Gymnasium's ``SyncVectorEnv`` against the batched vector entry point on N environments, timed in
+alternating rounds (side by side on a shared machine)."""
 
 from __future__ import annotations
 
@@ -39,11 +41,37 @@ def bench(scene: str, episodes: int, stepper: str, seed: int = 0) -> dict:
             "decisions_per_s": decisions / wall, "sim_s_per_wall_s": sim_time / wall}
 
 
+def vector_bench(num_envs: int, rounds: int, steps: int = 12, seed: int = 0) -> list[dict]:
+    """Decisions per second of ``make_vec(..., vectorization_mode=m)`` for m = sync and vector_entry_point, each
+    round timing both on the same seeds and actions after a warm-up step; one row per mode and round."""
+    import gymnasium as gym
+
+    from . import MAKE_ID
+
+    rows = []
+    for r in range(rounds):
+        for mode in ("sync", "vector_entry_point"):
+            envs = gym.make_vec(MAKE_ID, num_envs=num_envs, vectorization_mode=mode)
+            rng = np.random.default_rng(seed)
+            envs.reset(seed=seed)
+            envs.step(rng.uniform(-1, 1, (num_envs, 2)).astype(np.float32))
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                envs.step(rng.uniform(-1, 1, (num_envs, 2)).astype(np.float32))
+            wall = time.perf_counter() - t0
+            envs.close()
+            rows.append({"round": r + 1, "mode": mode, "decisions_per_s": steps * num_envs / wall})
+    return rows
+
+
 def build_parser() -> Parser:
     p = Parser(prog="python -m deploy_env.bench", description="Environment throughput.")
     p.add_argument("--scenes", default="booms_rotatable_hub,booms_fixed_hub", help="comma-separated scenes")
     p.add_argument("--episodes", type=int, default=5, help="episodes per scene")
     p.add_argument("--stepper", default="auto", choices=STEPPERS, help="sim stepper")
+    p.add_argument("--vector", type=int, metavar="N",
+                   help="instead: SyncVectorEnv against the batched vector entry point on N environments")
+    p.add_argument("--rounds", type=int, default=2, help="alternating rounds of the --vector comparison")
     return p
 
 
@@ -52,6 +80,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes = {args.episodes}: an integer >= 1")
+    if args.vector is not None:
+        if args.vector < 1 or args.rounds < 1:
+            parser.error(f"--vector = {args.vector}, --rounds = {args.rounds}: integers >= 1")
+        rows = vector_bench(args.vector, args.rounds)
+        sync = np.mean([r["decisions_per_s"] for r in rows if r["mode"] == "sync"])
+        print(markdown(["round", "vectorization_mode", "decisions / s"],
+                       [[r["round"], r["mode"], f"{r['decisions_per_s']:.2f}"] for r in rows]))
+        batched = np.mean([r["decisions_per_s"] for r in rows if r["mode"] != "sync"])
+        print(f"vector_entry_point / sync: {batched / sync:.2f}x ({args.vector} environments, the default one)")
+        return 0
     scenes = args.scenes.split(",")
     for scene in scenes:  # every name checked before any work
         try:

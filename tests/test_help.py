@@ -50,7 +50,7 @@ def test_every_flag_has_help_with_its_default_and_choices(module):
                                   ["sim.bench", "sensitivity", "--workers", "0", "--out", "OUT"],
                                   ["sim.bench", "contact", "--seed", "-1", "--out", "OUT"],
                                   ["deploy_env.bench", "--scenes", "booms_rotatable_hub,no_such_scene"],
-                                  ["deploy_env.bench", "--episodes", "0"],
+                                  ["deploy_env.bench", "--episodes", "0"], ["deploy_env.bench", "--vector", "0"],
                                   ["agents.bench", "sweep", "--replicas", "0", "--out", "OUT"]])
 def test_bad_input_is_one_line_and_exit_code_2(argv, tmp_path):
     argv = [str(tmp_path) if a == "OUT" else a for a in argv]

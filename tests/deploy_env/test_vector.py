@@ -47,3 +47,12 @@ def test_the_vector_entry_point_matches_sync_vector_env_bit_for_bit_across_autor
 def test_a_bad_environment_count_is_refused(n):
     with pytest.raises(ValueError, match="num_envs"):
         BatchedVectorEnv(n, **KW)
+
+
+def test_the_vector_benchmark_times_both_modes_on_the_same_work():
+    """deploy_env.bench --vector: one row per mode and round, positive rates (the ratio is the benchmark's to
+    report, not a test's to assert)."""
+    from deploy_env.bench import vector_bench
+
+    rows = vector_bench(2, rounds=1, steps=1)
+    assert [r["mode"] for r in rows] == ["sync", "vector_entry_point"] and all(r["decisions_per_s"] > 0 for r in rows)
