@@ -268,6 +268,20 @@ class Study:
                         "case_mean": float(np.nanmean(c[:n]))})
         return out
 
+    def case_rows(self) -> list[dict]:
+        """Per variant that ran every case: each case's worst-step peak and its paired difference to the last
+        case (case C), the paper's ranking of its three schedules."""
+        cs = self.settings.cases
+        out = []
+        for v in self.variants:
+            if not all((v.label, c) in self.runs for c in cs):
+                continue
+            w = {c: worst(self.runs[(v.label, c)].peaks) for c in cs}
+            out.append({"variant": v, "worst": {c: estimate(w[c]) for c in cs},
+                        "diff": {c: _paired(w[c], w[cs[-1]]) for c in cs[:-1]},
+                        "base_mean": float(np.nanmean(w[cs[-1]]))})
+        return out
+
     def cost(self, v: Variant) -> tuple[float, float]:
         """Wall seconds of the variant's ensembles per schedule and per replica (mean over its schedules)."""
         walls = [self.runs[(v.label, sc)].wall for sc in self.schedules(v) if (v.label, sc) in self.runs]
@@ -562,6 +576,12 @@ def convergence_report(out: Path, s: Settings = Settings(), progress: bool = Tru
         t_end=s.t_end, k=ref["contact_stiffness"], beta=ref["bending_damping_time"], factor=CONTACT_FACTOR,
         reference=markdown(["case", "step", "mean peak [rad/s] (95 % CI)", "replicas"], ref_rows),
         acceptance=markdown(head, rows),
+        cases_table=markdown(["parameter", "variant", *(f"{c} worst-step peak [rad/s]" for c in s.cases),
+                              *(f"{c} - {s.cases[-1]} (paired, 95 % CI)" for c in s.cases[:-1])],
+                             [[r["variant"].parameter, r["variant"].label,
+                               *(_mean_cell(r["worst"][c]) for c in s.cases),
+                               *(_fmt_diff(r["diff"][c], r["base_mean"]) for c in s.cases[:-1])]
+                              for r in study.case_rows()]) if len(s.cases) > 1 else "",
         best_table=markdown(["parameter", "variant", "best schedule worst-step peak [rad/s]", "case C worst-step peak",
                        "paired difference best - case C [rad/s] (95 % CI)", "replicas"], best) if best else "",
         cost=markdown(["parameter", "variant", "dt [s]", "wall s per ensemble", "wall s per replica",
@@ -620,6 +640,13 @@ python -m sim run {scene} --replicas 32 --set booms.bending_damping_time={beta!r
 ## The best schedule against case C, under each variant
 
 {best_table}
+
+## The paper's cases against case C, under each variant
+
+The worst-step peak of each case (the largest of its three steps, per draw) and its paired difference to case
+C: the paper's ranking of its three schedules (Sec. 5.3 finds C the best).
+
+{cases_table}
 
 ## What each refinement costs
 
