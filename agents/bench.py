@@ -56,21 +56,16 @@ def _vec_classes() -> dict:
 
 def _vec_rate(cls, kw: dict, n_envs: int, steps: int, seed: int) -> float:
     """Decisions per second of ``steps`` vector steps (each n_envs decisions) after a warm-up step."""
-    import numpy as np
     from stable_baselines3.common.env_util import make_vec_env
 
     from deploy_env import MAKE_ID
+    from deploy_env.bench import vector_rate
 
     venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=seed, env_kwargs=kw, vec_env_cls=cls)
-    rng = np.random.default_rng(seed)
     venv.reset()
-    venv.step(rng.uniform(-1, 1, (n_envs, 2)).astype(np.float32))
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        venv.step(rng.uniform(-1, 1, (n_envs, 2)).astype(np.float32))
-    wall = time.perf_counter() - t0
+    rate = vector_rate(venv.step, n_envs, steps, seed)
     venv.close()
-    return steps * n_envs / wall
+    return rate
 
 
 def kernel_share(kw: dict, decisions: int, seed: int) -> float:

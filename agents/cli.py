@@ -8,7 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
-from sim.cliutil import Parser
+from sim.cliutil import Parser, check_unique
 from sim.ensembles import check_workers
 from sim.errors import SceneError
 from sim.steppers import NAMES as STEPPERS
@@ -201,9 +201,7 @@ def _run(args) -> int:
         specs = [a.strip() for a in args.agents.split(",") if a.strip()]
         if not specs:
             raise SceneError("--agents", args.agents, "at least one agent name (see --help)")
-        twice = sorted({a for a in specs if specs.count(a) > 1})
-        if twice:
-            raise SceneError("--agents", args.agents, f"each agent once (given more than once: {', '.join(twice)})")
+        check_unique("--agents", args.agents, specs, "agent")
         n_rel, delay_max = _environment_of(specs, args.scene)
         n_rel = args.max_releases if args.max_releases is not None else n_rel
         delay_max = args.delay_max if args.delay_max is not None else delay_max

@@ -52,16 +52,22 @@ def vector_bench(num_envs: int, rounds: int, steps: int = 12, seed: int = 0) -> 
     for r in range(rounds):
         for mode in ("sync", "vector_entry_point"):
             envs = gym.make_vec(MAKE_ID, num_envs=num_envs, vectorization_mode=mode)
-            rng = np.random.default_rng(seed)
             envs.reset(seed=seed)
-            envs.step(rng.uniform(-1, 1, (num_envs, 2)).astype(np.float32))
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                envs.step(rng.uniform(-1, 1, (num_envs, 2)).astype(np.float32))
-            wall = time.perf_counter() - t0
+            rate = vector_rate(envs.step, num_envs, steps, seed)
             envs.close()
-            rows.append({"round": r + 1, "mode": mode, "decisions_per_s": steps * num_envs / wall})
+            rows.append({"round": r + 1, "mode": mode, "decisions_per_s": rate})
     return rows
+
+
+def vector_rate(step, num_envs: int, steps: int, seed: int) -> float:
+    """Decisions per second of ``steps`` calls of a reset vector environment's ``step`` (each num_envs
+    decisions) on seeded random actions, after one warm-up step (any vector API: Gymnasium's or SB3's)."""
+    rng = np.random.default_rng(seed)
+    step(rng.uniform(-1, 1, (num_envs, 2)).astype(np.float32))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        step(rng.uniform(-1, 1, (num_envs, 2)).astype(np.float32))
+    return steps * num_envs / (time.perf_counter() - t0)
 
 
 def build_parser() -> Parser:

@@ -8,7 +8,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from .cliutil import Parser, staged_output
+from .cliutil import Parser, check_unique, staged_output
 from .config.scene import bundled_scenes, load_scene
 from .config.schedule import NAMED
 from .errors import SceneError, SimulationDiverged
@@ -87,10 +87,7 @@ def _cmd_compare(args) -> int:
     scene = _scene_from_args(args)
     sep = ";" if ";" in args.schedules else ","
     names = [x.strip() for x in args.schedules.split(sep) if x.strip()]
-    twice = sorted({n for n in names if names.count(n) > 1})
-    if twice:
-        raise SceneError("--schedules", args.schedules, f"each schedule once (given more than once: "
-                         f"{', '.join(twice)})")
+    check_unique("--schedules", args.schedules, names, "schedule")
     if args.baseline is not None and args.baseline not in names:
         raise SceneError("--baseline", args.baseline, f"one of --schedules {names}")
     with staged_output(args.out, "compare", args.force) as stage:

@@ -12,6 +12,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from .errors import SceneError
 from .tables import umask
 
 
@@ -47,6 +48,14 @@ def iter_actions(parser: argparse.ArgumentParser):
                 yield from iter_actions(sub)
         else:
             yield parser, action
+
+
+def check_unique(flag: str, raw: str, names: list[str], what: str) -> None:
+    """A SceneError naming ``flag`` when a name of its comma list is given twice (it would be run twice, or
+    once in silence)."""
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise SceneError(flag, raw, f"each {what} once (given more than once: {', '.join(twice)})")
 
 
 RESULT_FILES = ("history.csv", "summary.json", "tip_radius.png", "hub.png", "snapshots.png", "deployment.gif",

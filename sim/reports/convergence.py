@@ -86,6 +86,16 @@ PAPER = "paper model"
 MECHANISMS = ("mechanism", "mesh mechanism")  # experiment rows: neither refinements of the reference nor panels
 
 
+def default_contact(scene: Scene) -> float:
+    """The scene's default hub contact penalty as built, N/m (24 EI_max / l0^3 at its mesh; 0 without contact)."""
+    return float(build_model(scene.replace(**{"hub.contact_stiffness": None})).params[L.P_K_CONTACT])
+
+
+def reference_contact(scene_name: str, particles: int) -> float:
+    """The reference's hub contact penalty at ``particles`` per boom, N/m (it follows the element length)."""
+    return reference_values(reference_scene(load_scene(scene_name), particles))["contact_stiffness"]
+
+
 def reference_scene(scene: Scene | str, particles: int | None = None) -> Scene:
     """The reference of a boom scene: hinge dashpots (``booms.bending_damping_time`` = BETA, the grid-scale
     bending damped by a mesh-independent material constant, which takes the axial stiffness out of the answer)
@@ -95,7 +105,7 @@ def reference_scene(scene: Scene | str, particles: int | None = None) -> Scene:
     if particles is not None:
         base = base.replace(**{"booms.particles": particles})
     fields: dict = {"booms.bending_damping_time": BETA}
-    k = float(build_model(base.replace(**{"hub.contact_stiffness": None})).params[L.P_K_CONTACT])
+    k = default_contact(base)
     if k > 0.0:
         fields["hub.contact_stiffness"] = CONTACT_FACTOR * k
     return base.replace(**fields)
@@ -129,11 +139,10 @@ def variants(scene: Scene, s: Settings) -> list[Variant]:
     for n in s.particles:
         if n == ref["particles"]:
             continue
-        r = reference_values(reference_scene(load_scene(s.scene), n))
         nested = (n - 1) % (ref["particles"] - 1) == 0
         big = n >= s.heavy_particles
         out.append(Variant("mesh", n / ref["particles"], f"{n} particles" + ("" if nested else " (not nested)"),
-                           (("booms.particles", n), ("hub.contact_stiffness", r["contact_stiffness"])),
+                           (("booms.particles", n), ("hub.contact_stiffness", reference_contact(s.scene, n))),
                            heavy if big else None, s.heavy_replicas if big else None))
     for f in s.contact:
         out.append(Variant("hub contact", f, f"hub contact x{f:g}",
@@ -169,17 +178,18 @@ def mechanism_variants(scene: Scene, s: Settings) -> list[Variant]:
             out.append(Variant("mechanism", f, f"dashpot {ratio:g}, EA x{f:g}",
                                paper + (("booms.axial_stiffening", f), ("booms.axial_damping_ratio", ratio)),
                                (s.cases[-1],), s.mechanism_replicas))
+    n_ref = scene.booms.particles
     nested, own = s.mesh_mechanism
-    k_own = reference_values(reference_scene(load_scene(s.scene), own))["contact_stiffness"]
-    out.append(Variant("mesh mechanism", own / scene.booms.particles, f"{own} particles, own rounding",
-                       (("booms.particles", own), ("hub.contact_stiffness", k_own)), (s.cases[-1],),
+
+    def mesh(n: int) -> tuple:
+        return ("booms.particles", n), ("hub.contact_stiffness", reference_contact(s.scene, n))
+
+    out.append(Variant("mesh mechanism", own / n_ref, f"{own} particles, own rounding", mesh(own), (s.cases[-1],),
                        s.mechanism_replicas, own_rounding=True))
-    k_nested = reference_values(reference_scene(load_scene(s.scene), nested))["contact_stiffness"]
-    for n, k in ((scene.booms.particles, None), (nested, k_nested)):
-        fields = (("booms.ei_law", "constant"),) + ((("booms.particles", n), ("hub.contact_stiffness", k)) if k
-                                                   else ())
-        out.append(Variant("mesh mechanism", n / scene.booms.particles, f"constant EI, {n} particles", fields,
-                           (s.cases[-1],), s.mechanism_replicas))
+    for n in (n_ref, nested):
+        out.append(Variant("mesh mechanism", n / n_ref, f"constant EI, {n} particles",
+                           (("booms.ei_law", "constant"), *(mesh(n) if n != n_ref else ())), (s.cases[-1],),
+                           s.mechanism_replicas))
     return out
 
 
@@ -337,7 +347,7 @@ def contact_sweep(s: Settings, cache: Path | None, progress: bool) -> list[dict]
     factors of the default 24 EI_max / l0^3, with the contact frequency sqrt(k / m) of one particle (rad/s): where
     the answer stops moving as the contact stiffens (the plateau the reference sits on)."""
     scene = reference_scene(s.scene)
-    plain = float(build_model(scene.replace(**{"hub.contact_stiffness": None})).params[L.P_K_CONTACT])
+    plain = default_contact(scene)
     bm = scene.booms
     m_e = bm.density * bm.area * bm.element_length
     out = []
