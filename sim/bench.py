@@ -345,6 +345,10 @@ def build_parser() -> Parser:
     co.add_argument("--replicas", type=int, default=8, help="draws per case")
     co.add_argument("--seed", type=int, default=0, help="seed of the draws")
     co.add_argument("--workers", type=int, help="processes (default: one per core)")
+    ls = sub.add_parser("long-step", help="the implicit-axial long step and rigid hub contact against the converged "
+                        "reference: bias per step, best vs case C, cost (docs/long_step.md)")
+    _report_out(ls, "3 draws for 1.2 s: a smoke test")
+    ls.add_argument("--replicas", type=int, default=32, help="draws per ensemble")
     cv = sub.add_parser("convergence", help="does the reference move with mesh, contact penalty, axial stiffness, "
                         "step, axial dashpot: ensembles, mechanisms, cost (docs/convergence.md)")
     _report_out(cv, "case C and a two-release schedule on 3 draws for 1.2 s, a 15-particle mesh row: a smoke test")
@@ -403,6 +407,12 @@ def main(argv: list[str] | None = None) -> int:
         path = bias_report(args.out, 8 if args.quick else args.replicas, args.seed,
                            configs=QUICK if args.quick else CONFIGS)
         print(f"wrote {path}, ensemble_bias.csv and ensemble_bias.png")
+    if args.cmd == "long-step":
+        from .reports.long_step import QUICK, LongStepSettings, report
+
+        path = report(args.out, QUICK if args.quick else LongStepSettings(replicas=args.replicas),
+                      progress=not args.quick)
+        print(f"wrote {path} and long_step.csv")
     if args.cmd == "convergence":
         from dataclasses import replace
 

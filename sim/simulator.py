@@ -62,7 +62,8 @@ class Simulator:
             raise SceneError("run.stepper", self.stepper, why)
         self._spec = spec
         self.scene = scene
-        self.model: Model = build_model(scene, cyclic=spec.cyclic, inextensible=spec.inextensible)
+        self.model: Model = build_model(scene, cyclic=spec.cyclic, inextensible=spec.inextensible,
+                                        implicit_axial=spec.implicit_axial)
         m = self.model
         if scene.run.dt is not None:
             if scene.run.dt > scene.run.sample_dt:

@@ -29,7 +29,7 @@ def _num(default, lo=-INF, hi=INF, lo_open=False, hi_open=False, integer=False):
 
 # the values run.stepper takes: "auto" and every stepper of sim/steppers (which checks, when imported, that its
 # registry is exactly this list)
-STEPPER_NAMES = ("auto", "verlet", "verlet_lanes", "verlet_cyclic", "rattle", "rattle_cyclic")
+STEPPER_NAMES = ("auto", "verlet", "verlet_lanes", "verlet_cyclic", "implicit_axial", "rattle", "rattle_cyclic")
 
 
 def _choice(default, choices):
@@ -93,7 +93,10 @@ class HubParams:
     friction_radius: float = _num(0.01, 0.0, 10.0)
     normal_load: float | None = _num(None, 0.0, 1e9)  # None: weight of the rotating assembly, |g_z| * mass
     contact: bool = True
-    contact_stiffness: float | None = _num(None, 0.0, 1e12, lo_open=True)  # None: EA / l0
+    contact_stiffness: float | None = _num(None, 0.0, 1e12, lo_open=True)  # None: 24 EI_max / l0^3
+    # penalty: a radial spring of contact_stiffness (every stepper); rigid: particles held on their stowed radius
+    # with elastic impacts, the stiff limit (the constrained steppers, rattle and implicit_axial)
+    contact_model: str = _choice("penalty", ("penalty", "rigid"))
 
     def __post_init__(self):
         _validate(self, "hub")

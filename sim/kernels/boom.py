@@ -34,6 +34,7 @@ from .layout import (
     E_MAX_STRAIN,
     F_AXIAL_DAMPING,
     F_BENDING_DAMPING,
+    F_CONSTRAINED,
     F_CONTACT,
     F_GRAVITY,
     F_HUB_FREE,
@@ -65,9 +66,10 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
     """
     params, flags, clamp_dir, r_stow, mass = bm.params, bm.flags, bm.clamp_dir, bm.r_stow, bm.mass
     ei_boom, tip_force = bm.ei_boom, bm.tip_force
-    ea = params[P_EA]
+    solved = flags[F_CONSTRAINED] != 0  # the chords' axial law is in the constraint solver
+    ea = 0.0 if solved else params[P_EA]
     l0 = params[P_L0]
-    ax_damp = flags[F_AXIAL_DAMPING] != 0
+    ax_damp = flags[F_AXIAL_DAMPING] != 0 and not solved
     c_ax = params[P_C_AXIAL]
     alpha = params[P_ALPHA_LAT]
     k_c = params[P_K_CONTACT]

@@ -7,6 +7,20 @@ system per boom plus a rank-one coupling of all booms through the hub (Sherman-M
 half): the same structure, linear, removes the chord-wise relative velocity. Constraint forces are central
 and the hub takes the clamp's reaction, so angular momentum is conserved.
 
+Rigid hub contact (the limit of the penalty of hub_contact.py as its stiffness grows; the inextensible steppers
+hold it so that neither stiff term bounds their step): a free particle that would end a drift inside its stowed
+radius r_stow is put back on that circle along its radial direction at the start of the step (a radial impulse at
+the old position: no torque about the axis, so SHAKE still conserves angular momentum), which makes the
+particle's position an oblique projection of the unconstrained one and keeps every boom's Newton system
+tridiagonal. The velocity half then holds a contacting particle's radial velocity at the reflection of its
+approach velocity (elastic, as the conservative penalty is in the stiff limit) while the chord rates vanish
+(rigid chords) or keep their values from before the impact (compliant chords).
+
+Compliant chords (the implicit axial springs and dashpots): the same Newton system with each chord's residual
+|d| - l0 + (c dt (l0 - |s|) - mu |s|) / K, K = k dt^2 + c dt, so mu |s| / dt^2 is the chord's tension at the end of
+the step (backward Euler on the axial law: the stretch under load is exact, the axial mode is damped, and what the
+implicit spring drops, k dl^2 / 2 per chord and step, is booked as dissipated work).
+
 Scratch W has shape (n_booms, n_particles, N_W); slots below.
 """
 
@@ -21,7 +35,10 @@ W_SX, W_SY = 2, 3  # old chord vectors
 W_MU = 4  # accumulated position multipliers
 W_DIAG, W_UP, W_LO, W_RHS, W_A = 5, 6, 7, 8, 9  # system rows; W_A: rank-one column (clamp row only)
 W_Y, W_Z, W_CP = 10, 11, 12  # solutions of T y = rhs and T z = a; Thomas coefficients
-N_W = 13
+W_NX, W_NY, W_VN = 13, 14, 15  # radial unit vector at the start of the step; radial approach velocity m/s
+W_ACT = 16  # 1 while the particle is held on its stowed radius (rigid hub contact)
+W_G0 = 17  # chord rate before an impact (compliant chords keep it through the impact), m^2/s
+N_W = 18
 
 
 @kernel(inline=True)
@@ -35,6 +52,44 @@ def _thomas(W, b, lo, hi, rhs_slot, out_slot):
         W[b, j, out_slot] = (W[b, j, rhs_slot] - W[b, j, W_LO] * W[b, j - 1, out_slot]) / beta
     for j in range(hi - 1, lo - 1, -1):
         W[b, j, out_slot] -= W[b, j + 1, W_CP] * W[b, j + 1, out_slot]
+
+
+@kernel(inline=True)
+def _qdot(W, pos, b, i, dx, dy, sx, sy):
+    """d . Q_i s, where Q_i = I - n p^T / (n . p) is the derivative of particle i's held position p (on its stowed
+    radius, reached along the step's initial radial n) by its unconstrained one; d . s for a free particle."""
+    ds = dx * sx + dy * sy
+    if W[b, i, W_ACT] == 0.0:
+        return ds
+    nx, ny = W[b, i, W_NX], W[b, i, W_NY]
+    px, py = pos[b, i, 0], pos[b, i, 1]
+    return ds - (dx * nx + dy * ny) * (px * sx + py * sy) / (nx * px + ny * py)
+
+
+@kernel(inline=True)
+def _pdot(W, pos, b, i, dx, dy, sx, sy):
+    """d . P_i s, where P_i = I - m m^T removes the radial (m) part of a held particle's velocity change; d . s
+    for a free particle."""
+    ds = dx * sx + dy * sy
+    if W[b, i, W_ACT] == 0.0:
+        return ds
+    r = math.sqrt(pos[b, i, 0] ** 2 + pos[b, i, 1] ** 2)
+    mx, my = pos[b, i, 0] / r, pos[b, i, 1] / r
+    return ds - (dx * mx + dy * my) * (sx * mx + sy * my)
+
+
+@kernel(inline=True)
+def _hold(W, b, i, ux, uy, rs):
+    """Where particle i goes from its unconstrained position u: u itself when it is outside r_stow (W_ACT 0), else
+    u + lam n on the circle of radius rs, lam >= 0 along the step's initial radial n (W_ACT 1)."""
+    uu = ux * ux + uy * uy
+    if uu >= rs * rs or W[b, i, W_NX] == 0.0 and W[b, i, W_NY] == 0.0:
+        W[b, i, W_ACT] = 0.0
+        return ux, uy
+    un = ux * W[b, i, W_NX] + uy * W[b, i, W_NY]
+    lam = -un + math.sqrt(un * un - uu + rs * rs)
+    W[b, i, W_ACT] = 1.0
+    return ux + lam * W[b, i, W_NX], uy + lam * W[b, i, W_NY]
 
 
 @kernel
@@ -72,10 +127,15 @@ def save_old(pos, free_start, W):
 
 @kernel
 def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, inertia, hub_free, dt, W,
-                    b_vec, tol, max_iter):
-    """Project the drifted free positions (and the hub angle) onto |chord| = l0; set the half-step
-    velocities to the projected displacement / dt. Returns (hub angle, hub rate, iterations); iterations
-    < 0 means no convergence."""
+                    b_vec, tol, max_iter, r_stow, contact, k_ax, c_ax):
+    """Project the drifted free positions (and the hub angle) onto the chord law, with rigid hub contact when
+    ``contact`` (particles held on r_stow, m); set the half-step velocities to the projected displacement / dt.
+    Chords: rigid (|chord| = l0) when k_ax = 0, else springs of stiffness k_ax (N/m) with dashpot c_ax (N s/m)
+    taken implicitly: the multiplier of chord j is dt^2 times its tension at the end of the step, mu |s| =
+    k_ax dt^2 (|d| - l0) + c_ax dt (|d| - |s|), so the slow stretch keeps E A and the axial mode leaves the step's
+    bound. Returns (hub angle, hub rate, iterations, work dissipated by the chords J: the dashpots' and the
+    implicit spring's own, k dl^2 / 2 per chord, which damps the axial mode); iterations < 0 means no
+    convergence."""
     nb, n = pos.shape[0], pos.shape[1]
     ct_o = math.cos(theta_old)
     st_o = math.sin(theta_old)
@@ -87,11 +147,20 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
             W[b, j, W_SX] = W[b, j + 1, W_XOLD] - W[b, j, W_XOLD]
             W[b, j, W_SY] = W[b, j + 1, W_YOLD] - W[b, j, W_YOLD]
             # W_MU keeps the previous step's multipliers: a warm start (zero for chords freed since)
+        for i in range(c + 1, n):
+            W[b, i, W_ACT] = 0.0
+            if contact:
+                r = math.sqrt(W[b, i, W_XOLD] ** 2 + W[b, i, W_YOLD] ** 2)
+                W[b, i, W_NX] = W[b, i, W_XOLD] / r if r > 0.0 else 0.0
+                W[b, i, W_NY] = W[b, i, W_YOLD] / r if r > 0.0 else 0.0
+                W[b, i, W_VN] = W[b, i, W_NX] * vel[b, i, 0] + W[b, i, W_NY] * vel[b, i, 1]
         xc = ct_o * stow[b, c, 0] - st_o * stow[b, c, 1]
         yc = st_o * stow[b, c, 0] + ct_o * stow[b, c, 1]
         b_vec[b] = xc * W[b, c, W_SY] - yc * W[b, c, W_SX]  # q_b
     theta_star = theta
     l02 = l0 * l0
+    compliant = k_ax > 0.0
+    big_k = k_ax * dt * dt + c_ax * dt
     it = 0
     for it in range(1, max_iter + 1):
         dth = 0.0
@@ -120,56 +189,127 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
                     cy += W[b, i, W_MU] * W[b, i, W_SY]
                 cx -= W[b, i - 1, W_MU] * W[b, i - 1, W_SX]
                 cy -= W[b, i - 1, W_MU] * W[b, i - 1, W_SY]
-                pos[b, i, 0] = W[b, i, W_XOLD] + dt * vel[b, i, 0] + inv_m[i] * cx
-                pos[b, i, 1] = W[b, i, W_YOLD] + dt * vel[b, i, 1] + inv_m[i] * cy
+                ux = W[b, i, W_XOLD] + dt * vel[b, i, 0] + inv_m[i] * cx
+                uy = W[b, i, W_YOLD] + dt * vel[b, i, 1] + inv_m[i] * cy
+                if contact:
+                    ux, uy = _hold(W, b, i, ux, uy, r_stow[b, i])
+                pos[b, i, 0] = ux
+                pos[b, i, 1] = uy
             for j in range(c, n - 1):
                 dx = pos[b, j + 1, 0] - pos[b, j, 0]
                 dy = pos[b, j + 1, 1] - pos[b, j, 1]
                 sig = dx * dx + dy * dy - l02
-                if abs(sig) > worst:
+                sx, sy = W[b, j, W_SX], W[b, j, W_SY]
+                if compliant:  # residual in length: |d| - l0 + c dt (l0 - |s|) / K - mu |s| / K
+                    ld = math.sqrt(dx * dx + dy * dy)
+                    ls = math.sqrt(sx * sx + sy * sy)
+                    g = ld - l0 + (c_ax * dt * (l0 - ls) - W[b, j, W_MU] * ls) / big_k
+                    if abs(g) * (ld + l0) > worst:
+                        worst = abs(g) * (ld + l0)
+                elif abs(sig) > worst:
                     worst = abs(sig)
                 wj = inv_m[j] if j > c else 0.0
                 wk = inv_m[j + 1]
                 W[b, j, W_RHS] = -sig
-                W[b, j, W_DIAG] = -2.0 * (wj + wk) * (dx * W[b, j, W_SX] + dy * W[b, j, W_SY])
+                diag = wk * _qdot(W, pos, b, j + 1, dx, dy, sx, sy)
+                if j > c:
+                    diag += wj * _qdot(W, pos, b, j, dx, dy, sx, sy)
+                W[b, j, W_DIAG] = -2.0 * diag
                 W[b, j, W_UP] = 0.0
                 if j + 1 < n - 1:
-                    W[b, j, W_UP] = 2.0 * wk * (dx * W[b, j + 1, W_SX] + dy * W[b, j + 1, W_SY])
+                    W[b, j, W_UP] = 2.0 * wk * _qdot(W, pos, b, j + 1, dx, dy, W[b, j + 1, W_SX], W[b, j + 1, W_SY])
                 W[b, j, W_LO] = 0.0
                 if j > c:
-                    W[b, j, W_LO] = 2.0 * wj * (dx * W[b, j - 1, W_SX] + dy * W[b, j - 1, W_SY])
+                    W[b, j, W_LO] = 2.0 * wj * _qdot(W, pos, b, j, dx, dy, W[b, j - 1, W_SX], W[b, j - 1, W_SY])
                 W[b, j, W_A] = 0.0
+                if compliant:  # d|d| = d(sig) / (2 |d|)
+                    f = 0.5 / ld
+                    W[b, j, W_RHS] = -g
+                    W[b, j, W_DIAG] = f * W[b, j, W_DIAG] - ls / big_k
+                    W[b, j, W_UP] *= f
+                    W[b, j, W_LO] *= f
             if hub_free:
                 dx = pos[b, c + 1, 0] - xc
                 dy = pos[b, c + 1, 1] - yc
                 W[b, c, W_A] = -2.0 * (xc * dy - yc * dx) / inertia
+                if compliant:
+                    W[b, c, W_A] *= 0.5 / math.sqrt(dx * dx + dy * dy)
         if worst < tol * l02:
             break
         if it == max_iter:
-            return theta, 0.0, -1
+            return theta, 0.0, -1, 0.0
         _solve(W, free_start, b_vec, hub_free)
         for b in range(nb):
             for j in range(free_start[b] - 1, n - 1):
                 W[b, j, W_MU] += W[b, j, W_Y]
+    work = 0.0
     for b in range(nb):
         for i in range(free_start[b], n):
             vel[b, i, 0] = (pos[b, i, 0] - W[b, i, W_XOLD]) / dt
             vel[b, i, 1] = (pos[b, i, 1] - W[b, i, W_YOLD]) / dt
-    return th, (th - theta_old) / dt, it
+        if compliant:  # the dashpot's work, and what the implicit spring drops: T_{n+1} dl - dE = k dl^2 / 2
+            for j in range(free_start[b] - 1, n - 1):
+                dl = (math.sqrt((pos[b, j + 1, 0] - pos[b, j, 0]) ** 2 + (pos[b, j + 1, 1] - pos[b, j, 1]) ** 2)
+                      - math.sqrt(W[b, j, W_SX] ** 2 + W[b, j, W_SY] ** 2))
+                work += (0.5 * k_ax + c_ax / dt) * dl * dl
+    return th, (th - theta_old) / dt, it, work
 
 
 @kernel
-def rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, b_vec):
-    """Remove the chord-wise relative velocities (v_{j+1} - v_j) . d_j = 0, the clamp moving with the hub
-    rate; returns the corrected hub rate."""
+def reflect_held(pos, vel, free_start, W):
+    """A particle SHAKE held on its stowed radius leaves with the reflection of its radial approach velocity
+    (elastic rigid contact). Returns the number of held particles."""
     nb, n = pos.shape[0], pos.shape[1]
+    held = 0
+    for b in range(nb):
+        for i in range(free_start[b], n):
+            if W[b, i, W_ACT] != 0.0:
+                held += 1
+                r = math.sqrt(pos[b, i, 0] ** 2 + pos[b, i, 1] ** 2)
+                mx, my = pos[b, i, 0] / r, pos[b, i, 1] / r
+                vn = mx * vel[b, i, 0] + my * vel[b, i, 1]
+                target = -min(W[b, i, W_VN], 0.0)
+                vel[b, i, 0] += (target - vn) * mx
+                vel[b, i, 1] += (target - vn) * my
+    return held
+
+
+@kernel(inline=True)
+def _chord_rate(W, vel, b, j, c, omega, xc, yc):
+    """d_j . (v_{j+1} - v_j), the clamp moving with the hub rate omega (W_SX, W_SY: the current chords)."""
+    if j == c:
+        vjx = -omega * yc
+        vjy = omega * xc
+    else:
+        vjx = vel[b, j, 0]
+        vjy = vel[b, j, 1]
+    return W[b, j, W_SX] * (vel[b, j + 1, 0] - vjx) + W[b, j, W_SY] * (vel[b, j + 1, 1] - vjy)
+
+
+@kernel
+def rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, b_vec, contact, keep_rates):
+    """Remove the chord-wise relative velocities (v_{j+1} - v_j) . d_j = 0, the clamp moving with the hub
+    rate; with ``contact``, a particle SHAKE held on its stowed radius leaves with the reflection of its radial
+    approach velocity (the chord impulses act on it tangentially only). keep_rates (compliant chords): the chord
+    impulses restore the rates the chords had before the reflection instead, so an impact meets the chain as it
+    is at that instant, not the held particle alone (and without a held particle nothing changes). Returns the
+    corrected hub rate."""
+    nb, n = pos.shape[0], pos.shape[1]
+    for b in range(nb):
+        c = free_start[b] - 1
+        for j in range(max(c, 0), n - 1):
+            W[b, j, W_SX] = pos[b, j + 1, 0] - pos[b, j, 0]
+            W[b, j, W_SY] = pos[b, j + 1, 1] - pos[b, j, 1]
+            if keep_rates and j >= c:
+                W[b, j, W_G0] = _chord_rate(W, vel, b, j, c, omega, pos[b, c, 0], pos[b, c, 1])
+    if contact:
+        held = reflect_held(pos, vel, free_start, W)
+        if keep_rates and held == 0:
+            return omega
     for b in range(nb):
         c = free_start[b] - 1
         if c >= n - 1:
             continue
-        for j in range(c, n - 1):
-            W[b, j, W_SX] = pos[b, j + 1, 0] - pos[b, j, 0]
-            W[b, j, W_SY] = pos[b, j + 1, 1] - pos[b, j, 1]
         xc = pos[b, c, 0]
         yc = pos[b, c, 1]
         q = xc * W[b, c, W_SY] - yc * W[b, c, W_SX]
@@ -177,19 +317,17 @@ def rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, 
         for j in range(c, n - 1):
             dx = W[b, j, W_SX]
             dy = W[b, j, W_SY]
-            if j == c:
-                vjx = -omega * yc
-                vjy = omega * xc
-            else:
-                vjx = vel[b, j, 0]
-                vjy = vel[b, j, 1]
-            g = dx * (vel[b, j + 1, 0] - vjx) + dy * (vel[b, j + 1, 1] - vjy)
+            g = _chord_rate(W, vel, b, j, c, omega, xc, yc)
             wj = inv_m[j] if j > c else 0.0
             wk = inv_m[j + 1]
-            W[b, j, W_RHS] = -g
-            W[b, j, W_DIAG] = -(wj + wk) * (dx * dx + dy * dy)
-            W[b, j, W_UP] = wk * (dx * W[b, j + 1, W_SX] + dy * W[b, j + 1, W_SY]) if j + 1 < n - 1 else 0.0
-            W[b, j, W_LO] = wj * (dx * W[b, j - 1, W_SX] + dy * W[b, j - 1, W_SY]) if j > c else 0.0
+            W[b, j, W_RHS] = W[b, j, W_G0] - g if keep_rates else -g
+            diag = wk * _pdot(W, pos, b, j + 1, dx, dy, dx, dy)
+            if j > c:
+                diag += wj * _pdot(W, pos, b, j, dx, dy, dx, dy)
+            W[b, j, W_DIAG] = -diag
+            W[b, j, W_UP] = (wk * _pdot(W, pos, b, j + 1, dx, dy, W[b, j + 1, W_SX], W[b, j + 1, W_SY])
+                             if j + 1 < n - 1 else 0.0)
+            W[b, j, W_LO] = wj * _pdot(W, pos, b, j, dx, dy, W[b, j - 1, W_SX], W[b, j - 1, W_SY]) if j > c else 0.0
             W[b, j, W_A] = 0.0
         if hub_free:
             W[b, c, W_A] = -q / inertia
@@ -202,9 +340,20 @@ def rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, 
         for j in range(c, n - 1):
             nu = W[b, j, W_Y]
             if j > c:
-                vel[b, j, 0] += nu * inv_m[j] * W[b, j, W_SX]
-                vel[b, j, 1] += nu * inv_m[j] * W[b, j, W_SY]
-            vel[b, j + 1, 0] -= nu * inv_m[j + 1] * W[b, j, W_SX]
-            vel[b, j + 1, 1] -= nu * inv_m[j + 1] * W[b, j, W_SY]
+                _impulse(W, pos, vel, b, j, nu * inv_m[j] * W[b, j, W_SX], nu * inv_m[j] * W[b, j, W_SY])
+            _impulse(W, pos, vel, b, j + 1, -nu * inv_m[j + 1] * W[b, j, W_SX], -nu * inv_m[j + 1] * W[b, j, W_SY])
         dw += W[b, c, W_Y] * b_vec[b] / inertia
     return omega + dw if hub_free else omega
+
+
+@kernel(inline=True)
+def _impulse(W, pos, vel, b, i, dvx, dvy):
+    """Add the velocity change (dvx, dvy) m/s to particle i, less its radial part when it is held on r_stow."""
+    if W[b, i, W_ACT] != 0.0:
+        r = math.sqrt(pos[b, i, 0] ** 2 + pos[b, i, 1] ** 2)
+        mx, my = pos[b, i, 0] / r, pos[b, i, 1] / r
+        dn = dvx * mx + dvy * my
+        dvx -= dn * mx
+        dvy -= dn * my
+    vel[b, i, 0] += dvx
+    vel[b, i, 1] += dvy

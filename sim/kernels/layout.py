@@ -40,13 +40,15 @@ F_AXIAL_DAMPING = 3
 F_LATERAL_DAMPING = 4
 F_GRAVITY = 5
 F_TIP_FORCE = 6
-F_CONSTRAINED = 7  # inextensible chords (RATTLE)
+F_CONSTRAINED = 7  # chords by the constraint solver (kernels/constraints.py), not by the force loop
 F_MEMBRANE = 8  # membrane springs, dampers and ties
 F_BOOM_CONTACT = 9  # boom against boom (kernels/contact.py)
 F_MEMBRANE_HUB = 10  # membrane nodes against the hub cylinder
 F_MEMBRANE_BOOMS = 11  # membrane nodes against the boom ribbons
 F_BENDING_DAMPING = 12  # hinge dashpots (material damping of bending)
-N_FLAGS = 13
+F_CONTACT_CONSTRAINT = 13  # rigid hub contact (constrained steppers): particles held outside r_stow
+F_AXIAL_IMPLICIT = 14  # with F_CONSTRAINED: the chords are springs and dashpots solved implicitly, not rigid
+N_FLAGS = 15
 
 # energy/diagnostic columns recorded at every sample
 E_KINETIC = 0  # kinetic energy of free particles and of the hub with its riding particles, J

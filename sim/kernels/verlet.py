@@ -46,8 +46,11 @@ from .layout import (
     E_CONTACT,
     E_KINETIC,
     E_MEMBRANE,
+    F_AXIAL_DAMPING,
+    F_AXIAL_IMPLICIT,
     F_BOOM_CONTACT,
     F_CONSTRAINED,
+    F_CONTACT_CONSTRAINT,
     F_FRICTION,
     F_GRAVITY,
     F_HUB_FREE,
@@ -67,6 +70,8 @@ from .layout import (
     MD_POWER,
     N_ENERGY,
     OK,
+    P_C_AXIAL,
+    P_EA,
     P_GX,
     P_GY,
     P_L0,
@@ -157,6 +162,10 @@ def verlet_run(bm, state, scratch, mem, mdiag, con, run, out):
     n = pos.shape[1]
     hub_free = flags[F_HUB_FREE] != 0
     constrained = flags[F_CONSTRAINED] != 0
+    rigid_contact = flags[F_CONTACT_CONSTRAINT] != 0
+    compliant = flags[F_AXIAL_IMPLICIT] != 0
+    k_chord = params[P_EA] / params[P_L0] if compliant else 0.0
+    c_chord = params[P_C_AXIAL] if compliant and flags[F_AXIAL_DAMPING] != 0 else 0.0
     membrane = flags[F_MEMBRANE] != 0
     bcontact = flags[F_BOOM_CONTACT] != 0
     mhub = flags[F_MEMBRANE_HUB] != 0
@@ -214,9 +223,11 @@ def verlet_run(bm, state, scratch, mem, mdiag, con, run, out):
             st = math.sin(theta)
             w_diss += dt * tau_f * abs(omega) if friction else 0.0
         if constrained:
-            theta, omega_c, iters = shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta,
-                                                    inertia, hub_free, dt, W, bvec, CONSTRAINT_TOL,
-                                                    CONSTRAINT_MAX_ITER)
+            theta, omega_c, iters, w_chord = shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old,
+                                                             theta, inertia, hub_free, dt, W, bvec, CONSTRAINT_TOL,
+                                                             CONSTRAINT_MAX_ITER, bm.r_stow, rigid_contact, k_chord,
+                                                             c_chord)
+            w_diss += w_chord
             if iters < 0:
                 status = DIVERGED_CONSTRAINT
                 diag[D_FAIL_BOOM] = 0
@@ -257,8 +268,9 @@ def verlet_run(bm, state, scratch, mem, mdiag, con, run, out):
                 vel[b, i, 1] += h * F[b, i, 1] * inv_m[i]
         if hub_free:
             omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
-        if constrained:
-            omega = rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, bvec)
+        if constrained and (rigid_contact or not compliant):
+            omega = rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, bvec, rigid_contact,
+                                      compliant)
         if hub_free:
             accel = (omega - omega_old) / dt
         done = s + 1

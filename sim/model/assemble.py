@@ -103,6 +103,7 @@ TERMS = {
     "boom_lateral_damping": "booms.damping_ratio > 0",
     "boom_bending_damping": "booms.bending_damping_time > 0",
     "hub_contact": "hub.contact",
+    "hub_contact_constraint": "hub.contact_model = 'rigid'",
     "hub_rotation": "hub.rotatable",
     "bearing_friction": "hub.friction_coefficient, hub.friction_radius and the normal load > 0",
     "gravity": "in-plane loads.gravity",
@@ -120,7 +121,8 @@ TERMS = {
 EXTERNAL_TORQUE = frozenset({"bearing_friction", "gravity", "tip_force"})
 TERM_FLAGS = {"boom_axial_damping": L.F_AXIAL_DAMPING, "boom_lateral_damping": L.F_LATERAL_DAMPING,
               "boom_bending_damping": L.F_BENDING_DAMPING,
-              "hub_contact": L.F_CONTACT, "hub_rotation": L.F_HUB_FREE, "bearing_friction": L.F_FRICTION,
+              "hub_contact": L.F_CONTACT, "hub_contact_constraint": L.F_CONTACT_CONSTRAINT,
+              "hub_rotation": L.F_HUB_FREE, "bearing_friction": L.F_FRICTION,
               "gravity": L.F_GRAVITY, "tip_force": L.F_TIP_FORCE, "boom_contact": L.F_BOOM_CONTACT,
               "membrane_hub_contact": L.F_MEMBRANE_HUB, "membrane_boom_contact": L.F_MEMBRANE_BOOMS,
               "boom_axial_constraint": L.F_CONSTRAINED, "membrane_springs": L.F_MEMBRANE}
@@ -129,6 +131,7 @@ TERM_FLAGS = {"boom_axial_damping": L.F_AXIAL_DAMPING, "boom_lateral_damping": L
 def scene_terms(scene: Scene, inextensible: bool = False) -> tuple[str, ...]:
     """The terms a scene needs (TERMS order): a term whose coefficient is zero or whose part is absent is left
     out, and its kernel flag is 0. inextensible: the chords are constraints (no axial spring or dashpot)."""
+    rigid_contact = scene.hub.contact_model == "rigid"
     hub, bm, g, mem, con = scene.hub, scene.booms, scene.loads.gravity, scene.membrane, scene.contact
     load = hub.normal_load if hub.normal_load is not None else abs(g[2])
     on = {
@@ -139,7 +142,8 @@ def scene_terms(scene: Scene, inextensible: bool = False) -> tuple[str, ...]:
         "boom_axial_damping": bm.axial_damping_ratio > 0.0 and not inextensible,
         "boom_lateral_damping": bm.damping_ratio > 0.0,
         "boom_bending_damping": bm.bending_damping_time > 0.0,
-        "hub_contact": hub.contact,
+        "hub_contact": hub.contact and not rigid_contact,
+        "hub_contact_constraint": hub.contact and rigid_contact,
         "hub_rotation": hub.rotatable,
         "bearing_friction": (hub.rotatable and hub.friction_coefficient > 0.0 and hub.friction_radius > 0.0
                              and load > 0.0),
@@ -156,12 +160,15 @@ def scene_terms(scene: Scene, inextensible: bool = False) -> tuple[str, ...]:
     return tuple(name for name in TERMS if on[name])
 
 
-def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) -> Model:
+def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False,
+                implicit_axial: bool = False) -> Model:
     """Arrays, coefficients and active terms of the boom-hub system of a scene.
 
     cyclic: simulate boom 0 only, with the hub's inertia and friction divided by the boom count. Exact for a
     cyclically symmetric scene because booms interact only through the hub (raise SceneError otherwise).
-    inextensible: chords keep length l0 by constraints (RATTLE); the axial spring and dashpot drop out."""
+    inextensible: chords keep length l0 by constraints (RATTLE); the axial spring and dashpot drop out.
+    implicit_axial: the axial springs and dashpots are solved implicitly per boom by the constraint solver. With
+    either, the axial rows leave the step's bound."""
     hub, bm, loads = scene.hub, scene.booms, scene.loads
     if cyclic and (why := cyclic_obstacle(scene)):
         raise SceneError("run.stepper", scene.run.stepper, f"a stepper without cyclic reduction: {why}")
@@ -253,20 +260,23 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False) 
     flags = np.zeros(L.N_FLAGS, dtype=np.int64)
     for name, flag in TERM_FLAGS.items():
         flags[flag] = name in terms
+    if implicit_axial:
+        flags[L.F_CONSTRAINED] = flags[L.F_AXIAL_IMPLICIT] = 1
 
     # Gershgorin bound on omega^2 (rows of M^-1 K): axial 4k/m, bending stencil 16 (+8 at the root half-hinge)
     # EI/l0^3, contact; the tip has half mass but fewer neighbours. Boom-boom contact: one contact puts 2 k_booms
     # on the row of each particle it involves (k g g^T with |g| sums of 2); the bound takes one contact per
     # particle (measured: under 2 contacts per 100 steps in the whole system), and the cfl margin of 0.9 keeps two
     # simultaneous contacts on one particle stable (omega grows by < 6 %).
-    # With inextensible booms (constrained steppers) the axial rows drop out and so does the dashpot.
+    # With the chords in the constraint solver (rigid or implicit) the axial rows drop out and so does the dashpot.
     k_b = ei_max(table) * float(ei_boom.max()) / l0**3
-    k_axial = 0.0 if inextensible else k_ax
+    solved = inextensible or implicit_axial
+    k_axial = 0.0 if solved else k_ax
     interior = (4.0 * k_axial + 24.0 * k_b + k_c + 2.0 * k_booms) / m_e
     tip_row = (4.0 * k_axial + 8.0 * k_b + 2.0 * k_c + 4.0 * k_booms) / m_e
     omega_max = math.sqrt(max(interior, tip_row))
     # the hinge dashpots damp the top bending mode at rate beta omega^2 (bounded with the stencil's EI_max)
-    damping_rate = (0.0 if inextensible else 4.0 * c_ax / m_e) + alpha + beta_b * 24.0 * k_b / m_e
+    damping_rate = (0.0 if solved else 4.0 * c_ax / m_e) + alpha + beta_b * 24.0 * k_b / m_e
     if membrane is not None:  # the ties add to the rows of the tied boom particles (the tip has half mass)
         m_omega = membrane.omega_max * math.sqrt(1.0 + flags[L.F_MEMBRANE_HUB] / 16.0
                                                  + flags[L.F_MEMBRANE_BOOMS] / MEMBRANE_BOOM_FRACTION)

@@ -20,10 +20,14 @@ from ..kernels import layout as L
 from ..simulator import Simulator
 from ..steppers import REGISTRY
 from ..tables import markdown, write_atomic, write_csv
+from .convergence import reference_scene
 
 BASE_SCENE = "booms_rotatable_hub"
 MEMBRANE_SCENE = "membrane_rotatable_hub"
 BASE_SCHEDULE = "0:0.3,0.4:0.3,0.7:0.226"  # three releases within the first second
+_REF = reference_scene(BASE_SCENE)  # the converged reference as scene fields: hinge dashpots, hub contact 64x
+REFERENCE = {"booms.bending_damping_time": _REF.booms.bending_damping_time,
+             "hub.contact_stiffness": _REF.hub.contact_stiffness}
 STEPPERS = tuple(REGISTRY)
 
 
@@ -64,6 +68,11 @@ CASES = (
     Case("fixed hub", {"hub.rotatable": False}),
     Case("contact stiffness x100", {"hub.contact_stiffness": 100 * 24 * 0.0879 / (0.826 / 31) ** 3}),
     Case("no hub contact", {"hub.contact": False}),
+    Case("the reference (hinge dashpots, contact x64)", REFERENCE),
+    Case("the reference, rigid hub contact", {**REFERENCE, "hub.contact_model": "rigid"}),
+    Case("the reference, step 2x estimated limit", REFERENCE, dt_factor=2.0),
+    Case("the reference, EI x100", {**REFERENCE, "booms.ei_scale": 100.0}),
+    Case("the reference, hub inertia x0.01", {**REFERENCE, "hub.inertia": 2.05e-5}),
     Case("EI x10", {"booms.ei_scale": 10.0}),
     Case("EI x0.1", {"booms.ei_scale": 0.1}),
     Case("no axial dashpot", {"booms.axial_damping_ratio": 0.0}),

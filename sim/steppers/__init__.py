@@ -23,7 +23,8 @@ from .calls import call_lanes, call_verlet
 BOOM_TERMS = frozenset({"boom_axial", "boom_bending", "boom_root_clamp", "boom_axial_damping", "boom_lateral_damping",
                         "boom_bending_damping", "hub_contact", "hub_rotation", "bearing_friction", "gravity",
                         "tip_force"})
-INEXTENSIBLE_TERMS = BOOM_TERMS - {"boom_axial", "boom_axial_damping"} | {"boom_axial_constraint"}
+SOLVED_TERMS = BOOM_TERMS | {"hub_contact_constraint"}  # the constraint solver's steppers: rigid contact as well
+INEXTENSIBLE_TERMS = SOLVED_TERMS - {"boom_axial", "boom_axial_damping"} | {"boom_axial_constraint"}
 MEMBRANE_TERMS = frozenset({"membrane_springs", "membrane_buckling", "membrane_damping", "membrane_ties",
                             "membrane_hub_contact", "membrane_boom_contact"})
 
@@ -39,6 +40,12 @@ class StepperSpec:
     terms: frozenset[str]
     cyclic: bool = False  # one boom stands for all by cyclic symmetry (hub inertia and friction / n)
     inextensible: bool = False  # chords held at l0 (RATTLE): no axial spring, ~14x longer stable steps
+    implicit_axial: bool = False  # axial springs and dashpots solved implicitly per boom: E A kept, long steps
+
+    @property
+    def solved_chords(self) -> bool:
+        """The chords and hub contact are in the constraint solver (the long-step steppers)."""
+        return self.inextensible or self.implicit_axial
 
     def missing(self, scene: Scene) -> str | None:
         """The first term the scene needs that this stepper does not carry, or None."""
@@ -50,8 +57,8 @@ class StepperSpec:
         if self.cyclic and (why := cyclic_obstacle(scene)):
             return f"a stepper without cyclic reduction: {why}"
         if term := self.missing(scene):
-            instead = next((s.name for s in SPECS if not (s.cyclic or s.inextensible) and s.missing(scene) is None),
-                           None)
+            instead = next((s.name for s in sorted(SPECS, key=lambda s: s.solved_chords)
+                            if not s.cyclic and s.missing(scene) is None), None)
             return (f"a stepper that carries the term {term!r} (on by {TERMS[term]}), which '{self.name}' does "
                     "not: " + (f"e.g. '{instead}'" if instead else "no stepper carries it yet (leave it out)"))
         return None
@@ -64,6 +71,9 @@ SPECS = (
                 "only)", call_lanes, BOOM_TERMS),
     StepperSpec("verlet_cyclic", "explicit velocity Verlet on one boom standing for all (ideal scenes only)",
                 call_verlet, BOOM_TERMS, cyclic=True),
+    StepperSpec("implicit_axial", "velocity Verlet on every boom with the axial springs and dashpots implicit "
+                "(one tridiagonal solve along each boom): the axial mode leaves the step (booms and hub only)",
+                call_verlet, SOLVED_TERMS, implicit_axial=True),
     StepperSpec("rattle", "velocity Verlet with inextensible chords (RATTLE) on every boom", call_verlet,
                 INEXTENSIBLE_TERMS | {"boom_contact"}, inextensible=True),
     StepperSpec("rattle_cyclic", "RATTLE on one boom standing for all (ideal scenes only)", call_verlet,

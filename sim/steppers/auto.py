@@ -2,21 +2,22 @@
 
 Without ``run.tolerance``: the explicit velocity Verlet on every boom, as ``verlet_lanes`` (the booms as SIMD lanes,
 2.6x faster on the paper scene in docs/speed.md) where it applies (booms and hub alone), else ``verlet``, the
-reference. Both are one scheme with the same forces; they differ in the order of floating-point sums only, and their
-ensembles agree within the sampling error (docs/ensemble_bias.md). Never the cyclic reduction: it is exact only on
-the six-fold symmetric solution, which is unstable after the first release, and on ensembles its later-step peaks
-are biased high by far more than their sampling error (docs/ensemble_bias.md). The cyclic steppers stay available by
-name for what they are exact for.
+reference (``implicit_axial`` for a scene with ``hub.contact_model = "rigid"``, which no explicit stepper carries).
+The two explicit ones are one scheme with the same forces; they differ in the order of floating-point sums only, and
+their ensembles agree within the sampling error (docs/ensemble_bias.md). Never the cyclic reduction: it is exact
+only on the six-fold symmetric solution, which is unstable after the first release, and on ensembles its later-step
+peaks are biased high by far more than their sampling error (docs/ensemble_bias.md). The cyclic steppers stay
+available by name for what they are exact for.
 
 With ``run.tolerance`` (accepted relative error of the peak |hub rate| of the first release step, the measure the
 environment's reward uses; with a fixed hub, of the peak tip radius): the fastest applicable stepper whose error on
 this scene meets it. The error of each candidate is measured, not assumed: the scene is run to the second release
 (at most 1 s) with the candidate and with the reference at a quarter of its step, and the first step's peaks are
-compared. Candidates from the fastest: RATTLE (inextensible booms, ~14x longer steps; not with a membrane), then
-explicit Verlet (``verlet_lanes``, then ``verlet``), all on every boom. Runs that trip a guard do not qualify. When
-none meets the tolerance, a SceneError names the smallest error measured: with the measured bending laws (eq. 7) the
-trajectories are ill-conditioned and the errors of all steppers have a floor of a few per cent
-(docs/work_precision.md). Results are cached per scene.
+compared. Candidates from the fastest: RATTLE (inextensible booms, ~14x longer steps; not with a membrane), the
+implicit axial springs (``implicit_axial``), then explicit Verlet (``verlet_lanes``, then ``verlet``), all on every
+boom. Runs that trip a guard do not qualify. When none meets the tolerance, a SceneError names the smallest error
+measured: with the measured bending laws (eq. 7) the trajectories are ill-conditioned and the errors of all steppers
+have a floor of a few per cent (docs/work_precision.md). Results are cached per scene.
 """
 
 from __future__ import annotations
@@ -35,8 +36,9 @@ HORIZON = 1.0  # s: calibration ends at the second release or here
 
 
 REFERENCE = "verlet"
-DEFAULT = ("verlet_lanes", "verlet")  # without run.tolerance: the first that applies
-FASTEST_FIRST = ("rattle", "verlet_lanes", "verlet")  # never a cyclic stepper: its ensembles are biased
+DEFAULT = ("verlet_lanes", "verlet", "implicit_axial")  # without run.tolerance: the first that applies
+# never a cyclic stepper: its ensembles are biased
+FASTEST_FIRST = ("rattle", "implicit_axial", "verlet_lanes", "verlet")
 
 
 def candidates(scene: Scene) -> list[str]:

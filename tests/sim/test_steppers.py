@@ -50,17 +50,23 @@ def test_auto_is_the_full_model_even_for_symmetric_scenes():
 def test_auto_with_tolerance_picks_the_fastest_stepper_that_meets_it():
     """Constant EI, ideal geometry: RATTLE's first-step peak is within 1 % of the quarter-step reference, so a 5 %
     tolerance takes it. With the scene's imperfections the booms move out of phase and RATTLE's chord projection
-    fails (the guard stops it), so Verlet (its lane kernel) is taken. Paper law: RATTLE trips the guard, a 50 %
-    tolerance takes Verlet, and 0.1 % (below the ill-conditioned problem's error floor) is refused."""
+    fails (the guard stops it), so the next candidate that meets the tolerance is taken. Paper law: RATTLE trips
+    the guard, and 0.1 % (below the ill-conditioned problem's error floor) is refused."""
+
+    def first_within(scene):
+        errors = measured_errors(scene, sim.simulate)
+        return errors, next(name for name, err in errors if err <= scene.run.tolerance)
+
     const = IDEAL.replace(**{"booms.ei_law": "constant", "run.tolerance": 0.05})
     errors = dict(measured_errors(const, sim.simulate))
     assert errors["rattle"] < 0.01 and resolve_stepper(const, sim.simulate) == "rattle"
     imperfect = sim.load_scene("booms_rotatable_hub").replace(**{"booms.ei_law": "constant", "run.tolerance": 0.05})
-    assert dict(measured_errors(imperfect, sim.simulate))["rattle"] == float("inf")
-    assert resolve_stepper(imperfect, sim.simulate) == "verlet_lanes"
+    errors, first = first_within(imperfect)
+    assert dict(errors)["rattle"] == float("inf") and [n for n, _ in errors] == candidates(imperfect)
+    assert resolve_stepper(imperfect, sim.simulate) == first != "rattle"
     paper = sim.load_scene("booms_rotatable_hub").replace(**{"run.tolerance": 0.5})
-    errors = dict(measured_errors(paper, sim.simulate))
-    assert errors["rattle"] == float("inf") and resolve_stepper(paper, sim.simulate) == "verlet_lanes"
+    errors, first = first_within(paper)
+    assert dict(errors)["rattle"] == float("inf") and resolve_stepper(paper, sim.simulate) == first
     with pytest.raises(sim.SceneError, match="run.tolerance"):
         resolve_stepper(paper.replace(**{"run.tolerance": 1e-3}), sim.simulate)
     assert sim.Simulator(const).stepper == "rattle"

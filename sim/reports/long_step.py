@@ -1,0 +1,214 @@
+"""The long step against the converged reference: bias and cost of the steppers that take the axial mode out of
+the step (``implicit_axial``: axial springs and dashpots implicit per boom; rigid hub contact), on the statistics.
+
+Every row is an ensemble of cases A-C and the best schedule on the reference (sim.reports.convergence:
+hinge dashpots, hub contact 64x, 32 particles) on the same imperfection draws; the reference of the comparison
+is the explicit stepper at half its step. A row is unbiased on a step when its paired difference to the
+reference is within 2 SE; the test detects a bias of about 2.8 SE at 5 % false alarms and 80 % power, which the
+table states per row. ``python -m sim.bench long-step`` writes long_step.md and long_step.csv.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..kernels import layout as L
+from ..model.assemble import build_model
+from ..simulator import Simulator
+from ..stats import estimate, paired_difference
+from ..tables import markdown, write_atomic, write_csv
+from .convergence import (
+    CONTACT_FACTOR,
+    Settings,
+    Study,
+    Variant,
+    _fmt_diff,
+    _mean_cell,
+    _paired,
+    default_contact,
+    on_reference_grid,
+    reference_scene,
+    run_variant,
+)
+
+CONTACT_LIMIT = 64.0  # x the reference's hub contact penalty: past the axial chain mode, on the stiff plateau
+
+
+@dataclass(frozen=True)
+class LongStepSettings:
+    scene: str = "booms_rotatable_hub"
+    replicas: int = 32
+    seed: int = 200
+    t_end: float = 3.0
+    cfl: tuple[float, ...] = (0.25, 0.5, 0.9)  # of the rigid-contact rows
+
+
+QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,))
+
+
+def variants(s: LongStepSettings) -> list[Variant]:
+    """The half-step reference, the explicit default step, the long-step stepper with the reference's penalty
+    contact, the explicit stepper with the contact penalty at its stiff limit (what rigid contact is the limit
+    of), and the long-step stepper with rigid contact at each cfl."""
+    k = reference_scene(s.scene).hub.contact_stiffness
+    out = [Variant("reference", 1.0, "reference", (("run.cfl", 0.45),)),
+           Variant("explicit", 1.0, "verlet_lanes cfl 0.9 (the reference as run)", ()),
+           Variant("long step", 0.9, "implicit_axial cfl 0.9, penalty contact",
+                   (("run.stepper", "implicit_axial"), ("run.cfl", 0.9))),
+           Variant("contact limit", CONTACT_LIMIT, f"verlet_lanes cfl 0.9, hub contact x{CONTACT_LIMIT:g}",
+                   (("hub.contact_stiffness", CONTACT_LIMIT * k),))]
+    for cfl in s.cfl:
+        out.append(Variant("long step", cfl, f"implicit_axial cfl {cfl:g}, rigid contact",
+                           (("run.stepper", "implicit_axial"), ("run.cfl", cfl), ("hub.contact_model", "rigid"))))
+    return out
+
+
+def run(s: LongStepSettings, cache: Path | None, progress: bool = True) -> Study:
+    scene = reference_scene(s.scene)
+    conv = Settings(scene=s.scene, replicas=s.replicas, seed=s.seed, t_end=s.t_end)
+    study = Study(conv, scene, variants(s))
+    for v in study.variants:
+        for sched in study.schedules(v):
+            study.runs[(v.label, sched)] = run_variant(scene, v, sched, s.replicas, s.seed, s.t_end, cache, progress)
+    return study
+
+
+def step_of(scene, v: Variant) -> float:
+    return Simulator(scene.replace(**v.overrides)).dt
+
+
+SWEEP = (0.25, 1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0)  # hub contact x its default penalty
+SWEEP_CASES = ("case_a", "case_b")  # the steps that move with the contact (case C's first step barely does)
+
+
+def contact_sweep(s: LongStepSettings, cache: Path | None, progress: bool) -> list[list]:
+    """The first release step of cases A and B against the hub contact penalty (explicit stepper, 16 draws, to the
+    second release): where the reference's penalty sits on the curve, and the stiff plateau. Rows: case, factor,
+    contact frequency sqrt(k / m) rad/s, first-step peaks, paired difference to the reference's, its mean."""
+    scene = reference_scene(s.scene)
+    plain = default_contact(scene)
+    m_e = float(build_model(scene).mass[1])
+    rows = []
+    for case in SWEEP_CASES:
+        base = None
+        for f in SWEEP:
+            v = Variant("contact sweep", f, f"contact x{f:g}", (("hub.contact_stiffness", f * plain),))
+            t1 = on_reference_grid(scene, case).releases[1][0]
+            got = run_variant(scene, v, case, min(16, s.replicas), s.seed, min(t1, s.t_end), cache, progress)
+            p1 = got.peaks[:, 0]
+            if f == CONTACT_FACTOR:
+                base = p1
+            rows.append([case, f, math.sqrt(f * plain / m_e), p1])
+        for r in rows:
+            if r[0] == case:
+                r += [paired_difference(r[3], base), float(np.mean(base))]
+    return rows
+
+
+def compare_rows(study: Study, base: str, labels: list[str]) -> tuple[list[list], list[list]]:
+    """Per variant in labels, case and step: mean, paired difference to the variant ``base``, within 2 SE, the
+    bias the test detects (2.8 SE); markdown rows and CSV rows."""
+    rows, csv_rows = [], []
+    for v in study.variants:
+        if v.label not in labels:
+            continue
+        for case in study.settings.cases:
+            got, ref = study.runs[(v.label, case)].peaks, study.runs[(base, case)].peaks
+            for k in range(ref.shape[1]):
+                m = estimate(got[:, k])
+                dt = step_of(study.scene, v)
+                if v.label == base:
+                    rows.append([v.label, f"{dt:.3g}", case, k + 1, _mean_cell(m), "-", "-", "-"])
+                    continue
+                d = _paired(got[:, k], ref[:, k])
+                ref_mean = float(np.nanmean(ref[:, k]))
+                within = bool(abs(d.mean) < 2.0 * d.se)
+                rows.append([v.label, f"{dt:.3g}", case, k + 1, _mean_cell(m), _fmt_diff(d, ref_mean),
+                             "yes" if within else "no", f"{2.8 * d.se:.2f} ({100 * 2.8 * d.se / ref_mean:.1f} %)"])
+                csv_rows.append([base, v.label, dt, case, k + 1, m.mean, d.mean, d.lo, d.hi, d.se, within])
+    return rows, csv_rows
+
+
+def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool = True) -> Path:
+    out = Path(out)
+    cache = out / "long_step_runs"
+    study = run(s, cache, progress)
+    sweep = contact_sweep(s, cache, progress)
+    labels = [v.label for v in study.variants]
+    limit = next(v.label for v in study.variants if v.parameter == "contact limit")
+    ref_wall = study.cost(study.variants[1])[0]
+    head = ["variant", "dt [s]", "case", "step", "mean peak [rad/s] (95 % CI)",
+            "paired difference [rad/s] (95 % CI)", "within 2 SE", "detectable bias (2.8 SE)"]
+    rows, csv_rows = compare_rows(study, "reference", labels)
+    rows2, csv2 = compare_rows(study, limit, [limit] + [v.label for v in study.variants if "rigid" in v.label])
+    best_head = ["variant", "best schedule worst-step peak [rad/s]", "case C worst-step peak",
+                 "paired difference best - case C [rad/s] (95 % CI)", "wall s per ensemble (both cores)",
+                 "vs verlet_lanes cfl 0.9"]
+    best = []
+    for b in study.best_rows():
+        v = b["variant"]
+        wall = study.cost(v)[0]
+        best.append([v.label, _mean_cell(b["best"]), _mean_cell(b["case"]), _fmt_diff(b["diff"], b["case_mean"]),
+                     f"{wall:.1f}", f"{ref_wall / wall:.2f}x"])
+    sweep_head = ["case", "hub contact (x default)", "contact sqrt(k/m) [rad/s]", "step 1 mean [rad/s] (95 % CI)",
+                  f"paired difference to x{CONTACT_FACTOR:g} (the reference)"]
+    sweep_rows = [[c, f"x{f:g}", f"{w:.3g}", _mean_cell(estimate(p1)),
+                   "the reference" if f == CONTACT_FACTOR else _fmt_diff(d, m)] for c, f, w, p1, d, m in sweep]
+    count = {}
+    for r in csv_rows + csv2:
+        count.setdefault((r[0], r[1]), []).append(r[10])
+    reading = "\n".join(f"- {lab} against {base}: within 2 SE on {sum(ok)} of {len(ok)} case-steps."
+                         for (base, lab), ok in count.items())
+    model = build_model(study.scene)
+    omega_ax = 2.0 * math.sqrt(model.params[L.P_EA] / model.params[L.P_L0] / float(model.mass[1]))
+    for case in SWEEP_CASES:
+        mine = [r for r in sweep if r[0] == case]
+        low = min(mine, key=lambda r: float(np.mean(r[3])))
+        stiff = [r for r in mine if r[1] >= SWEEP[-2]]
+        rel = [100 * r[4].mean / r[5] for r in stiff]
+        reading += (f"\n- {case}, first step: lowest at x{low[1]:g} (contact frequency {low[2]:.3g} rad/s, against the "
+                    f"axial chain mode's {omega_ax:.3g} rad/s); on the stiff side (x{SWEEP[-2]:g}, x{SWEEP[-1]:g}) "
+                    f"{', '.join(f'{x:+.1f}' for x in rel)} % from the reference's x{CONTACT_FACTOR:g}.")
+    write_csv(out / "long_step.csv", ["base", "variant", "dt_s", "case", "step", "mean", "diff", "diff_lo",
+                                      "diff_hi", "diff_se", "within_2se"], csv_rows + csv2)
+    text = f"""# The long step against the converged reference
+
+Generated by `python -m sim.bench long-step --out docs`: the reference of docs/convergence.md (scene `{s.scene}`,
+hinge dashpots, hub contact {CONTACT_FACTOR:g}x its default, 32 particles) with its imperfections, cases A-C and
+the best schedule on the reference's grid, {s.replicas} common draws (seed {s.seed}), {s.t_end:g} s, per-step peak
+|hub rate|. The comparison's reference is the explicit stepper (`verlet_lanes`) at half its step (cfl 0.45).
+`implicit_axial` solves the axial springs and dashpots implicitly per boom (E A kept); with the penalty contact
+its step is bounded by the contact (and the bending), with `hub.contact_model = "rigid"` by the bending alone.
+Wall times are this machine's, both cores, one ensemble per schedule, run one after another. A row is within
+sampling error when |difference| < 2 SE; the smallest bias the test detects (5 % false alarms, 80 % power) is
+2.8 SE, stated per row.
+
+## Per-step means against the half-step reference
+
+{markdown(head, rows)}
+## The rigid contact against the stiff limit of the penalty
+
+Rigid contact is the limit of the penalty as it stiffens; the explicit stepper at {CONTACT_LIMIT:g}x the
+reference's penalty (past the axial chain mode, on the stiff plateau of the sweep below) is that limit with the
+axial dynamics resolved:
+
+{markdown(head, rows2)}
+## The best schedule against case C, and the cost
+
+{markdown(best_head, best)}
+## The contact penalty past the reference
+
+The first release step of cases A and B (the steps that move with the contact) against the hub contact penalty,
+explicit stepper, {min(16, s.replicas)} draws, to the second release:
+
+{markdown(sweep_head, sweep_rows)}
+## Reading
+
+{reading}
+"""
+    write_atomic(out / "long_step.md", text)
+    return out / "long_step.md"
