@@ -17,11 +17,15 @@ from tqdm import tqdm
 from .cliutil import Parser
 from .config.scene import load_scene
 from .config.schedule import parse_schedule
+from .reports.convergence import reference_fields
 from .reports.machine import machine
 from .simulator import Simulator
 from .tables import markdown, write_atomic
 
 SMOOTH = {"booms.ei_law": "smooth"}
+REF = reference_fields()
+RIGID = {**REF, "hub.contact_model": "rigid"}
+STIFF = {**REF, "hub.contact_stiffness": 64 * REF["hub.contact_stiffness"]}
 SPEED_CASES = (  # (case: its first word is the scene, stepper, schedule, simulated s, scene overrides)
     ("booms_fixed_hub", "verlet", "paper", 4.0, {}),
     ("booms_rotatable_hub", "verlet", "paper", 4.0, {}),
@@ -33,6 +37,14 @@ SPEED_CASES = (  # (case: its first word is the scene, stepper, schedule, simula
     ("booms_rotatable_hub", "verlet_cyclic", "paper", 4.0, {}),
     ("booms_rotatable_hub (smooth law)", "verlet", "paper", 4.0, SMOOTH),
     ("booms_rotatable_hub (smooth law)", "rattle", "paper", 4.0, {**SMOOTH, "run.cfl": 0.5}),
+    ("booms_rotatable_hub (reference)", "verlet", "paper", 4.0, REF),
+    ("booms_rotatable_hub (reference)", "verlet_lanes", "paper", 4.0, REF),
+    ("booms_rotatable_hub (reference)", "implicit_axial", "paper", 4.0, REF),
+    ("booms_rotatable_hub (reference, contact x64)", "verlet", "paper", 4.0, STIFF),
+    ("booms_rotatable_hub (reference, contact x64)", "verlet_lanes", "paper", 4.0, STIFF),
+    ("booms_rotatable_hub (reference, rigid contact)", "implicit_axial", "paper", 4.0, RIGID),
+    ("booms_rotatable_hub (reference, rigid contact, cfl 0.5)", "implicit_axial", "paper", 4.0,
+     {**RIGID, "run.cfl": 0.5}),
     ("cantilever", "verlet", None, 2.0, {}),
     ("cantilever", "verlet_lanes", None, 2.0, {}),
     ("membrane_fixed_hub", "verlet", "paper", 4.0, {}),
@@ -98,7 +110,11 @@ ratio are timed side by side in every round; kernels compiled beforehand; wall t
 of the chaotic deployment, so its step count is the same and its trajectory is not. `rattle` runs the `smooth` law
 at cfl 0.5: on the measured `paper` law the guard stops it (its moment jumps make the long step's energy error
 exceed the 25 % limit), so it is timed against `verlet` on the same smooth law, which is a different model from
-the paper's. The membrane scenes skip springs whose two ends still ride on the hub, so a step costs less early in
+the paper's. The reference rows run `sim.reports.convergence.reference_scene` (hinge dashpots, hub contact 64x its
+default) with the paper's releases: `implicit_axial` solves the axial springs implicitly, so its step is bounded by
+the contact penalty there; the rigid-contact rows (its step bounded by the bending) are divided by `verlet` on the
+penalty's stiff limit (another 64x, "contact x64"), which rigid contact is the limit of (docs/long_step.md has the
+bias of each). The membrane scenes skip springs whose two ends still ride on the hub, so a step costs less early in
 the deployment than at the end (the next table has the end).
 """
 
@@ -114,11 +130,14 @@ def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
     rows = _time_cases(QUICK_CASES if quick else SPEED_CASES, progress="speed")
     reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
 
+    def base(case: str) -> float:  # a rigid-contact row (no explicit stepper carries it) against the x64 penalty's
+        return reference.get(case) or reference[case.split(",")[0] + ", contact x64)"]
+
     text = markdown(["case", "stepper", "particles", "dt [s]", "steps", "wall [s]", "wall s / sim s", "us / step",
                      "vs verlet"],
                     [[r["case"], r["stepper"], r["particles"], f"{r['dt']:.3e}", r["steps"], f"{r['wall_s']:.2f}",
                       f"{r['wall_per_sim_s']:.3f}", f"{r['us_per_step']:.2f}",
-                      f"{reference[r['case']] / r['wall_s']:.2f}x"]
+                      f"{base(r['case']) / r['wall_s']:.2f}x"]
                      for r in rows])
     scaling = ensemble_scaling(replicas=2, t_end=0.2) if quick else ensemble_scaling()
     ens_text = markdown(["how", "processes or cores", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],

@@ -111,6 +111,13 @@ def reference_scene(scene: Scene | str, particles: int | None = None) -> Scene:
     return base.replace(**fields)
 
 
+def reference_fields(scene_name: str = "booms_rotatable_hub") -> dict:
+    """The scene fields that make the reference of a bundled boom scene (for ``Scene.replace`` or ``--set``)."""
+    ref = reference_scene(scene_name)
+    return {"booms.bending_damping_time": ref.booms.bending_damping_time,
+            "hub.contact_stiffness": ref.hub.contact_stiffness}
+
+
 def on_reference_grid(scene: Scene, schedule: str | Schedule) -> Schedule:
     """The schedule as the reference mesh applies it (Schedule.on_grid): the releases every nested mesh then
     applies exactly."""

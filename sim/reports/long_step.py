@@ -45,9 +45,10 @@ class LongStepSettings:
     seed: int = 200
     t_end: float = 3.0
     cfl: tuple[float, ...] = (0.25, 0.5, 0.9)  # of the rigid-contact rows
+    sweep: tuple[float, ...] = (0.25, 1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0)  # hub contact x default
 
 
-QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,))
+QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0, 1024.0))
 
 
 def variants(s: LongStepSettings) -> list[Variant]:
@@ -81,7 +82,6 @@ def step_of(scene, v: Variant) -> float:
     return Simulator(scene.replace(**v.overrides)).dt
 
 
-SWEEP = (0.25, 1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0)  # hub contact x its default penalty
 SWEEP_CASES = ("case_a", "case_b")  # the steps that move with the contact (case C's first step barely does)
 
 
@@ -95,7 +95,7 @@ def contact_sweep(s: LongStepSettings, cache: Path | None, progress: bool) -> li
     rows = []
     for case in SWEEP_CASES:
         base = None
-        for f in SWEEP:
+        for f in s.sweep:
             v = Variant("contact sweep", f, f"contact x{f:g}", (("hub.contact_stiffness", f * plain),))
             t1 = on_reference_grid(scene, case).releases[1][0]
             got = run_variant(scene, v, case, min(16, s.replicas), s.seed, min(t1, s.t_end), cache, progress)
@@ -168,10 +168,10 @@ def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool =
     for case in SWEEP_CASES:
         mine = [r for r in sweep if r[0] == case]
         low = min(mine, key=lambda r: float(np.mean(r[3])))
-        stiff = [r for r in mine if r[1] >= SWEEP[-2]]
+        stiff = [r for r in mine if r[1] >= s.sweep[-2]]
         rel = [100 * r[4].mean / r[5] for r in stiff]
         reading += (f"\n- {case}, first step: lowest at x{low[1]:g} (contact frequency {low[2]:.3g} rad/s, against the "
-                    f"axial chain mode's {omega_ax:.3g} rad/s); on the stiff side (x{SWEEP[-2]:g}, x{SWEEP[-1]:g}) "
+                    f"axial chain mode's {omega_ax:.3g} rad/s); on the stiff side (x{s.sweep[-2]:g}, x{s.sweep[-1]:g}) "
                     f"{', '.join(f'{x:+.1f}' for x in rel)} % from the reference's x{CONTACT_FACTOR:g}.")
     write_csv(out / "long_step.csv", ["base", "variant", "dt_s", "case", "step", "mean", "diff", "diff_lo",
                                       "diff_hi", "diff_se", "within_2se"], csv_rows + csv2)

@@ -20,14 +20,12 @@ from ..kernels import layout as L
 from ..simulator import Simulator
 from ..steppers import REGISTRY
 from ..tables import markdown, write_atomic, write_csv
-from .convergence import reference_scene
+from .convergence import reference_fields
 
 BASE_SCENE = "booms_rotatable_hub"
 MEMBRANE_SCENE = "membrane_rotatable_hub"
 BASE_SCHEDULE = "0:0.3,0.4:0.3,0.7:0.226"  # three releases within the first second
-_REF = reference_scene(BASE_SCENE)  # the converged reference as scene fields: hinge dashpots, hub contact 64x
-REFERENCE = {"booms.bending_damping_time": _REF.booms.bending_damping_time,
-             "hub.contact_stiffness": _REF.hub.contact_stiffness}
+REFERENCE = reference_fields(BASE_SCENE)  # the converged reference: hinge dashpots, hub contact 64x its default
 STEPPERS = tuple(REGISTRY)
 
 
@@ -152,7 +150,10 @@ def stability(out_dir: Path = Path("docs"), steppers=STEPPERS, cases=CASES) -> l
         "Every case either stays stable (largest mechanical energy over the initial one, largest axial strain) or "
         "stops with `SimulationDiverged` naming the time, term and particle; `refused` means the stepper does "
         "not apply to the case (SceneError). No case returned a non-finite number (checked on every output). "
-        "RATTLE with the discontinuous `paper` law gains energy at its default step and is stopped by the guards; "
+        "RATTLE and `implicit_axial` at their long steps on the paper model (no hinge dashpots) are stopped by the "
+        "energy-balance guard: the grid-scale bending the paper model leaves undamped goes wrong at those steps; "
+        "on the reference (hinge dashpots, `the reference` rows) `implicit_axial` is stable in every case, with "
+        "penalty or rigid contact, at twice its estimated limit, EI x100 and a light hub; "
         "at 256 particles per boom the paper law's softening localizes at the grid scale and the explicit "
         "steppers' energy balance drifts beyond 25 % within milliseconds, which the balance guard stops.",
         "",

@@ -1,0 +1,39 @@
+"""The long step (implicit_axial): unbiased against the explicit stepper on the reference where its contact is the
+same penalty, on a short ensemble; the report (docs/long_step.md) writes every row."""
+
+import numpy as np
+import pytest
+
+from sim.ensembles import ensemble
+from sim.reports.convergence import on_reference_grid, reference_scene
+from sim.reports.long_step import QUICK, report, variants
+from sim.stats import paired_difference, t_quantile
+
+DRAWS = {"replicas": 8, "seed": 3, "t_end": 2.5}
+T_ALARM = t_quantile(0.997, DRAWS["replicas"] - 1)  # 0.3 % two-sided false-alarm rate per step (4.44 SE at 8)
+
+
+@pytest.mark.slow
+def test_implicit_axial_with_the_penalty_contact_is_unbiased_on_the_reference():
+    """Case C on the reference, 8 common draws: every per-step mean of implicit_axial (cfl 0.9, its step 2.2x the
+    explicit one, bounded by the contact) within max(2 %, 4.44 SE of the paired difference) of verlet_lanes'.
+    On 32 draws the report measures -0.2, +0.6, -0.9 % (docs/long_step.md)."""
+    scene = reference_scene("booms_rotatable_hub")
+    sched = on_reference_grid(scene, "case_c")
+    base = ensemble(scene, sched, **DRAWS).peaks()
+    got = ensemble(scene, sched, **DRAWS, **{"run.stepper": "implicit_axial"}).peaks()
+    assert np.isfinite(got).all()
+    for k in range(base.shape[1]):
+        d = paired_difference(got[:, k], base[:, k])
+        assert abs(d.mean) <= max(0.02 * base[:, k].mean(), T_ALARM * d.se), (k, d)
+
+
+def test_report_writes_every_row(tmp_path):
+    """The report on 3 draws for 1.2 s: a row per variant, case and step in the first table, one per rigid row in
+    the second, one per variant in the best-schedule table, the sweep for cases A and B."""
+    text = report(tmp_path, QUICK, progress=False).read_text()
+    for v in variants(QUICK):
+        assert text.count(f"| {v.label} |") >= 3 * 2 + 1  # 3 cases x 2 steps (1.2 s), and the best-schedule row
+    for case in ("case_a", "case_b"):
+        assert sum(line.startswith(f"| {case} | x") for line in text.splitlines()) == len(QUICK.sweep)
+    assert (tmp_path / "long_step.csv").read_text().count("\n") > 1
