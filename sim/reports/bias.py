@@ -24,6 +24,7 @@ from ..ensembles import default_workers, ensemble, parallel_map, run_replica
 from ..model.imperfections import symmetric_ei_scales
 from ..stats import Estimate, estimate, paired_difference, welch_difference
 from ..tables import markdown, save_figure, write_atomic, write_csv
+from .convergence import code_digest
 
 TOLERANCE = 0.02  # relative bias accepted when the sampling error is smaller than this
 
@@ -80,7 +81,8 @@ def peaks(cfg: Config, case: str, replicas: int, seed: int, t_end: float, scene:
     """(replicas, steps) peaks of one configuration and case; kept in ``cache`` (a folder) so an interrupted
     report resumes where it stopped (the file name holds everything the numbers depend on)."""
     n = cfg.replicas or replicas
-    key = hashlib.sha256(repr((cfg, case, n, seed, t_end, repr(load_scene(scene)))).encode()).hexdigest()[:16]
+    key = hashlib.sha256(repr((cfg, case, n, seed, t_end, repr(load_scene(scene)), code_digest())).encode()
+                         ).hexdigest()[:16]
     path = None if cache is None else Path(cache) / f"{case}-{key}.npy"
     if path is not None and path.exists():
         return np.load(path)

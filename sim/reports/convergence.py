@@ -200,6 +200,18 @@ def mechanism_variants(scene: Scene, s: Settings) -> list[Variant]:
     return out
 
 
+def code_digest() -> str:
+    """A hash of the code an ensemble's numbers depend on (kernels, model, steppers, scene config, simulator and
+    ensembles), so a report's cache of ensembles does not outlive a change to the physics or the integrator."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    paths = [p for d in ("kernels", "model", "steppers", "config") for p in sorted((root / d).rglob("*.py"))]
+    for path in paths + [root / "simulator.py", root / "ensembles.py"]:
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
 @dataclass
 class Run:
     """Peaks (replicas, steps) rad/s of one variant and schedule, NaN rows for diverged replicas, and wall s."""
@@ -211,10 +223,11 @@ class Run:
 def run_variant(scene: Scene, v: Variant, schedule: str, replicas: int, seed: int, t_end: float,
                 cache: Path | None, progress: bool) -> Run:
     """One ensemble of ``schedule`` on the reference's grid (on_reference_grid; as given when the variant says
-    own_rounding), kept in ``cache`` (the file name hashes everything the numbers depend on), so an interrupted
-    report resumes where it stopped."""
+    own_rounding), kept in ``cache`` (the file name hashes everything the numbers depend on, the code included), so
+    an interrupted report resumes where it stopped."""
     sched = parse_schedule(schedule) if v.own_rounding else on_reference_grid(scene, schedule)
-    key = hashlib.sha256(repr((v.fields, sched.releases, replicas, seed, t_end, repr(scene))).encode()).hexdigest()[:16]
+    key = hashlib.sha256(repr((v.fields, sched.releases, replicas, seed, t_end, repr(scene),
+                               code_digest())).encode()).hexdigest()[:16]
     path = None if cache is None else Path(cache) / f"{key}.json"
     if path is not None and path.exists():
         got = json.loads(path.read_text())
