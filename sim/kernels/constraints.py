@@ -13,8 +13,9 @@ radius r_stow is put back on that circle along its radial direction at the start
 the old position: no torque about the axis, so SHAKE still conserves angular momentum), which makes the
 particle's position an oblique projection of the unconstrained one and keeps every boom's Newton system
 tridiagonal. The velocity half then holds a contacting particle's radial velocity at the reflection of its
-approach velocity (elastic, as the conservative penalty is in the stiff limit) while the chord rates vanish
-(rigid chords) or keep their values from before the impact (compliant chords).
+approach velocity (elastic, as the conservative penalty is in the stiff limit; zero for a particle resting on the
+hub, pressed by a steady force) while the chord rates vanish (rigid chords) or keep their values from before the
+impact (compliant chords).
 
 Compliant chords (the implicit axial springs and dashpots): the same Newton system with each chord's residual
 |d| - l0 + (c dt (l0 - |s|) - mu |s|) / K, K = k dt^2 + c dt, so mu |s| / dt^2 is the chord's tension at the end of
@@ -38,7 +39,8 @@ W_Y, W_Z, W_CP = 10, 11, 12  # solutions of T y = rhs and T z = a; Thomas coeffi
 W_NX, W_NY, W_VN = 13, 14, 15  # radial unit vector at the start of the step; radial approach velocity m/s
 W_ACT = 16  # 1 while the particle is held on its stowed radius (rigid hub contact)
 W_G0 = 17  # chord rate before an impact (compliant chords keep it through the impact), m^2/s
-N_W = 18
+W_VK = 18  # the radial part of this step's first kick, m/s
+N_W = 19
 
 
 @kernel(inline=True)
@@ -127,9 +129,10 @@ def save_old(pos, free_start, W):
 
 @kernel
 def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, inertia, hub_free, dt, W,
-                    b_vec, tol, max_iter, r_stow, contact, k_ax, c_ax):
+                    b_vec, tol, max_iter, r_stow, contact, k_ax, c_ax, F):
     """Project the drifted free positions (and the hub angle) onto the chord law, with rigid hub contact when
-    ``contact`` (particles held on r_stow, m); set the half-step velocities to the projected displacement / dt.
+    ``contact`` (particles held on r_stow, m; F, the forces of this step's first kick, N, tell a resting particle
+    from an impact); set the half-step velocities to the projected displacement / dt.
     Chords: rigid (|chord| = l0) when k_ax = 0, else springs of stiffness k_ax (N/m) with dashpot c_ax (N s/m)
     taken implicitly: the multiplier of chord j is dt^2 times its tension at the end of the step, mu |s| =
     k_ax dt^2 (|d| - l0) + c_ax dt (|d| - |s|), so the slow stretch keeps E A and the axial mode leaves the step's
@@ -154,6 +157,7 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
                 W[b, i, W_NX] = W[b, i, W_XOLD] / r if r > 0.0 else 0.0
                 W[b, i, W_NY] = W[b, i, W_YOLD] / r if r > 0.0 else 0.0
                 W[b, i, W_VN] = W[b, i, W_NX] * vel[b, i, 0] + W[b, i, W_NY] * vel[b, i, 1]
+                W[b, i, W_VK] = 0.5 * dt * inv_m[i] * (W[b, i, W_NX] * F[b, i, 0] + W[b, i, W_NY] * F[b, i, 1])
         xc = ct_o * stow[b, c, 0] - st_o * stow[b, c, 1]
         yc = st_o * stow[b, c, 0] + ct_o * stow[b, c, 1]
         b_vec[b] = xc * W[b, c, W_SY] - yc * W[b, c, W_SX]  # q_b
@@ -258,7 +262,10 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
 @kernel
 def reflect_held(pos, vel, free_start, W):
     """A particle SHAKE held on its stowed radius leaves with the reflection of its radial approach velocity
-    (elastic rigid contact). Returns the number of held particles."""
+    (elastic rigid contact), unless it is resting: when it was not approaching faster than this step's own kick
+    pushes it in (a steady force pressing it on the hub), it stays with zero radial velocity, as a particle pressed
+    into a stiff conservative penalty sits at the bottom of its well instead of bouncing once per step. Returns
+    the number of held particles."""
     nb, n = pos.shape[0], pos.shape[1]
     held = 0
     for b in range(nb):
@@ -268,7 +275,8 @@ def reflect_held(pos, vel, free_start, W):
                 r = math.sqrt(pos[b, i, 0] ** 2 + pos[b, i, 1] ** 2)
                 mx, my = pos[b, i, 0] / r, pos[b, i, 1] / r
                 vn = mx * vel[b, i, 0] + my * vel[b, i, 1]
-                target = -min(W[b, i, W_VN], 0.0)
+                before = W[b, i, W_VN] - W[b, i, W_VK]  # radial velocity at the end of the last step
+                target = -min(W[b, i, W_VN], 0.0) if before < min(W[b, i, W_VK], 0.0) else 0.0
                 vel[b, i, 0] += (target - vn) * mx
                 vel[b, i, 1] += (target - vn) * my
     return held

@@ -226,7 +226,7 @@ def verlet_run(bm, state, scratch, mem, mdiag, con, run, out):
             theta, omega_c, iters, w_chord = shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old,
                                                              theta, inertia, hub_free, dt, W, bvec, CONSTRAINT_TOL,
                                                              CONSTRAINT_MAX_ITER, bm.r_stow, rigid_contact, k_chord,
-                                                             c_chord)
+                                                             c_chord, F)
             w_diss += w_chord
             if iters < 0:
                 status = DIVERGED_CONSTRAINT

@@ -31,7 +31,7 @@ def project(pos, vel, stow, free_start, inv_m, r_stow, contact, dt=0.01, k_ax=0.
     save_old(pos, free_start, W)
     pos[0, 1:] += dt * vel[0, 1:]
     _, _, iters, _ = shake_positions(pos, vel, stow, free_start, inv_m, L0, 0.0, 0.0, 1.0, False, dt, W,
-                                     np.zeros(1), 1e-12, 30, r_stow, contact, k_ax, c_ax)
+                                     np.zeros(1), 1e-12, 30, r_stow, contact, k_ax, c_ax, np.zeros_like(pos))
     return W, iters
 
 
@@ -90,6 +90,23 @@ def test_with_compliant_chords_an_impact_keeps_the_chord_rates():
     after = np.einsum("ij,ij->i", d, np.diff(vel[0], axis=0))
     assert np.allclose(after, before, rtol=0, atol=1e-12)
     assert float(n @ vel[0, 2]) == pytest.approx(1.0, rel=1e-12)
+
+
+def test_a_particle_resting_on_the_hub_does_not_bounce():
+    """Held, with its whole approach velocity from this step's own kick (it ended the last step at rest on the hub,
+    pressed by a steady force): it leaves with zero radial velocity. Approaching faster than one kick: reflected."""
+    from sim.kernels.constraints import W_VK, reflect_held
+
+    pos, _, _, fs, _, _ = chain(0.0)
+    pos[0, 2] = [np.sqrt(R_STOW**2 - 0.19**2), 0.19]
+    n = pos[0, 2] / np.linalg.norm(pos[0, 2])
+    for approach, kick, leaves in ((-0.1, -0.1, 0.0), (-0.5, -0.1, 0.5)):
+        vel = np.zeros_like(pos)
+        vel[0, 2] = approach * n
+        W = np.zeros((1, 4, N_W))
+        W[0, 2, W_ACT], W[0, 2, W_VN], W[0, 2, W_VK] = 1.0, approach, kick
+        assert reflect_held(pos, vel, fs, W) == 1
+        assert float(n @ vel[0, 2]) == pytest.approx(leaves, abs=1e-15)
 
 
 def test_contact_changes_nothing_when_no_particle_reaches_the_hub():
