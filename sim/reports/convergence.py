@@ -81,7 +81,7 @@ QUICK = Settings(cases=("case_c",), best="0:0.4,0.3:0.426", replicas=3, t_end=1.
                  energy_draws=1, spectra_particles=(16, 32), sweep_factors=(1.0, 256.0), mesh_mechanism=(15, 16))
 
 
-CONTACT_FACTOR = 64.0  # reference hub contact penalty: 64 x the default 24 EI_max / l0^3, on the stiff plateau
+CONTACT_FACTOR = 64.0  # reference hub contact penalty: 64 x the default 24 EI_max / l0^3 (a local plateau)
 PAPER = "paper model"
 MECHANISMS = ("mechanism", "mesh mechanism")  # experiment rows: neither refinements of the reference nor panels
 
@@ -740,7 +740,10 @@ further factor 4 moves it by 1-2 % either way without a trend (a deterministic w
 over the draws is small, so these differences are many standard errors); the later steps do not follow the
 penalty. The reference sits on the plateau ({factor:g}x, 11 % shorter step than the default). What is left (about
 +-1.5 % on step 1) is what a penalty contact leaves uncertain; contact as a constraint (an impact law) would
-remove it, and a long-step stepper wants that anyway, because a stiff penalty bounds its step.
+remove it, and a long-step stepper wants that anyway, because a stiff penalty bounds its step. Case C's first
+step is the flattest of the three: on cases A and B, swept further (docs/long_step.md), x64 is the bottom of a
+dip where the contact frequency nears the axial chain mode, and the stiff side (x4096 of the default and
+beyond) lies 6-7 % (case A) and 1-2 % (case B) higher: the plateau here is local.
 
 ### Mesh: the rounding of the releases, and the softening of eq. 7
 
