@@ -18,6 +18,7 @@ import math
 import multiprocessing as mp
 import os
 import signal
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -253,25 +254,45 @@ def parallel_map(fn, tasks: list[tuple], workers: int, progress: str | None = No
             except KeyboardInterrupt:
                 raise Interrupted(out) from None
         return out
-    pool = ProcessPoolExecutor(workers, mp_context=_context(), initializer=_ignore_sigint)
+    previous = _interrupt_once()  # a second Ctrl-C, however soon, must not skip the clean-up below
     try:
-        futures = {pool.submit(fn, *task): k for k, task in enumerate(tasks)}
-        with tqdm(**bar) as b:
-            for fut in as_completed(futures):
-                out[futures[fut]] = fut.result()
-                b.update()
-    except KeyboardInterrupt:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not break the clean-up
+        pool = ProcessPoolExecutor(workers, mp_context=_context(), initializer=_ignore_sigint)
         try:
+            futures = {pool.submit(fn, *task): k for k, task in enumerate(tasks)}
+            with tqdm(**bar) as b:
+                for fut in as_completed(futures):
+                    out[futures[fut]] = fut.result()
+                    b.update()
+        except KeyboardInterrupt:
             _terminate(pool)
-        finally:
-            signal.signal(signal.SIGINT, previous)
-        raise Interrupted(out) from None
-    except BaseException:
-        _terminate(pool)
-        raise
-    pool.shutdown()
+            raise Interrupted(out) from None
+        except BaseException:
+            _terminate(pool)
+            raise
+        pool.shutdown()
+    finally:
+        if previous is not _UNCHANGED:
+            signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
     return out
+
+
+_UNCHANGED = object()  # _interrupt_once changed no handler
+
+
+def _interrupt_once():
+    """In the main thread: make the next SIGINT raise KeyboardInterrupt and every later one do nothing (until the
+    returned previous handler is put back), so a quick second Ctrl-C cannot interrupt the workers' clean-up.
+    Elsewhere (signals reach only the main thread): _UNCHANGED, nothing changed."""
+    if threading.current_thread() is not threading.main_thread():
+        return _UNCHANGED
+    hit = []
+
+    def once(signum, frame):
+        if not hit:
+            hit.append(signum)
+            raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGINT, once)
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
@@ -281,7 +302,10 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
     for proc in procs:
         proc.terminate()
     for proc in procs:
-        proc.join()
+        proc.join(timeout=5.0)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
 
 
 def batched_map(fn, tasks: list[tuple], cores: int, progress: str | None = None) -> list:
