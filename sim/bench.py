@@ -23,33 +23,39 @@ from .simulator import Simulator
 from .tables import markdown, write_atomic
 
 SMOOTH = {"booms.ei_law": "smooth"}
-REF = reference_fields()
-RIGID = {**REF, "hub.contact_model": "rigid"}
-STIFF = {**REF, "hub.contact_stiffness": 64 * REF["hub.contact_stiffness"]}
-SPEED_CASES = (  # (case: its first word is the scene, stepper, schedule, simulated s, scene overrides)
-    ("booms_fixed_hub", "verlet", "paper", 4.0, {}),
-    ("booms_rotatable_hub", "verlet", "paper", 4.0, {}),
-    ("booms_rotatable_hub (all released at 0)", "verlet", "0:0.826", 1.0, {}),
-    ("booms_fixed_hub", "verlet_lanes", "paper", 4.0, {}),
-    ("booms_rotatable_hub", "verlet_lanes", "paper", 4.0, {}),
-    ("booms_rotatable_hub (all released at 0)", "verlet_lanes", "0:0.826", 1.0, {}),
-    ("booms_fixed_hub", "verlet_cyclic", "paper", 4.0, {}),
-    ("booms_rotatable_hub", "verlet_cyclic", "paper", 4.0, {}),
-    ("booms_rotatable_hub (smooth law)", "verlet", "paper", 4.0, SMOOTH),
-    ("booms_rotatable_hub (smooth law)", "rattle", "paper", 4.0, {**SMOOTH, "run.cfl": 0.5}),
-    ("booms_rotatable_hub (reference)", "verlet", "paper", 4.0, REF),
-    ("booms_rotatable_hub (reference)", "verlet_lanes", "paper", 4.0, REF),
-    ("booms_rotatable_hub (reference)", "implicit_axial", "paper", 4.0, REF),
-    ("booms_rotatable_hub (reference, contact x64)", "verlet", "paper", 4.0, STIFF),
-    ("booms_rotatable_hub (reference, contact x64)", "verlet_lanes", "paper", 4.0, STIFF),
-    ("booms_rotatable_hub (reference, rigid contact)", "implicit_axial", "paper", 4.0, RIGID),
-    ("booms_rotatable_hub (reference, rigid contact, cfl 0.5)", "implicit_axial", "paper", 4.0,
-     {**RIGID, "run.cfl": 0.5}),
-    ("cantilever", "verlet", None, 2.0, {}),
-    ("cantilever", "verlet_lanes", None, 2.0, {}),
-    ("membrane_fixed_hub", "verlet", "paper", 4.0, {}),
-    ("membrane_rotatable_hub", "verlet", "paper", 4.0, {}),
-)
+
+
+def speed_cases() -> tuple:
+    """The full speed table's rows: (case: its first word is the scene, stepper, schedule, simulated s, scene
+    overrides); the reference rows take their fields from sim.reports.convergence (built here, not at import)."""
+    ref = reference_fields()
+    rigid = {**ref, "hub.contact_model": "rigid"}
+    stiff = {**ref, "hub.contact_stiffness": 64 * ref["hub.contact_stiffness"]}
+    return (
+        ("booms_fixed_hub", "verlet", "paper", 4.0, {}),
+        ("booms_rotatable_hub", "verlet", "paper", 4.0, {}),
+        ("booms_rotatable_hub (all released at 0)", "verlet", "0:0.826", 1.0, {}),
+        ("booms_fixed_hub", "verlet_lanes", "paper", 4.0, {}),
+        ("booms_rotatable_hub", "verlet_lanes", "paper", 4.0, {}),
+        ("booms_rotatable_hub (all released at 0)", "verlet_lanes", "0:0.826", 1.0, {}),
+        ("booms_fixed_hub", "verlet_cyclic", "paper", 4.0, {}),
+        ("booms_rotatable_hub", "verlet_cyclic", "paper", 4.0, {}),
+        ("booms_rotatable_hub (smooth law)", "verlet", "paper", 4.0, SMOOTH),
+        ("booms_rotatable_hub (smooth law)", "rattle", "paper", 4.0, {**SMOOTH, "run.cfl": 0.5}),
+        ("booms_rotatable_hub (reference)", "verlet", "paper", 4.0, ref),
+        ("booms_rotatable_hub (reference)", "verlet_lanes", "paper", 4.0, ref),
+        ("booms_rotatable_hub (reference)", "implicit_axial", "paper", 4.0, ref),
+        ("booms_rotatable_hub (reference, contact x64)", "verlet", "paper", 4.0, stiff),
+        ("booms_rotatable_hub (reference, contact x64)", "verlet_lanes", "paper", 4.0, stiff),
+        ("booms_rotatable_hub (reference, rigid contact)", "implicit_axial", "paper", 4.0, rigid),
+        ("booms_rotatable_hub (reference, rigid contact, cfl 0.5)", "implicit_axial", "paper", 4.0,
+         {**rigid, "run.cfl": 0.5}),
+        ("cantilever", "verlet", None, 2.0, {}),
+        ("cantilever", "verlet_lanes", None, 2.0, {}),
+        ("membrane_fixed_hub", "verlet", "paper", 4.0, {}),
+        ("membrane_rotatable_hub", "verlet", "paper", 4.0, {}),
+    )
+
 
 QUICK_CASES = (  # --quick: the paper scene's explicit steppers over 0.2 s, everything released at 0
     ("booms_rotatable_hub (all released at 0)", "verlet", "0:0.826", 0.2, {}),
@@ -127,7 +133,7 @@ def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
     ensembles over workers and the booms per kernel call; print and optionally write the tables. ``quick``: the
     same tables from short runs (a check of the command and a first look at a machine, seconds). Returns the
     rows of the first table."""
-    rows = _time_cases(QUICK_CASES if quick else SPEED_CASES, progress="speed")
+    rows = _time_cases(QUICK_CASES if quick else speed_cases(), progress="speed")
     reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
 
     def base(case: str) -> float:  # a rigid-contact row (no explicit stepper carries it) against the x64 penalty's
@@ -193,7 +199,7 @@ def speed_against(other: Path, out: Path | None = None, rounds: int = 3, quick: 
     commit), one round each in turn (the order alternating), best of ``rounds`` per side: a refactor's speed as a
     ratio measured side by side. Writes speed_against.md into ``out`` when given; returns the rows."""
     here = Path(__file__).resolve().parent.parent
-    cases = QUICK_CASES if quick else SPEED_CASES
+    cases = QUICK_CASES if quick else speed_cases()
     best: dict[str, list[dict]] = {}
     for r in tqdm(range(rounds), desc="rounds", leave=False):
         for side, tree in ((("here", here), ("other", other)) if r % 2 == 0 else (("other", other), ("here", here))):

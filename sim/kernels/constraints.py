@@ -40,7 +40,8 @@ W_NX, W_NY, W_VN = 13, 14, 15  # radial unit vector at the start of the step; ra
 W_ACT = 16  # 1 while the particle is held on its stowed radius (rigid hub contact)
 W_G0 = 17  # chord rate before an impact (compliant chords keep it through the impact), m^2/s
 W_VK = 18  # the radial part of this step's first kick, m/s
-N_W = 19
+W_LS = 19  # old chord length |s|, m (compliant chords)
+N_W = 20
 
 
 @kernel(inline=True)
@@ -69,14 +70,20 @@ def _qdot(W, pos, b, i, dx, dy, sx, sy):
 
 
 @kernel(inline=True)
+def _radial(pos, b, i):
+    """Unit vector from the hub axis to particle i of boom b."""
+    r = math.sqrt(pos[b, i, 0] ** 2 + pos[b, i, 1] ** 2)
+    return pos[b, i, 0] / r, pos[b, i, 1] / r
+
+
+@kernel(inline=True)
 def _pdot(W, pos, b, i, dx, dy, sx, sy):
     """d . P_i s, where P_i = I - m m^T removes the radial (m) part of a held particle's velocity change; d . s
     for a free particle."""
     ds = dx * sx + dy * sy
     if W[b, i, W_ACT] == 0.0:
         return ds
-    r = math.sqrt(pos[b, i, 0] ** 2 + pos[b, i, 1] ** 2)
-    mx, my = pos[b, i, 0] / r, pos[b, i, 1] / r
+    mx, my = _radial(pos, b, i)
     return ds - (dx * mx + dy * my) * (sx * mx + sy * my)
 
 
@@ -149,6 +156,8 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
         for j in range(c, n - 1):
             W[b, j, W_SX] = W[b, j + 1, W_XOLD] - W[b, j, W_XOLD]
             W[b, j, W_SY] = W[b, j + 1, W_YOLD] - W[b, j, W_YOLD]
+            if k_ax > 0.0:
+                W[b, j, W_LS] = math.sqrt(W[b, j, W_SX] ** 2 + W[b, j, W_SY] ** 2)
             # W_MU keeps the previous step's multipliers: a warm start (zero for chords freed since)
         for i in range(c + 1, n):
             W[b, i, W_ACT] = 0.0
@@ -206,7 +215,7 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
                 sx, sy = W[b, j, W_SX], W[b, j, W_SY]
                 if compliant:  # residual in length: |d| - l0 + c dt (l0 - |s|) / K - mu |s| / K
                     ld = math.sqrt(dx * dx + dy * dy)
-                    ls = math.sqrt(sx * sx + sy * sy)
+                    ls = W[b, j, W_LS]
                     g = ld - l0 + (c_ax * dt * (l0 - ls) - W[b, j, W_MU] * ls) / big_k
                     if abs(g) * (ld + l0) > worst:
                         worst = abs(g) * (ld + l0)
@@ -254,7 +263,7 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
         if compliant:  # the dashpot's work, and what the implicit spring drops: T_{n+1} dl - dE = k dl^2 / 2
             for j in range(free_start[b] - 1, n - 1):
                 dl = (math.sqrt((pos[b, j + 1, 0] - pos[b, j, 0]) ** 2 + (pos[b, j + 1, 1] - pos[b, j, 1]) ** 2)
-                      - math.sqrt(W[b, j, W_SX] ** 2 + W[b, j, W_SY] ** 2))
+                      - W[b, j, W_LS])
                 work += (0.5 * k_ax + c_ax / dt) * dl * dl
     return th, (th - theta_old) / dt, it, work
 
@@ -272,8 +281,7 @@ def reflect_held(pos, vel, free_start, W):
         for i in range(free_start[b], n):
             if W[b, i, W_ACT] != 0.0:
                 held += 1
-                r = math.sqrt(pos[b, i, 0] ** 2 + pos[b, i, 1] ** 2)
-                mx, my = pos[b, i, 0] / r, pos[b, i, 1] / r
+                mx, my = _radial(pos, b, i)
                 vn = mx * vel[b, i, 0] + my * vel[b, i, 1]
                 before = W[b, i, W_VN] - W[b, i, W_VK]  # radial velocity at the end of the last step
                 target = -min(W[b, i, W_VN], 0.0) if before < min(W[b, i, W_VK], 0.0) else 0.0
@@ -358,8 +366,7 @@ def rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, 
 def _impulse(W, pos, vel, b, i, dvx, dvy):
     """Add the velocity change (dvx, dvy) m/s to particle i, less its radial part when it is held on r_stow."""
     if W[b, i, W_ACT] != 0.0:
-        r = math.sqrt(pos[b, i, 0] ** 2 + pos[b, i, 1] ** 2)
-        mx, my = pos[b, i, 0] / r, pos[b, i, 1] / r
+        mx, my = _radial(pos, b, i)
         dn = dvx * mx + dvy * my
         dvx -= dn * mx
         dvy -= dn * my

@@ -267,17 +267,18 @@ class Study:
         s = self.settings
         return v.schedules or (s.cases + ((s.best,) if s.best else ()))
 
-    def rows(self) -> list[dict]:
-        """Per variant, case and step: the mean, the paired difference to the reference and the verdict."""
+    def rows(self, base: str = "reference") -> list[dict]:
+        """Per variant, case and step: the mean, the paired difference to the variant labelled ``base`` and the
+        verdict (None for the base itself)."""
         out = []
         for v in self.variants:
             for case in self.settings.cases:
                 if (v.label, case) not in self.runs:
                     continue
-                got, ref = self.runs[(v.label, case)].peaks, self.runs[("reference", case)].peaks
+                got, ref = self.runs[(v.label, case)].peaks, self.runs[(base, case)].peaks
                 for k in range(ref.shape[1]):
                     m = estimate(got[:, k])
-                    d = _paired(got[:, k], ref[:, k]) if v.parameter != "reference" else None
+                    d = _paired(got[:, k], ref[:, k]) if v.label != base else None
                     within = None if d is None else bool(abs(d.mean) < Z_ACCEPT * d.se)
                     out.append({"variant": v, "case": case, "step": k + 1, "mean": m, "diff": d, "within": within,
                                 "ref_mean": float(np.nanmean(ref[:, k]))})

@@ -28,7 +28,6 @@ from .convergence import (
     Variant,
     _fmt_diff,
     _mean_cell,
-    _paired,
     default_contact,
     on_reference_grid,
     reference_scene,
@@ -100,9 +99,9 @@ def contact_sweep(s: LongStepSettings, cache: Path | None, progress: bool) -> li
     rows = []
     for case in SWEEP_CASES:
         base = None
+        t1 = on_reference_grid(scene, case).releases[1][0]  # the first step ends at the second release
         for f in s.sweep:
             v = Variant("contact sweep", f, f"contact x{f:g}", (("hub.contact_stiffness", f * plain),))
-            t1 = on_reference_grid(scene, case).releases[1][0]
             got = run_variant(scene, v, case, min(16, s.replicas), s.seed, min(t1, s.t_end), cache, progress)
             p1 = got.peaks[:, 0]
             if f == CONTACT_FACTOR:
@@ -117,24 +116,21 @@ def contact_sweep(s: LongStepSettings, cache: Path | None, progress: bool) -> li
 def compare_rows(study: Study, base: str, labels: list[str]) -> tuple[list[list], list[list]]:
     """Per variant in labels, case and step: mean, paired difference to the variant ``base``, within 2 SE, the
     bias the test detects (2.8 SE); markdown rows and CSV rows."""
+    steps = {v.label: step_of(study.scene, v) for v in study.variants if v.label in labels}
     rows, csv_rows = [], []
-    for v in study.variants:
-        if v.label not in labels:
+    for r in study.rows(base):
+        label, d, m = r["variant"].label, r["diff"], r["mean"]
+        if label not in labels:
             continue
-        for case in study.settings.cases:
-            got, ref = study.runs[(v.label, case)].peaks, study.runs[(base, case)].peaks
-            for k in range(ref.shape[1]):
-                m = estimate(got[:, k])
-                dt = step_of(study.scene, v)
-                if v.label == base:
-                    rows.append([v.label, f"{dt:.3g}", case, k + 1, _mean_cell(m), "-", "-", "-"])
-                    continue
-                d = _paired(got[:, k], ref[:, k])
-                ref_mean = float(np.nanmean(ref[:, k]))
-                within = bool(abs(d.mean) < 2.0 * d.se)
-                rows.append([v.label, f"{dt:.3g}", case, k + 1, _mean_cell(m), _fmt_diff(d, ref_mean),
-                             "yes" if within else "no", f"{2.8 * d.se:.2f} ({100 * 2.8 * d.se / ref_mean:.1f} %)"])
-                csv_rows.append([base, v.label, dt, case, k + 1, m.mean, d.mean, d.lo, d.hi, d.se, within])
+        head = [label, f"{steps[label]:.3g}", r["case"], r["step"], _mean_cell(m)]
+        if d is None:
+            rows.append(head + ["-", "-", "-"])
+            continue
+        ref_mean = r["ref_mean"]
+        rows.append(head + [_fmt_diff(d, ref_mean), "yes" if r["within"] else "no",
+                            f"{2.8 * d.se:.2f} ({100 * 2.8 * d.se / ref_mean:.1f} %)"])
+        csv_rows.append([base, label, steps[label], r["case"], r["step"], m.mean, d.mean, d.lo, d.hi, d.se,
+                         r["within"]])
     return rows, csv_rows
 
 
