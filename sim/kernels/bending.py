@@ -102,7 +102,7 @@ def _g_poly(c0, c1, c2, x):
     return x2 * (0.5 * c0 + x * (c1 / 3.0 + 0.25 * c2 * x))
 
 
-@kernel
+@kernel(strict=True)
 def ei_energy_integral(table, x):
     """G(x) = int_0^x EI(s) s ds, J m^0 per (rad^2 N m^2) scale; x = |phi_ref|."""
     g = 0.0
@@ -140,7 +140,7 @@ def hinge_moment_of(table, phi, hinge_len, ref_len):
     return hinge_moment(ei_law(table), phi, 1.0 / hinge_len, ref_len)
 
 
-@kernel
+@kernel(strict=True)
 def hinge_energy(table, phi, hinge_len, ref_len):
     """Stored energy of a hinge, J: (hinge_len / ref_len^2) * G(|phi| ref_len / hinge_len)."""
     x = abs(phi) * ref_len / hinge_len

@@ -203,7 +203,7 @@ def boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F, u, ln, diag):
     return tau
 
 
-@kernel
+@kernel(strict=True)
 def boom_energy(bm, pos, vel, free_start, cos_t, sin_t, omega, inertia_total, out):
     """Kinetic, axial, bending (all hinges, constant stowed part included), contact energy (J), angular
     momentum (kg m^2/s) and max strain of the model arrays bm (structs.BoomArrays) into out (layout E_* columns).

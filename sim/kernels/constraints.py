@@ -101,7 +101,7 @@ def _hold(W, b, i, ux, uy, rs):
     return ux + lam * W[b, i, W_NX], uy + lam * W[b, i, W_NY]
 
 
-@kernel
+@kernel(inline=True)
 def _solve(W, free_start, b_vec, hub_free):
     """(T + a b^T) x = rhs, T tridiagonal per boom, a (slot W_A) and b_vec nonzero only at clamp rows;
     the solution goes to slot W_Y."""
@@ -124,7 +124,7 @@ def _solve(W, free_start, b_vec, hub_free):
                 W[b, j, W_Y] -= f * W[b, j, W_Z]
 
 
-@kernel
+@kernel(inline=True)
 def save_old(pos, free_start, W):
     """Keep the pre-drift positions (clamp included) for the SHAKE projection."""
     nb, n = pos.shape[0], pos.shape[1]
@@ -134,7 +134,7 @@ def save_old(pos, free_start, W):
             W[b, i, W_YOLD] = pos[b, i, 1]
 
 
-@kernel
+@kernel(strict=True)
 def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, inertia, hub_free, dt, W,
                     b_vec, tol, max_iter, r_stow, contact, k_ax, c_ax, F):
     """Project the drifted free positions (and the hub angle) onto the chord law, with rigid hub contact when
@@ -268,7 +268,7 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
     return th, (th - theta_old) / dt, it, work
 
 
-@kernel
+@kernel(inline=True)
 def reflect_held(pos, vel, free_start, W):
     """A particle SHAKE held on its stowed radius leaves with the reflection of its radial approach velocity
     (elastic rigid contact), unless it is resting: when it was not approaching faster than this step's own kick
@@ -302,7 +302,7 @@ def _chord_rate(W, vel, b, j, c, omega, xc, yc):
     return W[b, j, W_SX] * (vel[b, j + 1, 0] - vjx) + W[b, j, W_SY] * (vel[b, j + 1, 1] - vjy)
 
 
-@kernel
+@kernel(strict=True)
 def rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, b_vec, contact, keep_rates):
     """Remove the chord-wise relative velocities (v_{j+1} - v_j) . d_j = 0, the clamp moving with the hub
     rate; with ``contact``, a particle SHAKE held on its stowed radius leaves with the reflection of its radial

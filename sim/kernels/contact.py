@@ -93,7 +93,7 @@ def contact_tuple(n_booms: int, n_particles: int, on: bool, n_nodes: int = 0, me
             np.zeros((n_booms if nm else 0, n_particles, 2)), np.zeros(nm, dtype=np.int64))
 
 
-@kernel
+@kernel(strict=True)
 def rebuild_pairs(pos, free_start, params, con):
     """Candidate particle-chord pairs of distinct booms within gap + skin (bounding circle of the chord), not
     all riding."""
@@ -142,7 +142,7 @@ def rebuild_pairs(pos, free_start, params, con):
     meta[CM_REBUILDS] += 1
 
 
-@kernel
+@kernel(strict=True)
 def pairs_stale(pos, free_start, params, con):
     """True when some particle moved more than skin/2 since the last rebuild (riding ones turn with the hub)."""
     ref = con[C_REF]
@@ -195,7 +195,7 @@ def _react_on_chord(pos, F, free_start, b, j, t, fx, fy):
     return tau
 
 
-@kernel
+@kernel(strict=True)
 def boom_contact_forces(pos, vel, free_start, params, F, con):
     """Add boom-boom contact forces to F of free particles; returns the torque on the hub of the forces on
     riding particles (clamps and the coil), N m. Damper power and counters into con[C_META]."""
@@ -236,7 +236,7 @@ def boom_contact_forces(pos, vel, free_start, params, F, con):
     return tau
 
 
-@kernel
+@kernel(strict=True)
 def boom_contact_energy(pos, free_start, params, con, brute):
     """Penalty energy of the boom-boom pairs in contact, J: over the candidate list (which holds every pair in
     contact), or (``brute``) over every pair of distinct booms not wholly riding, which needs no up-to-date list
@@ -265,7 +265,7 @@ def boom_contact_energy(pos, free_start, params, con, brute):
     return e
 
 
-@kernel
+@kernel(strict=True)
 def membrane_hub_forces(mem, params, con):
     """Push free membrane nodes inside the hub radius out radially (adds to the node forces); returns the
     damper power, W. Largest penetration and contact count into con[C_META]."""
@@ -301,7 +301,7 @@ def membrane_hub_forces(mem, params, con):
     return power
 
 
-@kernel
+@kernel(strict=True)
 def membrane_hub_energy(mem, params):
     """Penalty energy of membrane nodes inside the hub radius, J."""
     x = mem[M_X]
@@ -331,7 +331,7 @@ def _ribbon(pos, b, j, px, py, z, rc, hw):
     return t, dx, dy, d, rc - d, hw - abs(z)
 
 
-@kernel
+@kernel(strict=True)
 def rebuild_membrane_pairs(mem, pos, params, con, arm):
     """Candidate (node, boom, chord) pairs of free nodes within the ribbon + skin of the chord (and of the band along
     the axis); with ``arm``, a free node clear of every ribbon is armed."""
@@ -390,7 +390,7 @@ def rebuild_membrane_pairs(mem, pos, params, con, arm):
     meta[CM_MB_REBUILDS] += 1
 
 
-@kernel
+@kernel(strict=True)
 def membrane_pairs_stale(mem, pos, params, con):
     """True when a free node or a boom particle moved more than skin/2 since the last membrane-boom rebuild (a
     branch-free maximum: the loops vectorize)."""
@@ -409,7 +409,7 @@ def membrane_pairs_stale(mem, pos, params, con):
     return worst > 0.25 * params[P_SKIN] * params[P_SKIN]
 
 
-@kernel
+@kernel(strict=True)
 def membrane_boom_forces(mem, pos, vel, free_start, params, F, con):
     """Push armed free nodes out of the boom ribbons (node forces into mem's F, the in-plane reaction into F of
     free boom particles); returns the torque on the hub of the reaction on riding particles, N m. Damper power
@@ -469,7 +469,7 @@ def membrane_boom_forces(mem, pos, vel, free_start, params, F, con):
     return tau
 
 
-@kernel
+@kernel(strict=True)
 def membrane_boom_energy(mem, pos, params, con, brute):
     """Penalty energy of armed nodes inside boom ribbons, J: over the candidate list, or (``brute``) over every
     chord, which needs no up-to-date list."""

@@ -2,6 +2,15 @@
 error model (no per-division zero check; the divergence guard catches non-finite values), and releasing the
 GIL, so simulators in threads of one process (a vector of environments) step on every core at once.
 
+A kernel called from another kernel is declared either ``@kernel(inline=True)`` (inlined in numba's IR: the
+small and hot ones) or ``@kernel(strict=True)`` (compiled on its own without fast-math flags: the large ones of
+optional terms, whose inlining would double the compile time of every caller). A called kernel compiled on its own
+exists twice in a process, its own compiled copy and the copy linked into the caller, and which one the caller
+reaches depends on what the process loaded first (compiled now, or read from the cache, or called from Python
+before). Under the fast-math flags below LLVM rounds the two copies differently, so a seed's trajectory changed
+between the first run after an edit and the next (the chaos makes a last bit a different run). Inlined, the
+caller has one body whatever was loaded before it; strict, both copies round as the source says.
+
 numba keys its cache on each function's own file, so a kernel that inlines a function from another module
 keeps a stale copy after that module changes. Unless NUMBA_CACHE_DIR is set, the cache therefore lives in a
 folder named by a hash of the kernel sources (this folder, and any module elsewhere that uses the decorator):
@@ -53,10 +62,12 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = str(_source_keyed_cache_dir())
 
 
-def kernel(fn=None, *, inline: bool = False):
-    """``@kernel`` or ``@kernel(inline=True)``: njit(cache=True, nogil=True, error_model='numpy',
-    fastmath=FASTMATH)."""
-    opts = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": FASTMATH}
+def kernel(fn=None, *, inline: bool = False, strict: bool = False):
+    """``@kernel``, ``@kernel(inline=True)`` or ``@kernel(strict=True)``: njit(cache=True, nogil=True,
+    error_model='numpy', fastmath=FASTMATH), inlined in numba's IR, or without the fast-math flags."""
+    if inline and strict:
+        raise ValueError("a kernel is inline (fast-math as its caller) or strict, not both")
+    opts = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": set() if strict else FASTMATH}
     if inline:
         opts["inline"] = "always"
     if fn is None:

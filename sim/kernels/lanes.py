@@ -99,7 +99,7 @@ S_CROSS = 15  # chord x its velocity difference, l^2 times its angular rate (the
 N_S = 16
 
 
-@kernel
+@kernel(inline=True)
 def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_t, omega, out):
     """Forces on the free particles of every lane into FX, FY (exactly zero elsewhere); returns the hub torque,
     N m. out receives [chords beyond the strain limit (NaN counts), damper power W, power of
@@ -284,7 +284,7 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
     return tau
 
 
-@kernel
+@kernel(inline=True)
 def to_lanes(a, nl, lx, ly):
     """(n_booms, n_particles, 2) -> two flat lane arrays lx, ly, k = i * nl + b."""
     nb, n = a.shape[0], a.shape[1]
@@ -294,7 +294,7 @@ def to_lanes(a, nl, lx, ly):
             ly[i * nl + b] = a[b, i, 1]
 
 
-@kernel
+@kernel(inline=True)
 def from_lanes(lx, ly, nl, a):
     """Flat lane arrays (k = i * nl + b) -> (n_booms, n_particles, 2)."""
     nb, n = a.shape[0], a.shape[1]
@@ -304,7 +304,7 @@ def from_lanes(lx, ly, nl, a):
             a[b, i, 1] = ly[i * nl + b]
 
 
-@kernel
+@kernel(inline=True)
 def lane_state(pos, vel, F):
     """Flat lane copies (X, Y, VX, VY, FX, FY) of (n_booms, n_particles, 2) positions, velocities and forces."""
     nl = pos.shape[0]
@@ -317,7 +317,7 @@ def lane_state(pos, vel, F):
     return X, Y, VX, VY, FX, FY
 
 
-@kernel
+@kernel(inline=True)
 def lane_constants(bm, free_start, h):
     """The per-call constant rows K (K_* layout) of the model arrays bm (structs.BoomArrays), clamp particles
     and their hub-frame directions per lane; h is half the step, s."""
@@ -362,7 +362,7 @@ def lane_boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F):
     return tau
 
 
-@kernel
+@kernel(inline=True)
 def _scratch(n, nl):
     """The N_S scratch arrays of lane_forces: separate allocations, zero but S_LEN (1) and S_TINV's tip row (1,
     the tip's tangent is one unit chord)."""
@@ -374,7 +374,7 @@ def _scratch(n, nl):
             np.zeros(size), np.ones(size), np.zeros(size))
 
 
-@kernel
+@kernel(inline=True)
 def _first_bad_chord(X, Y, clamp, nb, l0, limit):
     """(boom, particle) of the first chord beyond the strain limit, in the order of boom_forces."""
     nl = clamp.shape[0]
@@ -388,7 +388,7 @@ def _first_bad_chord(X, Y, clamp, nb, l0, limit):
     return -1, -1
 
 
-@kernel
+@kernel(inline=True)
 def _place_lanes(X, Y, VX, VY, K, k_lo, k_hi, cos_t, sin_t, omega):
     """Riding particles of flat indices k_lo..k_hi - 1 (the clamps among them) at R(theta) p_stowed, velocity
     omega z x r."""
@@ -405,7 +405,7 @@ def _place_lanes(X, Y, VX, VY, K, k_lo, k_hi, cos_t, sin_t, omega):
         VY[k] = omega * x if ride else VY[k]
 
 
-@kernel
+@kernel(inline=True)
 def verlet_lanes_run(bm, state, run, out):
     """``verlet_run`` for boom-only scenes with the booms as SIMD lanes: the same model arrays, state, stretch and
     samples (no membrane, contact or constraint scratch), the same guard. Returns (status, steps done, samples

@@ -30,7 +30,7 @@ def mechanical_sum(e):
     return s
 
 
-@kernel
+@kernel(strict=True)
 def first_nonfinite(pos, vel, free_start):
     """(boom, particle) of the first free particle with a non-finite position or velocity, (-1, -1) if none."""
     nb, n = pos.shape[0], pos.shape[1]
@@ -42,7 +42,7 @@ def first_nonfinite(pos, vel, free_start):
     return -1, -1
 
 
-@kernel
+@kernel(strict=True)
 def nonfinite_status(pos, vel, free_start, omega, node, diag):
     """DIVERGED_NONFINITE naming the boom and particle in diag (boom -1 and the node: membrane node ``node`` >= 0)
     when the state is not finite, else OK."""
@@ -54,7 +54,7 @@ def nonfinite_status(pos, vel, free_start, omega, node, diag):
     return DIVERGED_NONFINITE
 
 
-@kernel
+@kernel(strict=True)
 def flag_fastest(vel, free_start, diag):
     """Name the fastest free particle in diag (D_FAIL_BOOM, D_FAIL_ITEM): where an energy overrun points."""
     vmax = -1.0
@@ -67,7 +67,7 @@ def flag_fastest(vel, free_start, diag):
                 diag[D_FAIL_ITEM] = i
 
 
-@kernel
+@kernel(strict=True)
 def write_sample(k, t, theta, omega, accel, pos, energies, out_t, out_hub, out_tip, out_e):
     """Sample k: time s, hub angle rad, rate rad/s, acceleration rad/s^2, tip positions m, energy columns."""
     n = pos.shape[1]
@@ -82,7 +82,7 @@ def write_sample(k, t, theta, omega, accel, pos, energies, out_t, out_hub, out_t
         out_e[k, j] = energies[j]
 
 
-@kernel
+@kernel(strict=True)
 def close_sample(k, t, theta, omega, accel, pos, vel, free_start, energies, w_diss, w_ext, e_ref, params, diag,
                  out_t, out_hub, out_tip, out_e):
     """Book the dissipated and external work (J) into a sample's energies, apply the energy guard (mechanical

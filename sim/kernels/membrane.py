@@ -54,7 +54,7 @@ def spring_energy(k, rest, l_cr, l):
     return 0.5 * k * (l_cr - rest) ** 2 + k * (l_cr - rest) * (l - l_cr)
 
 
-@kernel
+@kernel(inline=True)
 def place_membrane(mem, cos_t, sin_t, omega):
     """Riding nodes at R(theta) stowed with velocity omega z x r."""
     x, v, _, stow, _, free = mem[M_X], mem[M_V], mem[M_F], mem[M_STOWED], mem[M_MASS], mem[M_FREE]
@@ -70,7 +70,7 @@ def place_membrane(mem, cos_t, sin_t, omega):
             v[i, 2] = 0.0
 
 
-@kernel
+@kernel(inline=True)
 def membrane_kick(mem, h, drift_dt):
     """v += h F / m on free nodes, then x += drift_dt v (drift_dt = 0: kick only)."""
     x, v, f, mass, free = mem[M_X], mem[M_V], mem[M_F], mem[M_MASS], mem[M_FREE]
@@ -82,7 +82,7 @@ def membrane_kick(mem, h, drift_dt):
                 x[i, c] += drift_dt * v[i, c]
 
 
-@kernel
+@kernel(strict=True)
 def membrane_forces(mem, pos, vel, free_start, F, params, diag):
     """Add membrane forces into mem's F (free nodes) and tie forces into the boom forces F (free particles).
     Returns the torque on the hub (N m) of forces on riding nodes and particles. diag receives [max tensile
@@ -164,7 +164,7 @@ def membrane_forces(mem, pos, vel, free_start, F, params, diag):
     return tau
 
 
-@kernel
+@kernel(strict=True)
 def membrane_energy(mem, pos, out):
     """out = [kinetic energy of free nodes J, strain energy of springs and ties J, angular momentum of free
     nodes kg m^2/s, max tensile strain]. Riding nodes' kinetic energy is in the hub's (their inertia is)."""
@@ -198,7 +198,7 @@ def membrane_energy(mem, pos, out):
     return out
 
 
-@kernel
+@kernel(strict=True)
 def first_nonfinite_node(mem):
     """Index of the first free node with a non-finite position or velocity (-1 if none)."""
     x, v, free = mem[M_X], mem[M_V], mem[M_FREE]

@@ -82,7 +82,7 @@ from .loads import gravity_force, load_power
 from .membrane import first_nonfinite_node, membrane_energy, membrane_forces, membrane_kick, place_membrane
 
 
-@kernel
+@kernel(inline=True)
 def hub_kick(omega, tau, h, inertia, tau_friction, friction):
     """Half-kick of the hub rate with Coulomb friction treated implicitly (stick when |tau| <= tau_f)."""
     w = omega + h * tau / inertia
@@ -94,7 +94,7 @@ def hub_kick(omega, tau, h, inertia, tau_friction, friction):
     return w
 
 
-@kernel
+@kernel(inline=True)
 def place_fixed(pos, vel, stow, free_start, cos_t, sin_t, omega, only_clamp):
     """Put riding particles at R(theta) p_stowed with velocity omega z x r (only the clamp if only_clamp)."""
     for b in range(pos.shape[0]):
@@ -109,7 +109,7 @@ def place_fixed(pos, vel, stow, free_start, cos_t, sin_t, omega, only_clamp):
             vel[b, i, 1] = omega * x
 
 
-@kernel
+@kernel(strict=True)
 def external_power(vel, free_start, mass, params, flags, tip_force):
     """Power of in-plane gravity and the tip forces on the free particles, W."""
     p = 0.0
@@ -126,7 +126,7 @@ def external_power(vel, free_start, mass, params, flags, tip_force):
     return p
 
 
-@kernel
+@kernel(inline=True)
 def store_hub(hub, theta, omega, w_diss, w_ext, accel, tau):
     """The hub state a call hands to the next (layout H_*)."""
     hub[H_ANGLE] = theta

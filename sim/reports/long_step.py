@@ -44,17 +44,19 @@ class LongStepSettings:
     replicas: int = 32
     seed: int = 200
     t_end: float = 3.0
-    cfl: tuple[float, ...] = (0.25, 0.5, 0.9)  # of the rigid-contact rows
+    cfl: tuple[float, ...] = (0.1, 0.25, 0.5, 0.9)  # of the rigid-contact rows
     sweep: tuple[float, ...] = (0.25, 1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0)  # hub contact x default
+    implicit_limit: bool = True  # the implicit-axial row at the stiff penalty (its step resolves the contact: slow)
 
 
-QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0, 1024.0))
+QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0, 1024.0), implicit_limit=False)
 
 
 def variants(s: LongStepSettings) -> list[Variant]:
     """The half-step reference, the explicit default step, the long-step stepper with the reference's penalty
     contact, the explicit stepper with the contact penalty at its stiff limit (what rigid contact is the limit
-    of), and the long-step stepper with rigid contact at each cfl."""
+    of), the long-step stepper at that penalty (its step then resolves the contact: what the implicit axial
+    springs alone change in the stiff limit), and the long-step stepper with rigid contact at each cfl."""
     k = reference_scene(s.scene).hub.contact_stiffness
     out = [Variant("reference", 1.0, "reference", (("run.cfl", 0.45),)),
            Variant("explicit", 1.0, "verlet_lanes cfl 0.9 (the reference as run)", ()),
@@ -62,6 +64,10 @@ def variants(s: LongStepSettings) -> list[Variant]:
                    (("run.stepper", "implicit_axial"), ("run.cfl", 0.9))),
            Variant("contact limit", CONTACT_LIMIT, f"verlet_lanes cfl 0.9, hub contact x{CONTACT_LIMIT:g}",
                    (("hub.contact_stiffness", CONTACT_LIMIT * k),))]
+    if s.implicit_limit:
+        out.append(Variant("stiff limit", CONTACT_LIMIT, f"implicit_axial cfl 0.9, hub contact x{CONTACT_LIMIT:g}",
+                           (("hub.contact_stiffness", CONTACT_LIMIT * k), ("run.stepper", "implicit_axial"),
+                            ("run.cfl", 0.9))))
     for cfl in s.cfl:
         out.append(Variant("long step", cfl, f"implicit_axial cfl {cfl:g}, rigid contact",
                            (("run.stepper", "implicit_axial"), ("run.cfl", cfl), ("hub.contact_model", "rigid"))))
@@ -145,7 +151,8 @@ def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool =
             "paired difference [rad/s] (95 % CI)", "within 2 SE", "detectable bias (2.8 SE)"]
     with_contact = [v.label for v in study.variants if v.parameter != "no contact"]
     rows, csv_rows = compare_rows(study, "reference", with_contact)
-    rows2, csv2 = compare_rows(study, limit, [limit] + [v.label for v in study.variants if "rigid" in v.label])
+    rows2, csv2 = compare_rows(study, limit, [limit] + [v.label for v in study.variants
+                                                        if "rigid" in v.label or v.parameter == "stiff limit"])
     rows3, csv3 = compare_rows(study, NO_CONTACT_BASE, [v.label for v in study.variants if v.parameter == "no contact"])
     best_head = ["variant", "best schedule worst-step peak [rad/s]", "case C worst-step peak",
                  "paired difference best - case C [rad/s] (95 % CI)", "wall s per ensemble (both cores)",
@@ -202,11 +209,14 @@ sampling error when |difference| < 2 SE; the smallest bias the test detects (5 %
 ## Per-step means against the half-step reference
 
 {markdown(head, rows)}
-## The rigid contact against the stiff limit of the penalty
+## The stiff limit of the contact: the penalty, its implicit-axial run, and rigid contact
 
 Rigid contact is the limit of the penalty as it stiffens; the explicit stepper at {CONTACT_LIMIT:g}x the
 reference's penalty (past the axial chain mode, on the stiff plateau of the sweep below) is that limit with the
-axial dynamics resolved:
+axial dynamics resolved. `implicit_axial` at the same penalty takes a step that resolves the contact (the contact
+bounds it) while its backward-Euler chords damp the axial mode: it shows what the implicit axial springs alone
+change in that limit. Rigid contact at a falling cfl shows whether the rigid rule converges to the same limit as
+its step shrinks, and how large its step's own bias is at each cfl:
 
 {markdown(head, rows2)}
 ## Without hub contact
