@@ -46,17 +46,15 @@ class LongStepSettings:
     t_end: float = 3.0
     cfl: tuple[float, ...] = (0.1, 0.25, 0.5, 0.9)  # of the rigid-contact rows
     sweep: tuple[float, ...] = (0.25, 1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0)  # hub contact x default
-    implicit_limit: bool = True  # the implicit-axial row at the stiff penalty (its step resolves the contact: slow)
 
 
-QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0, 1024.0), implicit_limit=False)
+QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0, 1024.0))
 
 
 def variants(s: LongStepSettings) -> list[Variant]:
     """The half-step reference, the explicit default step, the long-step stepper with the reference's penalty
     contact, the explicit stepper with the contact penalty at its stiff limit (what rigid contact is the limit
-    of), the long-step stepper at that penalty (its step then resolves the contact: what the implicit axial
-    springs alone change in the stiff limit), and the long-step stepper with rigid contact at each cfl."""
+    of), and the long-step stepper with rigid contact at each cfl."""
     k = reference_scene(s.scene).hub.contact_stiffness
     out = [Variant("reference", 1.0, "reference", (("run.cfl", 0.45),)),
            Variant("explicit", 1.0, "verlet_lanes cfl 0.9 (the reference as run)", ()),
@@ -64,10 +62,6 @@ def variants(s: LongStepSettings) -> list[Variant]:
                    (("run.stepper", "implicit_axial"), ("run.cfl", 0.9))),
            Variant("contact limit", CONTACT_LIMIT, f"verlet_lanes cfl 0.9, hub contact x{CONTACT_LIMIT:g}",
                    (("hub.contact_stiffness", CONTACT_LIMIT * k),))]
-    if s.implicit_limit:
-        out.append(Variant("stiff limit", CONTACT_LIMIT, f"implicit_axial cfl 0.9, hub contact x{CONTACT_LIMIT:g}",
-                           (("hub.contact_stiffness", CONTACT_LIMIT * k), ("run.stepper", "implicit_axial"),
-                            ("run.cfl", 0.9))))
     for cfl in s.cfl:
         out.append(Variant("long step", cfl, f"implicit_axial cfl {cfl:g}, rigid contact",
                            (("run.stepper", "implicit_axial"), ("run.cfl", cfl), ("hub.contact_model", "rigid"))))
@@ -119,6 +113,39 @@ def contact_sweep(s: LongStepSettings, cache: Path | None, progress: bool) -> li
     return rows
 
 
+def limit_routes(s: LongStepSettings, cache: Path | None, progress: bool) -> list[list]:
+    """The first release step of cases A and B on the sweep's draws (16, to the second release), reached three
+    ways against the explicit stepper at the stiffest penalty but one of the sweep: the stiffest penalty (cfl 0.45,
+    its own step); implicit_axial at the same penalty (cfl 0.9: the contact bounds its step, so the impacts are
+    resolved while the backward-Euler chords damp the axial mode); rigid contact as its step shrinks. Rows: case,
+    label, step s, first-step peaks, paired difference to the base, its mean."""
+    scene = reference_scene(s.scene)
+    plain = default_contact(scene)
+    stiff, stiffer = s.sweep[-2], s.sweep[-1]
+    routes = [(f"verlet_lanes, contact x{stiff:g} (base)", (("hub.contact_stiffness", stiff * plain),)),
+              (f"verlet_lanes cfl 0.45, contact x{stiffer:g}",
+               (("hub.contact_stiffness", stiffer * plain), ("run.cfl", 0.45))),
+              (f"implicit_axial cfl 0.9, contact x{stiff:g}",
+               (("hub.contact_stiffness", stiff * plain), ("run.stepper", "implicit_axial"), ("run.cfl", 0.9)))]
+    routes += [(f"implicit_axial cfl {c:g}, rigid contact",
+                (("run.stepper", "implicit_axial"), ("run.cfl", c), ("hub.contact_model", "rigid")))
+               for c in s.cfl]
+    rows = []
+    for case in SWEEP_CASES:
+        t1 = on_reference_grid(scene, case).releases[1][0]
+        base = None
+        for i, (label, fields) in enumerate(routes):
+            # the base is the sweep's own row (same fields: the same cached ensemble)
+            v = Variant("contact sweep" if i == 0 else "stiff limit", stiff, f"contact x{stiff:g}" if i == 0 else label,
+                        fields)
+            got = run_variant(scene, v, case, min(16, s.replicas), s.seed, min(t1, s.t_end), cache, progress)
+            p1 = got.peaks[:, 0]
+            base = p1 if base is None else base
+            rows.append([case, label, step_of(scene, v), p1, None if i == 0 else paired_difference(p1, base),
+                         float(np.mean(base))])
+    return rows
+
+
 def compare_rows(study: Study, base: str, labels: list[str]) -> tuple[list[list], list[list]]:
     """Per variant in labels, case and step: mean, paired difference to the variant ``base``, within 2 SE, the
     bias the test detects (2.8 SE); markdown rows and CSV rows."""
@@ -145,14 +172,14 @@ def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool =
     cache = out / "long_step_runs"
     study = run(s, cache, progress)
     sweep = contact_sweep(s, cache, progress)
+    routes = limit_routes(s, cache, progress)
     limit = next(v.label for v in study.variants if v.parameter == "contact limit")
     ref_wall = study.cost(study.variants[1])[0]
     head = ["variant", "dt [s]", "case", "step", "mean peak [rad/s] (95 % CI)",
             "paired difference [rad/s] (95 % CI)", "within 2 SE", "detectable bias (2.8 SE)"]
     with_contact = [v.label for v in study.variants if v.parameter != "no contact"]
     rows, csv_rows = compare_rows(study, "reference", with_contact)
-    rows2, csv2 = compare_rows(study, limit, [limit] + [v.label for v in study.variants
-                                                        if "rigid" in v.label or v.parameter == "stiff limit"])
+    rows2, csv2 = compare_rows(study, limit, [limit] + [v.label for v in study.variants if "rigid" in v.label])
     rows3, csv3 = compare_rows(study, NO_CONTACT_BASE, [v.label for v in study.variants if v.parameter == "no contact"])
     best_head = ["variant", "best schedule worst-step peak [rad/s]", "case C worst-step peak",
                  "paired difference best - case C [rad/s] (95 % CI)", "wall s per ensemble (both cores)",
@@ -177,6 +204,9 @@ def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool =
                   f"paired difference to x{CONTACT_FACTOR:g} (the reference)"]
     sweep_rows = [[c, f"x{f:g}", f"{w:.3g}", _mean_cell(estimate(p1)),
                    "the reference" if f == CONTACT_FACTOR else _fmt_diff(d, m)] for c, f, w, p1, d, m in sweep]
+    route_head = ["case", "route", "dt [s]", "step 1 mean [rad/s] (95 % CI)", "paired difference to the base"]
+    route_rows = [[c, lab, f"{dt:.3g}", _mean_cell(estimate(p1)), "-" if d is None else _fmt_diff(d, m)]
+                  for c, lab, dt, p1, d, m in routes]
     count = {}
     for r in csv_rows + csv2 + csv3:
         count.setdefault((r[0], r[1]), []).append(r[10])
@@ -209,14 +239,13 @@ sampling error when |difference| < 2 SE; the smallest bias the test detects (5 %
 ## Per-step means against the half-step reference
 
 {markdown(head, rows)}
-## The stiff limit of the contact: the penalty, its implicit-axial run, and rigid contact
+## The rigid contact against the stiff limit of the penalty
 
 Rigid contact is the limit of the penalty as it stiffens; the explicit stepper at {CONTACT_LIMIT:g}x the
 reference's penalty (past the axial chain mode, on the stiff plateau of the sweep below) is that limit with the
-axial dynamics resolved. `implicit_axial` at the same penalty takes a step that resolves the contact (the contact
-bounds it) while its backward-Euler chords damp the axial mode: it shows what the implicit axial springs alone
-change in that limit. Rigid contact at a falling cfl shows whether the rigid rule converges to the same limit as
-its step shrinks, and how large its step's own bias is at each cfl:
+axial dynamics resolved. Rigid contact at a falling cfl shows whether the rigid rule converges to the same limit
+as its step shrinks, and how large its step's own bias is at each cfl ("The stiff limit, three ways" below
+checks the limit itself on the first steps):
 
 {markdown(head, rows2)}
 ## Without hub contact
@@ -238,6 +267,15 @@ The first release step of cases A and B (the steps that move with the contact) a
 explicit stepper, {min(16, s.replicas)} draws, to the second release:
 
 {markdown(sweep_head, sweep_rows)}
+## The stiff limit, three ways
+
+The first step of cases A and B on the sweep's draws, reached three ways against the explicit stepper at
+x{s.sweep[-2]:g}: a 4x stiffer penalty at half the step; `implicit_axial` at the same penalty (the contact bounds
+its step, so the impacts are resolved, while its backward-Euler chords damp the axial mode: what the implicit axial
+springs alone change); rigid contact as its step shrinks (does the rigid rule converge to the penalty's limit, and
+how large is its step's own bias):
+
+{markdown(route_head, route_rows)}
 ## Reading
 
 {reading}
