@@ -122,27 +122,25 @@ def limit_routes(s: LongStepSettings, cache: Path | None, progress: bool) -> lis
     scene = reference_scene(s.scene)
     plain = default_contact(scene)
     stiff, stiffer = s.sweep[-2], s.sweep[-1]
-    routes = [(f"verlet_lanes, contact x{stiff:g} (base)", (("hub.contact_stiffness", stiff * plain),)),
-              (f"verlet_lanes cfl 0.45, contact x{stiffer:g}",
-               (("hub.contact_stiffness", stiffer * plain), ("run.cfl", 0.45))),
-              (f"implicit_axial cfl 0.9, contact x{stiff:g}",
-               (("hub.contact_stiffness", stiff * plain), ("run.stepper", "implicit_axial"), ("run.cfl", 0.9)))]
-    routes += [(f"implicit_axial cfl {c:g}, rigid contact",
-                (("run.stepper", "implicit_axial"), ("run.cfl", c), ("hub.contact_model", "rigid")))
+    routes = [Variant("stiff limit", stiff, f"verlet_lanes, contact x{stiff:g} (base)",
+                      (("hub.contact_stiffness", stiff * plain),)),  # the sweep's fields: its cached ensemble
+              Variant("stiff limit", stiffer, f"verlet_lanes cfl 0.45, contact x{stiffer:g}",
+                      (("hub.contact_stiffness", stiffer * plain), ("run.cfl", 0.45))),
+              Variant("stiff limit", stiff, f"implicit_axial cfl 0.9, contact x{stiff:g}",
+                      (("hub.contact_stiffness", stiff * plain), ("run.stepper", "implicit_axial"), ("run.cfl", 0.9)))]
+    routes += [Variant("stiff limit", c, f"implicit_axial cfl {c:g}, rigid contact",
+                       (("run.stepper", "implicit_axial"), ("run.cfl", c), ("hub.contact_model", "rigid")))
                for c in s.cfl]
     rows = []
     for case in SWEEP_CASES:
         t1 = on_reference_grid(scene, case).releases[1][0]
         base = None
-        for i, (label, fields) in enumerate(routes):
-            # the base is the sweep's own row (same fields: the same cached ensemble)
-            v = Variant("contact sweep" if i == 0 else "stiff limit", stiff, f"contact x{stiff:g}" if i == 0 else label,
-                        fields)
+        for v in routes:
             got = run_variant(scene, v, case, min(16, s.replicas), s.seed, min(t1, s.t_end), cache, progress)
             p1 = got.peaks[:, 0]
+            diff = None if base is None else paired_difference(p1, base)
             base = p1 if base is None else base
-            rows.append([case, label, step_of(scene, v), p1, None if i == 0 else paired_difference(p1, base),
-                         float(np.mean(base))])
+            rows.append([case, v.label, step_of(scene, v), p1, diff, float(np.mean(base))])
     return rows
 
 

@@ -1,5 +1,6 @@
 """The kernels' compiled code: a run is the same bits whatever the process compiled or loaded before it."""
 
+import ast
 import os
 import subprocess
 import sys
@@ -45,11 +46,9 @@ def test_a_trajectory_does_not_depend_on_what_was_compiled_or_loaded_first():
     assert _run("callee-first") == first
 
 
-def test_every_kernel_called_by_a_kernel_is_inlined():
+def test_every_kernel_called_by_a_kernel_is_inline_or_strict():
     """The structural half of the test above: a kernel that another kernel calls is declared inline or strict
     (no fast-math), so no caller depends on which compiled copy of it a process reached first."""
-    import ast
-
     defs = {}
     for path in (ROOT / "sim").rglob("*.py"):
         for node in ast.parse(path.read_text()).body:
