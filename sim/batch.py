@@ -143,7 +143,7 @@ class KernelBatch:
 
     def run(self, args: tuple) -> tuple[int, int, int]:
         """Called by a simulator in a task's thread: queue its kernel call (verlet_lanes_run's arguments: model
-        arrays, state, stretch, samples) and wait until a core has run it; returns (status, steps done, samples
+        arrays, state, scratch, stretch, samples) and wait until a core has run it; returns (status, steps done, samples
         written)."""
         seg = _Segment(args)
         with self._cv:
@@ -161,10 +161,10 @@ class KernelBatch:
         longest first to the least loaded, and the first share taken; the others stay for the other cores."""
         shares: list[list[_Segment]] = [[] for _ in range(max(1, min(self._idle, len(self._waiting))))]
         load = [0] * len(shares)
-        for s in sorted(self._waiting, key=lambda s: -int(s.args[2].n_steps)):
+        for s in sorted(self._waiting, key=lambda s: -int(s.args[3].n_steps)):
             j = load.index(min(load))
             shares[j].append(s)
-            load[j] += int(s.args[2].n_steps)
+            load[j] += int(s.args[3].n_steps)
         mine = shares[0]
         self._waiting = [s for s in self._waiting if s not in mine]
         return mine

@@ -61,12 +61,42 @@ def _thomas(W, b, lo, hi, rhs_slot, out_slot):
 def _qdot(W, pos, b, i, dx, dy, sx, sy):
     """d . Q_i s, where Q_i = I - n p^T / (n . p) is the derivative of particle i's held position p (on its stowed
     radius, reached along the step's initial radial n) by its unconstrained one; d . s for a free particle."""
-    ds = dx * sx + dy * sy
     if W[b, i, W_ACT] == 0.0:
-        return ds
-    nx, ny = W[b, i, W_NX], W[b, i, W_NY]
-    px, py = pos[b, i, 0], pos[b, i, 1]
-    return ds - (dx * nx + dy * ny) * (px * sx + py * sy) / (nx * px + ny * py)
+        return dx * sx + dy * sy
+    return held_dot(dx, dy, sx, sy, W[b, i, W_NX], W[b, i, W_NY], pos[b, i, 0], pos[b, i, 1])
+
+
+@kernel(inline=True)
+def held_dot(dx, dy, sx, sy, nx, ny, px, py):
+    """d . Q s with Q = I - n p^T / (n . p): how a particle held at p on its stowed radius (reached along the
+    radial n) moves when its unconstrained position moves by s."""
+    return dx * sx + dy * sy - (dx * nx + dy * ny) * (px * sx + py * sy) / (nx * px + ny * py)
+
+
+@kernel(inline=True)
+def hold_on_radius(ux, uy, nx, ny, rs):
+    """(x, y, held) of a particle whose unconstrained position u ends inside its stowed radius rs (m): put back on
+    that circle along the step's initial radial n (u + lam n, lam >= 0), held 1.0; else u itself, held 0.0 (also
+    when n is zero: a particle on the axis). Branch-free, so the lane kernel vectorizes it."""
+    uu = ux * ux + uy * uy
+    un = ux * nx + uy * ny
+    inside = uu < rs * rs and (nx != 0.0 or ny != 0.0)
+    lam = -un + math.sqrt(max(un * un - uu + rs * rs, 0.0))
+    return (ux + lam * nx if inside else ux), (uy + lam * ny if inside else uy), (1.0 if inside else 0.0)
+
+
+@kernel(inline=True)
+def compliant_residual(ld, l0, ls, mu, c_dt, big_k):
+    """The residual in length of an implicit chord, m: |d| - l0 + (c dt (l0 - |s|) - mu |s|) / K with K = k dt^2 +
+    c dt (backward Euler on the axial spring and dashpot: zero when mu |s| / dt^2 is the end-of-step tension)."""
+    return ld - l0 + (c_dt * (l0 - ls) - mu * ls) / big_k
+
+
+@kernel(inline=True)
+def chord_work(dl, k_ax, c_ax, dt):
+    """Work an implicit chord dissipates in a step where its length changes by dl (m), J: its dashpot's and what
+    the implicit spring drops, T_{n+1} dl - dE = k dl^2 / 2."""
+    return (0.5 * k_ax + c_ax / dt) * dl * dl
 
 
 @kernel(inline=True)
@@ -91,14 +121,9 @@ def _pdot(W, pos, b, i, dx, dy, sx, sy):
 def _hold(W, b, i, ux, uy, rs):
     """Where particle i goes from its unconstrained position u: u itself when it is outside r_stow (W_ACT 0), else
     u + lam n on the circle of radius rs, lam >= 0 along the step's initial radial n (W_ACT 1)."""
-    uu = ux * ux + uy * uy
-    if uu >= rs * rs or W[b, i, W_NX] == 0.0 and W[b, i, W_NY] == 0.0:
-        W[b, i, W_ACT] = 0.0
-        return ux, uy
-    un = ux * W[b, i, W_NX] + uy * W[b, i, W_NY]
-    lam = -un + math.sqrt(un * un - uu + rs * rs)
-    W[b, i, W_ACT] = 1.0
-    return ux + lam * W[b, i, W_NX], uy + lam * W[b, i, W_NY]
+    x, y, held = hold_on_radius(ux, uy, W[b, i, W_NX], W[b, i, W_NY], rs)
+    W[b, i, W_ACT] = held
+    return x, y
 
 
 @kernel(inline=True)
@@ -216,7 +241,7 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
                 if compliant:  # residual in length: |d| - l0 + c dt (l0 - |s|) / K - mu |s| / K
                     ld = math.sqrt(dx * dx + dy * dy)
                     ls = W[b, j, W_LS]
-                    g = ld - l0 + (c_ax * dt * (l0 - ls) - W[b, j, W_MU] * ls) / big_k
+                    g = compliant_residual(ld, l0, ls, W[b, j, W_MU], c_ax * dt, big_k)
                     if abs(g) * (ld + l0) > worst:
                         worst = abs(g) * (ld + l0)
                 elif abs(sig) > worst:
@@ -264,7 +289,7 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
             for j in range(free_start[b] - 1, n - 1):
                 dl = (math.sqrt((pos[b, j + 1, 0] - pos[b, j, 0]) ** 2 + (pos[b, j + 1, 1] - pos[b, j, 1]) ** 2)
                       - W[b, j, W_LS])
-                work += (0.5 * k_ax + c_ax / dt) * dl * dl
+                work += chord_work(dl, k_ax, c_ax, dt)
     return th, (th - theta_old) / dt, it, work
 
 

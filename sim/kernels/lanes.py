@@ -24,16 +24,30 @@ from .boom import boom_energy
 from .damping import lateral_damping
 from .hub_contact import hub_contact
 from .jit import kernel
+from .lanes_chords import (
+    chord_scratch,
+    held_particles,
+    old_chords,
+    project_chords,
+    rattle_held,
+    save_positions,
+    store_multipliers,
+)
 from .layout import (
+    CONSTRAINT_MAX_ITER,
+    CONSTRAINT_TOL,
     D_BAD_BOOM,
     D_BAD_PARTICLE,
     D_FAIL_BOOM,
     D_FAIL_ITEM,
     D_POWER,
+    DIVERGED_CONSTRAINT,
     DIVERGED_STRAIN,
     F_AXIAL_DAMPING,
     F_BENDING_DAMPING,
+    F_CONSTRAINED,
     F_CONTACT,
+    F_CONTACT_CONSTRAINT,
     F_FRICTION,
     F_GRAVITY,
     F_HUB_FREE,
@@ -119,10 +133,11 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
     n = X.shape[0] // nb_lanes
     # unsigned flat indices: numba wraps negative signed indices with a select, which LLVM cannot vectorize
     nl = np.uint64(nb_lanes)
-    ea = params[P_EA]
+    solved = flags[F_CONSTRAINED] != 0  # the chords' axial law is in the constraint solver
+    ea = 0.0 if solved else params[P_EA]
     l0 = params[P_L0]
     inv_l0 = 1.0 / l0
-    c_ax = params[P_C_AXIAL] if flags[F_AXIAL_DAMPING] != 0 else 0.0
+    c_ax = params[P_C_AXIAL] if flags[F_AXIAL_DAMPING] != 0 and not solved else 0.0
     alpha = params[P_ALPHA_LAT]
     k_c = params[P_K_CONTACT]
     delta = params[P_CONTACT_DELTA]
@@ -406,11 +421,15 @@ def _place_lanes(X, Y, VX, VY, K, k_lo, k_hi, cos_t, sin_t, omega):
 
 
 @kernel(inline=True)
-def verlet_lanes_run(bm, state, run, out):
-    """``verlet_run`` for boom-only scenes with the booms as SIMD lanes: the same model arrays, state, stretch and
-    samples (no membrane, contact or constraint scratch), the same guard. Returns (status, steps done, samples
-    written)."""
+def verlet_lanes_run(bm, state, scratch, run, out):
+    """``verlet_run`` for boom-only scenes with the booms as SIMD lanes: the same model arrays, state, scratch,
+    stretch and samples (no membrane or boom contact), the same guard. With implicit axial chords (the
+    constrained flag) the drift is followed by the chords' projection (lanes_chords.project_chords) and, on a step
+    that holds a particle on the hub (rigid contact), the second kick by the velocity half of the impact
+    (lanes_chords.rattle_held). Returns (status,
+    steps done, samples written)."""
     pos, vel, free_start, hub, F, diag = state
+    W, bvec = scratch.W, scratch.bvec
     dt, n_steps, stride, k0, e_ref, fresh = run
     out_t, out_hub, out_tip, out_e = out
     stow, params, flags = bm.stow, bm.params, bm.flags
@@ -427,6 +446,11 @@ def verlet_lanes_run(bm, state, run, out):
     i_free = lo + 1  # the lowest free particle
     hub_free = flags[F_HUB_FREE] != 0
     friction = flags[F_FRICTION] != 0
+    chords = flags[F_CONSTRAINED] != 0
+    rigid_contact = flags[F_CONTACT_CONSTRAINT] != 0
+    k_chord = params[P_EA] / params[P_L0]
+    c_chord = params[P_C_AXIAL] if flags[F_AXIAL_DAMPING] != 0 else 0.0
+    C = chord_scratch(K[K_MASS], free_, W, clamp)
     tau_f = params[P_TAU_FRICTION]
     theta = hub[H_ANGLE]
     omega = hub[H_RATE]
@@ -456,6 +480,9 @@ def verlet_lanes_run(bm, state, run, out):
     k_place_end = np.uint64((clamp.max() + 1) * nl)  # rows up to the highest clamp
     for s in range(n_steps):
         omega_old = omega
+        theta_old = theta
+        if chords:
+            save_positions(C, X, Y, lo, nl)
         for k in range(kf, ke):
             VX[k] += hk[k] * FX[k]
             VY[k] += hk[k] * FY[k]
@@ -464,9 +491,23 @@ def verlet_lanes_run(bm, state, run, out):
         if hub_free:
             omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
             theta += dt * omega
+            w_diss += dt * tau_f * abs(omega) if friction else 0.0
+        if chords:
+            old_chords(C, VX, VY, FX, FY, lo, nl, dt, rigid_contact)
+            theta, omega_c, iters, w_chord = project_chords(C, X, Y, VX, VY, free_, K[K_R_STOW], K[K_STOW_X],
+                                                            K[K_STOW_Y], clamp, lo, theta_old, theta, inertia,
+                                                            hub_free, dt, bvec, CONSTRAINT_TOL, CONSTRAINT_MAX_ITER,
+                                                            params[P_L0], rigid_contact, k_chord, c_chord)
+            w_diss += w_chord
+            if iters < 0:
+                status = DIVERGED_CONSTRAINT
+                diag[D_FAIL_BOOM] = 0
+                diag[D_FAIL_ITEM] = 0
+                break
+            omega = omega_c if hub_free else omega
+        if hub_free:
             ct = math.cos(theta)
             st = math.sin(theta)
-            w_diss += dt * tau_f * abs(omega) if friction else 0.0
             _place_lanes(X, Y, VX, VY, K, k_place, k_place_end, ct, st, omega)
         tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, fout)
         w_diss += dt * fout[1]
@@ -476,6 +517,9 @@ def verlet_lanes_run(bm, state, run, out):
             VY[k] += hk[k] * FY[k]
         if hub_free:
             omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
+        if chords and rigid_contact and held_particles(C, lo, nl) > 0.0:
+            omega = rattle_held(C, X, Y, VX, VY, clamp, lo, omega, inertia, hub_free, bvec)
+        if hub_free:
             accel = (omega - omega_old) / dt
         done = s + 1
         if fout[0] > 0.0:
@@ -504,6 +548,8 @@ def verlet_lanes_run(bm, state, run, out):
     from_lanes(FX, FY, nl, F)
     if status == OK:
         place_fixed(pos, vel, stow, free_start, ct, st, omega, False)  # the whole coil where the hub has it
+    store_multipliers(C, W, clamp)
     diag[D_POWER] = fout[1]
     store_hub(hub, theta, omega, w_diss, w_ext, accel, tau)
     return status, done, n_samples
+

@@ -41,7 +41,7 @@ def call_verlet(m: Model, s: StepState, run: Stretch, out: Samples) -> Outcome:
 def call_lanes(m: Model, s: StepState, run: Stretch, out: Samples) -> Outcome:
     """kernels/lanes.verlet_lanes_run: booms and hub, the booms as SIMD lanes; inside ``batch.KernelBatch.map``
     the stretch runs batched with the other tasks' stretches."""
-    args = (m.arrays, s.boom, run, out)
+    args = (m.arrays, s.boom, s.scratch, run, out)
     shared = batch.current()
     return shared.run(args) if shared is not None else verlet_lanes_run(*args)
 

@@ -16,9 +16,9 @@ SCHEDULE = [(0.05, 0.25), (0.3, 0.5)]
 SCHEDULE_TEXT = ",".join(f"{t}:{length}" for t, length in SCHEDULE)
 
 
-def _run(seed: int):
+def _run(seed: int, scene: sim.Scene = SCENE):
     """A replica's results and end state, or the divergence it raised."""
-    s = sim.Simulator(SCENE.with_seed(seed))
+    s = sim.Simulator(scene.with_seed(seed))
     try:
         for t, length in SCHEDULE:
             s.advance(t)
@@ -49,6 +49,21 @@ def test_batched_replicas_are_the_replicas_run_alone():
             assert a[0] == b[0] and a[-1] == b[-1] == 1
             for x, y in zip(a[1:-1], b[1:-1], strict=True):
                 np.testing.assert_array_equal(x, y)
+
+
+def test_batched_implicit_chords_are_the_replicas_run_alone():
+    """implicit_axial with rigid hub contact batched on one core: its multipliers, the Newton iteration's warm
+    start, are each simulator's own, so every sample and the end state equal the runs alone."""
+    scene = SCENE.replace(**{"run.stepper": "implicit_axial", "hub.contact_model": "rigid", "run.cfl": 0.25})
+    alone = [_run(s, scene) for s in SEEDS[:3]]
+    kb = KernelBatch(1)
+    batched = kb.map(lambda seed: _run(seed, scene), SEEDS[:3])
+    kb.close()
+    assert kb.segments > kb.calls
+    for a, b in zip(alone, batched, strict=True):
+        assert a[0] == b[0] == "implicit_axial"
+        for x, y in zip(a[1:], b[1:], strict=True):
+            np.testing.assert_array_equal(x, y)
 
 
 def test_a_divergence_stays_with_its_replica():

@@ -88,17 +88,55 @@ def test_trajectory_equals_the_reference_until_round_off_grows(name):
     assert np.abs(a.energy - b.energy).max() <= 1e-6 * np.abs(a.energy).max()
 
 
-def test_a_run_split_into_calls_is_bit_identical():
-    """Forces carry over between kernel calls, so how advance() splits a run does not change one bit."""
-    one = sim.Simulator("booms_rotatable_hub", stepper="verlet_lanes")
+@pytest.mark.parametrize("stepper", ["verlet_lanes", "implicit_axial"])
+def test_a_run_split_into_calls_is_bit_identical(stepper):
+    """Forces (and the implicit chords' multipliers, the Newton iteration's warm start) carry over between kernel
+    calls, so how advance() splits a run does not change one bit; implicit_axial with rigid hub contact, whose
+    first steps hold particles on the hub."""
+    over = {"hub.contact_model": "rigid"} if stepper == "implicit_axial" else {}
+    one = sim.Simulator("booms_rotatable_hub", stepper=stepper, **over)
     one.release(0.3)
     one.advance(0.03)
-    many = sim.Simulator("booms_rotatable_hub", stepper="verlet_lanes")
+    many = sim.Simulator("booms_rotatable_hub", stepper=stepper, **over)
     many.release(0.3)
     for t in np.arange(0.001, 0.0305, 0.001):
         many.advance(float(t))
     assert np.array_equal(one.pos, many.pos) and np.array_equal(one.vel, many.vel)
     assert np.array_equal(one.hub, many.hub)
+
+
+def _held(s: sim.Simulator) -> int:
+    """Free particles on their stowed radius (within the projection's tolerance)."""
+    return sum(int(np.sum(np.linalg.norm(s.pos[b, fs:], axis=1) <= s.model.r_stow[b, fs:] * (1 + 1e-9)))
+               for b, fs in enumerate(s.free_start))
+
+
+@pytest.mark.parametrize("contact", ["rigid", "penalty"])
+def test_implicit_chords_on_lanes_are_the_scalar_solver(contact):
+    """implicit_axial's lane kernel (kernels/lanes_chords.py) against the scalar projection of
+    kernels/constraints.py on the same scene, step by step for 150 steps from a release that wraps the booms onto
+    the hub (rigid contact: impacts, resting particles and the velocity half all exercised): both solve the same
+    Newton system with the same iterates, so the free particles agree to round-off growth (measured: 9e-15 m with
+    rigid contact, identical with the penalty); dropping the resting rule alone moves them by 1.5e-10 m."""
+    from sim.reports.convergence import reference_scene
+    from sim.steppers.calls import call_verlet
+
+    scene = reference_scene("booms_rotatable_hub").replace(
+        **{"run.stepper": "implicit_axial", "run.cfl": 0.25, "hub.contact_model": contact})
+    lanes, scalar = sim.Simulator(scene), sim.Simulator(scene)
+    scalar._spec = dataclasses.replace(scalar._spec, call=call_verlet)
+    held = 0
+    for s in (lanes, scalar):
+        s.release(0.6)
+    for _ in range(150):
+        for s in (lanes, scalar):
+            s.advance(s.t + s.dt)
+        held += _held(lanes)
+        free = (np.arange(lanes.pos.shape[1])[None, :] >= lanes.free_start[:, None])[..., None]  # riding: hub's
+        assert np.where(free, np.abs(lanes.pos - scalar.pos), 0.0).max() <= 1e-12
+    assert np.where(free, np.abs(lanes.vel - scalar.vel), 0.0).max() <= 1e-6 * np.abs(scalar.vel).max()
+    assert abs(lanes.hub_rate - scalar.hub_rate) <= 1e-9 * abs(scalar.hub_rate)
+    assert held > 0 or contact == "penalty"
 
 
 def test_refused_where_it_has_no_kernel():

@@ -1,0 +1,376 @@
+"""The implicit axial chords of ``constraints.shake_positions`` (compliant chords) on the lane layout of
+kernels/lanes.py: the same Newton iteration on the chords' backward-Euler law, with rigid hub contact held the
+same way, the booms as SIMD lanes.
+
+Particle rows are flat, k = i * lanes + b; chord rows are shifted by one lane row (chord j of boom b at
+(j + 1) * lanes + b), so the chord before the root chord and the chord after the tip exist and stay zero, and
+every pass runs over all lanes with selects instead of branches. Each boom's tridiagonal system is solved by
+Thomas with the lanes innermost (the rows below a lane's clamp are the identity), and the hub couples the booms by
+the same rank-one term as ``constraints._solve`` (Sherman-Morrison). The velocity half of an impact stays
+``constraints.rattle_velocities`` (kernels/lanes.py calls it on the steps that hold a particle).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+
+from .constraints import W_MU, chord_work, compliant_residual, hold_on_radius
+from .jit import kernel
+
+# The solver's scratch, each row (n_particles + 1) * lanes long, its own allocation: chord rows (shifted) first.
+Chords = namedtuple("Chords", [
+    "sx", "sy",  # old chord vectors, m (the current ones in the velocity half)
+    "ls",  # old chord length, m
+    "mu",  # accumulated multipliers: dt^2 times the chord's end-of-step tension over its old length, kg
+    "diag", "up", "low", "rhs", "a",  # the system's rows; a: the hub's column (root chords)
+    "y", "z", "cp", "ib",  # solutions for rhs and a; Thomas coefficients and inverse pivots
+    "act",  # 1 on the chords the solver holds (from the clamp to the tip)
+    "err",  # the residual's size per chord, m^2 (the chord rates before an impact in the velocity half)
+    "xo", "yo",  # particle rows: positions before the drift, m
+    "nx", "ny",  # radial unit at the start of the step (at the end, in the velocity half)
+    "vn", "vk",  # radial approach velocity and the radial part of this step's first kick, m/s
+    "held",  # 1 while the particle is held on its stowed radius
+    "hx", "hy",  # a held particle's radial at the start of the step (zero unless held)
+    "qx", "qy",  # a held particle's position over (its radial . position), 1/m (zero unless held)
+    "inv_m",  # 1 / mass on free particles, 0 elsewhere, 1/kg
+])
+
+
+@kernel(inline=True)
+def chord_scratch(mass, free, W, clamp):
+    """The solver's N_C scratch rows, separate allocations: the multipliers loaded from the scalar scratch W
+    (constraints.W_MU, kept between calls as the Newton iteration's warm start), the mask of the solved chords and
+    the inverse masses (mass kg and free 0/1: flat lane rows)."""
+    nl, n = W.shape[0], W.shape[1]
+    size = (n + 1) * nl
+    C = Chords(np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
+               np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
+               np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
+               np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
+               np.zeros(size), np.zeros(size), np.zeros(size))
+    act, mu, inv_m = C.act, C.mu, C.inv_m
+    for b in range(nl):
+        for j in range(clamp[b], n - 1):
+            act[(j + 1) * nl + b] = 1.0
+            mu[(j + 1) * nl + b] = W[b, j, W_MU]
+    for k in range(n * nl):
+        inv_m[k] = 1.0 / mass[k] if free[k] != 0.0 else 0.0
+    return C
+
+
+@kernel(inline=True)
+def store_multipliers(C, W, clamp):
+    """The multipliers back into the scalar scratch W: the next call starts where this one stopped, so a run
+    split into calls is the run in one call."""
+    nl, n = W.shape[0], W.shape[1]
+    mu = C.mu
+    for b in range(nl):
+        for j in range(clamp[b], n - 1):
+            W[b, j, W_MU] = mu[(j + 1) * nl + b]
+
+
+@kernel(inline=True)
+def save_positions(C, X, Y, lo, nl):
+    """The positions before the drift, rows from the lowest clamp on."""
+    xo, yo = C.xo, C.yo
+    for k in range(np.uint64(lo * nl), np.uint64(X.shape[0])):
+        xo[k] = X[k]
+        yo[k] = Y[k]
+
+
+@kernel(inline=True)
+def old_chords(C, VX, VY, FX, FY, lo, nl, dt, contact):
+    """The chords before the drift and their lengths; with ``contact`` each particle's radial at the start of the
+    step, its radial velocity after the first kick and the radial part of that kick (which tell a resting particle
+    from an impact). Call after the first kick."""
+    xo, yo, act = C.xo, C.yo, C.act
+    sx_, sy_, ls_ = C.sx, C.sy, C.ls
+    u = np.uint64(nl)
+    k_lo = np.uint64(lo * nl)
+    k_end = np.uint64(VX.shape[0])
+    for k in range(k_lo, k_end - u):
+        a = act[k + u] != 0.0
+        sx = xo[k + u] - xo[k]
+        sy = yo[k + u] - yo[k]
+        sx_[k + u] = sx if a else 0.0
+        sy_[k + u] = sy if a else 0.0
+        ls_[k + u] = math.sqrt(sx * sx + sy * sy) if a else 0.0
+    if contact:
+        nx_, ny_, vn_, vk_, im_ = C.nx, C.ny, C.vn, C.vk, C.inv_m
+        for k in range(k_lo, k_end):
+            r = math.sqrt(xo[k] * xo[k] + yo[k] * yo[k])
+            inv = 1.0 / r if r > 0.0 else 0.0
+            nx = xo[k] * inv
+            ny = yo[k] * inv
+            nx_[k] = nx
+            ny_[k] = ny
+            vn_[k] = nx * VX[k] + ny * VY[k]
+            vk_[k] = 0.5 * dt * im_[k] * (nx * FX[k] + ny * FY[k])
+
+
+@kernel(inline=True)
+def _bounds(clamp, lo, X):
+    """(lanes, particles per lane, one lane row, and the unsigned flat bounds: the lowest clamp's row, the end of the
+    chords' first particles, the end of the particles) of the flat lane array X."""
+    nl = clamp.shape[0]
+    n = X.shape[0] // nl
+    return nl, n, np.uint64(nl), np.uint64(lo * nl), np.uint64((n - 1) * nl), np.uint64(n * nl)
+
+
+@kernel(inline=True)
+def _moved(dx, dy, sx, sy, hx, hy, qx, qy):
+    """d . Q s, Q = I - n p^T / (n . p) for a held particle (constraints.held_dot with h = n and q = p / (n . p)),
+    d . s for a free one (h = q = 0)."""
+    return dx * sx + dy * sy - (dx * hx + dy * hy) * (qx * sx + qy * sy)
+
+
+@kernel(inline=True)
+def _thomas(C, lo, n, nl, hub_free):
+    """Every lane's tridiagonal system (C_LO, C_DIAG, C_UP) for C_RHS into C_Y and, when the hub is free, for C_A
+    into C_Z; rows from the lowest clamp's chord, the lanes innermost. C_BETA keeps the inverse pivots."""
+    diag, up, low, rhs, a = C.diag, C.up, C.low, C.rhs, C.a
+    y, z, cp, ib = C.y, C.z, C.cp, C.ib
+    r0 = (lo + 1) * nl
+    for b in range(nl):
+        r = r0 + b
+        inv = 1.0 / diag[r]
+        ib[r] = inv
+        y[r] = rhs[r] * inv
+        z[r] = a[r] * inv if hub_free else 0.0
+    for j in range(lo + 1, n - 1):
+        for b in range(nl):
+            r = (j + 1) * nl + b
+            c = up[r - nl] * ib[r - nl]
+            cp[r] = c
+            inv = 1.0 / (diag[r] - low[r] * c)
+            ib[r] = inv
+            y[r] = (rhs[r] - low[r] * y[r - nl]) * inv
+            z[r] = (a[r] - low[r] * z[r - nl]) * inv if hub_free else 0.0
+    for j in range(n - 3, lo - 1, -1):
+        for b in range(nl):
+            r = (j + 1) * nl + b
+            y[r] -= cp[r + nl] * y[r + nl]
+            z[r] -= cp[r + nl] * z[r + nl]
+
+
+@kernel(inline=True)
+def _solve(C, clamp, lo, n, bvec, hub_free):
+    """(T + a b^T) x = rhs into C_Y: T every lane's tridiagonal rows, a (C_A) and b (bvec, one per lane) nonzero
+    only at the root chords, the hub's coupling of the booms (Sherman-Morrison, as constraints._solve)."""
+    nl = clamp.shape[0]
+    y, z = C.y, C.z
+    _thomas(C, lo, n, nl, hub_free)
+    if hub_free:
+        s1 = 0.0
+        s2 = 0.0
+        for b in range(nl):
+            r = (clamp[b] + 1) * nl + b
+            s1 += bvec[b] * y[r]
+            s2 += bvec[b] * z[r]
+        if s1 != 0.0:
+            f = s1 / (1.0 + s2)
+            for r in range((lo + 1) * nl, n * nl):
+                y[r] -= f * z[r]
+
+
+@kernel(inline=True)
+def _row(pjx, pjy, pkx, pky, sx, sy, s_next_x, s_next_y, s_prev_x, s_prev_y, ls, mu, wj, wk, hjx, hjy, qjx, qjy,
+         hkx, hky, qkx, qky, l0, c_dt, big_k):
+    """One chord's residual size (m^2) and its row of the Newton system in length (d|d| = d(sig) / (2 |d|)): the
+    chord from particle j at pj to k at pk (m), its old vector s and its neighbours' (zero where none), old length
+    ls, multiplier mu, inverse masses wj, wk (zero at the clamp), and for each end the (h, q) pairs of _moved.
+    Returns (size, rhs, diagonal, upper, lower, 1 / |d|)."""
+    dx = pkx - pjx
+    dy = pky - pjy
+    ld = math.sqrt(dx * dx + dy * dy)
+    inv = 1.0 / ld
+    g = compliant_residual(ld, l0, ls, mu, c_dt, big_k)
+    dg = wk * _moved(dx, dy, sx, sy, hkx, hky, qkx, qky) + wj * _moved(dx, dy, sx, sy, hjx, hjy, qjx, qjy)
+    dup = wk * _moved(dx, dy, s_next_x, s_next_y, hkx, hky, qkx, qky)
+    dlo = wj * _moved(dx, dy, s_prev_x, s_prev_y, hjx, hjy, qjx, qjy)
+    return abs(g) * (ld + l0), -g, -dg * inv - ls / big_k, dup * inv, dlo * inv, inv
+
+
+@kernel(inline=True)
+def project_chords(C, X, Y, VX, VY, free_, rs_, stx, sty, clamp, lo, theta_old, theta, inertia, hub_free, dt, bvec,
+                   tol, max_iter, l0, contact, k_ax, c_ax):
+    """``constraints.shake_positions`` with compliant chords on the lanes: project the drifted free positions (and
+    the hub angle) onto the chords' implicit law (springs k_ax N/m, dashpots c_ax N s/m), with rigid hub contact
+    when ``contact``; set the half-step velocities to the projected displacement / dt. Flat lane rows: free_
+    (0/1), the stowed radii rs_ (m) and the stowed positions stx, sty in the hub frame (m). bvec (one per lane)
+    receives each boom's hub coupling. Returns (hub angle rad, hub rate rad/s, iterations, work the chords
+    dissipated J); iterations < 0 means no convergence."""
+    nl, n, u, k_lo, k_ch, k_end = _bounds(clamp, lo, X)
+    xo, yo, act, im_ = C.xo, C.yo, C.act, C.inv_m
+    sx_, sy_, ls_, mu = C.sx, C.sy, C.ls, C.mu
+    y, err, rhs, diag, up, low, acol = C.y, C.err, C.rhs, C.diag, C.up, C.low, C.a
+    nx_, ny_, held_, hx_, hy_, qx_, qy_ = C.nx, C.ny, C.held, C.hx, C.hy, C.qx, C.qy
+    for b in range(nl):  # q_b: the old clamp x the old root chord (zero for a boom with no free chord)
+        kc = clamp[b] * nl + b
+        bvec[b] = xo[kc] * sy_[kc + nl] - yo[kc] * sx_[kc + nl]
+    c_dt = c_ax * dt
+    big_k = k_ax * dt * dt + c_dt
+    th = theta
+    it = 0
+    for it in range(1, max_iter + 1):
+        dth = 0.0
+        if hub_free:
+            for b in range(nl):
+                dth += mu[(clamp[b] + 1) * nl + b] * bvec[b]
+        th = theta + dth / inertia
+        ct = math.cos(th)
+        st = math.sin(th)
+        for b in range(nl):
+            kc = clamp[b] * nl + b
+            X[kc] = ct * stx[kc] - st * sty[kc]
+            Y[kc] = st * stx[kc] + ct * sty[kc]
+        # the drifted positions (xo + dt v) plus the multipliers' corrections along the old chords
+        for k in range(k_lo + u, k_end):
+            free = free_[k] != 0.0
+            ux = xo[k] + dt * VX[k] + im_[k] * (mu[k + u] * sx_[k + u] - mu[k] * sx_[k])
+            uy = yo[k] + dt * VY[k] + im_[k] * (mu[k + u] * sy_[k + u] - mu[k] * sy_[k])
+            if contact:
+                ux, uy, held = hold_on_radius(ux, uy, nx_[k], ny_[k], rs_[k])
+                h = held != 0.0 and free
+                held_[k] = 1.0 if h else 0.0
+                inv_np = 1.0 / (nx_[k] * ux + ny_[k] * uy)
+                hx_[k] = nx_[k] if h else 0.0
+                hy_[k] = ny_[k] if h else 0.0
+                qx_[k] = ux * inv_np if h else 0.0
+                qy_[k] = uy * inv_np if h else 0.0
+            X[k] = ux if free else X[k]
+            Y[k] = uy if free else Y[k]
+        for k in range(k_lo, k_ch):
+            r = k + u
+            if contact:
+                e, g, dia, upp, lwr, inv = _row(X[k], Y[k], X[k + u], Y[k + u], sx_[r], sy_[r], sx_[r + u],
+                                                sy_[r + u], sx_[k], sy_[k], ls_[r], mu[r], im_[k], im_[k + u], hx_[k],
+                                                hy_[k], qx_[k], qy_[k], hx_[k + u], hy_[k + u], qx_[k + u],
+                                                qy_[k + u], l0, c_dt, big_k)
+            else:
+                e, g, dia, upp, lwr, inv = _row(X[k], Y[k], X[k + u], Y[k + u], sx_[r], sy_[r], sx_[r + u],
+                                                sy_[r + u], sx_[k], sy_[k], ls_[r], mu[r], im_[k], im_[k + u], 0.0,
+                                                0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, l0, c_dt, big_k)
+            a = act[r] != 0.0
+            err[r] = e if a else 0.0
+            rhs[r] = g if a else 0.0
+            diag[r] = dia if a else 1.0
+            up[r] = upp if a else 0.0
+            low[r] = lwr if a else 0.0
+            root = a and hub_free and free_[k] == 0.0  # the root chord: the hub turns with its multiplier
+            acol[r] = -(X[k] * (Y[k + u] - Y[k]) - Y[k] * (X[k + u] - X[k])) * inv / inertia if root else 0.0
+        worst = 0.0
+        for r in range(k_lo + u, k_ch + u):
+            worst = max(worst, err[r])
+        if worst < tol * l0 * l0:
+            break
+        if it == max_iter:
+            return theta, 0.0, -1, 0.0
+        _solve(C, clamp, lo, n, bvec, hub_free)
+        for r in range(k_lo + u, k_ch + u):
+            mu[r] += y[r]
+    for k in range(k_lo + u, k_end):
+        free = free_[k] != 0.0
+        VX[k] = (X[k] - xo[k]) / dt if free else VX[k]
+        VY[k] = (Y[k] - yo[k]) / dt if free else VY[k]
+    for k in range(k_lo, k_ch):  # the dashpots' work and what the implicit springs drop
+        dx = X[k + u] - X[k]
+        dy = Y[k + u] - Y[k]
+        err[k + u] = chord_work(math.sqrt(dx * dx + dy * dy) - ls_[k + u], k_ax, c_ax, dt) if act[k + u] != 0.0 else 0.0
+    work = 0.0
+    for r in range(k_lo + u, k_ch + u):
+        work += err[r]
+    return th, (th - theta_old) / dt, it, work
+
+
+@kernel(inline=True)
+def held_particles(C, lo, nl):
+    """How many particles the last projection holds on the hub."""
+    held_ = C.held
+    count = 0.0
+    for k in range(np.uint64(lo * nl), np.uint64(held_.shape[0])):
+        count += held_[k]
+    return count
+
+
+@kernel(inline=True)
+def _rate(sx, sy, vkx, vky, vjx, vjy, xj, yj, root, omega):
+    """A chord's s . (v_k - v_j), m^2/s, its first particle (at xj, yj, m) moving with the hub rate omega when it is
+    the clamp (root)."""
+    wx = -omega * yj if root else vjx
+    wy = omega * xj if root else vjy
+    return sx * (vkx - wx) + sy * (vky - wy)
+
+
+@kernel(inline=True)
+def _tangential(dx, dy, sx, sy, mx, my):
+    """d . P s with P = I - m m^T: m the radial of a held particle (its radial velocity is set by the impact),
+    zero for a free one."""
+    return dx * sx + dy * sy - (dx * mx + dy * my) * (sx * mx + sy * my)
+
+
+@kernel(inline=True)
+def rattle_held(C, X, Y, VX, VY, clamp, lo, omega, inertia, hub_free, bvec):
+    """``constraints.rattle_velocities`` with rigid hub contact and compliant chords on the lanes, for a step that
+    holds particles on the hub: a held particle leaves with the reflection of its radial approach velocity (zero
+    when it rests, see constraints.reflect_held), and chord impulses, tangential on held particles, give every
+    chord back the rate it had before, so an impact meets the chain as it is at that instant. Returns the hub
+    rate, rad/s."""
+    nl, n, u, k_lo, k_ch, k_end = _bounds(clamp, lo, X)
+    act, im_, held_ = C.act, C.inv_m, C.held
+    sx_, sy_, g0_, mx_, my_ = C.sx, C.sy, C.err, C.nx, C.ny
+    vn_, vk_, nu = C.vn, C.vk, C.y
+    for k in range(k_lo, k_ch):  # the current chords and their rates before the impacts
+        a = act[k + u] != 0.0
+        sx_[k + u] = X[k + u] - X[k] if a else 0.0
+        sy_[k + u] = Y[k + u] - Y[k] if a else 0.0
+        g = _rate(sx_[k + u], sy_[k + u], VX[k + u], VY[k + u], VX[k], VY[k], X[k], Y[k], im_[k] == 0.0, omega)
+        g0_[k + u] = g if a else 0.0
+    for k in range(k_lo, k_end):  # each held particle's radial, and its reflected radial velocity
+        r = math.sqrt(X[k] * X[k] + Y[k] * Y[k])
+        held = held_[k] != 0.0
+        mx = X[k] / r if held else 0.0
+        my = Y[k] / r if held else 0.0
+        mx_[k] = mx
+        my_[k] = my
+        vn = mx * VX[k] + my * VY[k]
+        before = vn_[k] - vk_[k]  # radial velocity at the end of the last step
+        target = -min(vn_[k], 0.0) if before < min(vk_[k], 0.0) else 0.0
+        VX[k] += (target - vn) * mx if held else 0.0
+        VY[k] += (target - vn) * my if held else 0.0
+    for b in range(nl):
+        kc = clamp[b] * nl + b
+        bvec[b] = X[kc] * sy_[kc + nl] - Y[kc] * sx_[kc + nl]  # q_b
+    diag, up, low, rhs, a_ = C.diag, C.up, C.low, C.rhs, C.a
+    for k in range(k_lo, k_ch):
+        r = k + u
+        a = act[r] != 0.0
+        dx, dy = sx_[r], sy_[r]
+        wj = im_[k]
+        wk = im_[k + u]
+        dg = wk * _tangential(dx, dy, dx, dy, mx_[k + u], my_[k + u]) + wj * _tangential(dx, dy, dx, dy, mx_[k], my_[k])
+        g = _rate(dx, dy, VX[k + u], VY[k + u], VX[k], VY[k], X[k], Y[k], wj == 0.0, omega)
+        rhs[r] = g0_[r] - g if a else 0.0
+        diag[r] = -dg if a else 1.0
+        up[r] = wk * _tangential(dx, dy, sx_[r + u], sy_[r + u], mx_[k + u], my_[k + u]) if a else 0.0
+        low[r] = wj * _tangential(dx, dy, sx_[r - u], sy_[r - u], mx_[k], my_[k]) if a else 0.0
+        a_[r] = 0.0
+    if hub_free:
+        for b in range(nl):
+            a_[(clamp[b] + 1) * nl + b] = -bvec[b] / inertia
+    _solve(C, clamp, lo, n, bvec, hub_free)
+    for k in range(k_lo + u, k_end):  # particle i: + nu_i d_i / m from chord i, - nu_{i-1} d_{i-1} / m from i - 1
+        dvx = im_[k] * (nu[k + u] * sx_[k + u] - nu[k] * sx_[k])
+        dvy = im_[k] * (nu[k + u] * sy_[k + u] - nu[k] * sy_[k])
+        dn = dvx * mx_[k] + dvy * my_[k]  # zero but on held particles
+        VX[k] += dvx - dn * mx_[k]
+        VY[k] += dvy - dn * my_[k]
+    if not hub_free:
+        return omega
+    dw = 0.0
+    for b in range(nl):
+        dw += nu[(clamp[b] + 1) * nl + b] * bvec[b]
+    return omega + dw / inertia
