@@ -17,7 +17,7 @@ from tqdm import tqdm
 from .cliutil import Parser
 from .config.scene import load_scene
 from .config.schedule import parse_schedule
-from .reports.convergence import reference_fields
+from .reports.convergence import reference_fields, reference_scene
 from .reports.machine import machine
 from .simulator import Simulator
 from .tables import markdown, write_atomic
@@ -50,6 +50,8 @@ def speed_cases() -> tuple:
         ("booms_rotatable_hub (reference, rigid contact)", "implicit_axial", "paper", 4.0, rigid),
         ("booms_rotatable_hub (reference, rigid contact, cfl 0.5)", "implicit_axial", "paper", 4.0,
          {**rigid, "run.cfl": 0.5}),
+        ("booms_rotatable_hub (reference, rigid contact, cfl 0.1)", "implicit_axial", "paper", 4.0,
+         {**rigid, "run.cfl": 0.1}),
         ("cantilever", "verlet", None, 2.0, {}),
         ("cantilever", "verlet_lanes", None, 2.0, {}),
         ("membrane_fixed_hub", "verlet", "paper", 4.0, {}),
@@ -120,8 +122,10 @@ the paper's. The reference rows run `sim.reports.convergence.reference_scene` (h
 default) with the paper's releases: `implicit_axial` solves the axial springs implicitly, so its step is bounded by
 the contact penalty there; the rigid-contact rows (its step bounded by the bending) are divided by `verlet` on the
 penalty's stiff limit (another 64x, "contact x64"), which rigid contact is the limit of (docs/long_step.md has the
-bias of each). The membrane scenes skip springs whose two ends still ride on the hub, so a step costs less early in
-the deployment than at the end (the next table has the end).
+bias of each: at cfl 0.1 rigid contact is within 2 SE of that limit on 7 of 9 case-steps). `implicit_axial` runs on
+the lane kernel (kernels/lanes_chords.py), about 2x its scalar solver measured side by side. The membrane scenes
+skip springs whose two ends still ride on the hub, so a step costs less early in the deployment than at the end
+(the next table has the end).
 """
 
 QUICK_NOTE = (" A quick run (`--quick`): three steppers on 0.2 s of the paper scene, the membrane, ensemble and lane "
@@ -146,9 +150,10 @@ def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
                       f"{base(r['case']) / r['wall_s']:.2f}x"]
                      for r in rows])
     scaling = ensemble_scaling(replicas=2, t_end=0.2) if quick else ensemble_scaling()
-    ens_text = markdown(["how", "processes or cores", "replicas", "wall [s]", "replicas / s", "vs 1 worker"],
-                        [[r["how"], r["workers"], r["replicas"], f"{r['wall_s']:.2f}", f"{r['replicas_per_s']:.3f}",
-                          f"{r['speedup']:.2f}x"] for r in scaling])
+    ens_text = markdown(["what", "how", "processes or cores", "replicas", "wall [s]", "replicas / s",
+                         "vs 1 worker"],
+                        [[r["what"], r["how"], r["workers"], r["replicas"], f"{r['wall_s']:.2f}",
+                          f"{r['replicas_per_s']:.3f}", f"{r['speedup']:.2f}x"] for r in scaling])
     lanes = lane_scaling(t_end=0.02) if quick else lane_scaling()
     lane_text = markdown(["booms per call", "ns per boom-step", "vs 6 booms"],
                          [[r["booms"], f"{r['ns_per_boom_step']:.0f}", f"{r['vs_first']:.2f}x"] for r in lanes])
@@ -300,23 +305,32 @@ bias check: a ceiling, not a stepper this code has.
 """
 
 
-ENSEMBLE_MODES = (("processes", 1), ("processes", 2), ("batched", 2))  # (how, workers or cores)
+ENSEMBLE_MODES = (  # (how, workers or cores, what: the scene and stepper)
+    ("processes", 1, "paper scene, auto"),
+    ("processes", 2, "paper scene, auto"),
+    ("batched", 2, "paper scene, auto"),
+    ("batched", 2, "reference, implicit_axial, rigid contact"),
+)
 
 
 def ensemble_scaling(replicas: int = 16, t_end: float = 4.0) -> list[dict]:
     """Replicas per second of a paper-scene ensemble on 1 and 2 worker processes and batched on 2 cores in this
-    process, measured side by side in one run (worker start-up included: it is part of what a user waits for)."""
+    process, and of the reference with the long step batched on 2 cores, measured side by side in one run (worker
+    start-up included: it is part of what a user waits for)."""
     from .ensembles import ensemble
 
+    long_step = {"run.stepper": "implicit_axial", "hub.contact_model": "rigid"}
     rows = []
     for _ in range(2):  # interleaved: a slow phase of a shared machine hits every mode
-        for how, n in ENSEMBLE_MODES:
-            ens = ensemble("booms_rotatable_hub", "paper", replicas=replicas, workers=n, t_end=t_end,
-                           batched=how == "batched")
-            rows.append({"how": how, "workers": n, "replicas": replicas, "wall_s": ens.wall_time})
-    best = {m: min(r["wall_s"] for r in rows if (r["how"], r["workers"]) == m) for m in ENSEMBLE_MODES}
+        for how, n, what in ENSEMBLE_MODES:
+            ref = what.startswith("reference")
+            scene = reference_scene("booms_rotatable_hub") if ref else "booms_rotatable_hub"
+            ens = ensemble(scene, "paper", replicas=replicas, workers=n, t_end=t_end, batched=how == "batched",
+                           **(long_step if ref else {}))
+            rows.append({"how": how, "workers": n, "what": what, "replicas": replicas, "wall_s": ens.wall_time})
+    best = {m: min(r["wall_s"] for r in rows if (r["how"], r["workers"], r["what"]) == m) for m in ENSEMBLE_MODES}
     base = best[ENSEMBLE_MODES[0]]
-    return [{"how": m[0], "workers": m[1], "replicas": replicas, "wall_s": best[m],
+    return [{"how": m[0], "workers": m[1], "what": m[2], "replicas": replicas, "wall_s": best[m],
              "replicas_per_s": replicas / best[m], "speedup": base / best[m]} for m in ENSEMBLE_MODES]
 
 
@@ -325,7 +339,10 @@ An ensemble of the paper scene (`auto`: full six-boom explicit Verlet on the lan
 imperfections of the scene file): wall time of `sim.ensemble(...)` including the worker processes' start, best
 of two interleaved runs each. `batched` runs the replicas in one process on threads, their simulators advanced
 together by `sim.batch.KernelBatch` in shared kernel calls, one core each (`sim.ensemble(..., batched=True)`,
-`python -m sim run ... --replicas K --batched`): the same results, bit for bit, with no worker processes.
+`python -m sim run ... --replicas K --batched`): the same results, bit for bit, with no worker processes. The
+last row is the long step: the reference (hinge dashpots, sim.reports.convergence) with `implicit_axial` and rigid
+hub contact at cfl 0.9, its step bounded by the bending alone (docs/long_step.md has its bias), batched the same
+way; "vs 1 worker" divides the first row's wall time.
 """
 
 

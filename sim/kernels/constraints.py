@@ -86,6 +86,14 @@ def hold_on_radius(ux, uy, nx, ny, rs):
 
 
 @kernel(inline=True)
+def impact_velocity(vn, vk):
+    """The radial velocity (m/s) a held particle leaves with, from its radial velocity after this step's first kick
+    vn and that kick's radial part vk: the reflection of its approach when it was approaching faster than the kick
+    pushes it in (vn - vk, its radial velocity at the end of the last step, below min(vk, 0)), else zero (resting)."""
+    return -min(vn, 0.0) if vn - vk < min(vk, 0.0) else 0.0
+
+
+@kernel(inline=True)
 def compliant_residual(ld, l0, ls, mu, c_dt, big_k):
     """The residual in length of an implicit chord, m: |d| - l0 + (c dt (l0 - |s|) - mu |s|) / K with K = k dt^2 +
     c dt (backward Euler on the axial spring and dashpot: zero when mu |s| / dt^2 is the end-of-step tension)."""
@@ -308,8 +316,7 @@ def reflect_held(pos, vel, free_start, W):
                 held += 1
                 mx, my = _radial(pos, b, i)
                 vn = mx * vel[b, i, 0] + my * vel[b, i, 1]
-                before = W[b, i, W_VN] - W[b, i, W_VK]  # radial velocity at the end of the last step
-                target = -min(W[b, i, W_VN], 0.0) if before < min(W[b, i, W_VK], 0.0) else 0.0
+                target = impact_velocity(W[b, i, W_VN], W[b, i, W_VK])
                 vel[b, i, 0] += (target - vn) * mx
                 vel[b, i, 1] += (target - vn) * my
     return held

@@ -6,8 +6,11 @@ Particle rows are flat, k = i * lanes + b; chord rows are shifted by one lane ro
 (j + 1) * lanes + b), so the chord before the root chord and the chord after the tip exist and stay zero, and
 every pass runs over all lanes with selects instead of branches. Each boom's tridiagonal system is solved by
 Thomas with the lanes innermost (the rows below a lane's clamp are the identity), and the hub couples the booms by
-the same rank-one term as ``constraints._solve`` (Sherman-Morrison). The velocity half of an impact stays
-``constraints.rattle_velocities`` (kernels/lanes.py calls it on the steps that hold a particle).
+the same rank-one term as ``constraints._solve`` (Sherman-Morrison). ``rattle_held``, the velocity half of an impact
+(``constraints.rattle_velocities`` with compliant chords), runs on the same layout on the steps that hold a
+particle. The chord and contact laws (hold_on_radius, impact_velocity, compliant_residual, chord_work) are
+constraints.py's.
+Helpers called per element take numbers, not the scratch: the loops stay vectorizable.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from .constraints import W_MU, chord_work, compliant_residual, hold_on_radius
+from .constraints import W_MU, chord_work, compliant_residual, hold_on_radius, impact_velocity
 from .jit import kernel
 
 # The solver's scratch, each row (n_particles + 1) * lanes long, its own allocation: chord rows (shifted) first.
@@ -41,7 +44,7 @@ Chords = namedtuple("Chords", [
 
 @kernel(inline=True)
 def chord_scratch(mass, free, W, clamp):
-    """The solver's N_C scratch rows, separate allocations: the multipliers loaded from the scalar scratch W
+    """The solver's scratch (Chords, separate allocations): the multipliers loaded from the scalar scratch W
     (constraints.W_MU, kept between calls as the Newton iteration's warm start), the mask of the solved chords and
     the inverse masses (mass kg and free 0/1: flat lane rows)."""
     nl, n = W.shape[0], W.shape[1]
@@ -337,8 +340,7 @@ def rattle_held(C, X, Y, VX, VY, clamp, lo, omega, inertia, hub_free, bvec):
         mx_[k] = mx
         my_[k] = my
         vn = mx * VX[k] + my * VY[k]
-        before = vn_[k] - vk_[k]  # radial velocity at the end of the last step
-        target = -min(vn_[k], 0.0) if before < min(vk_[k], 0.0) else 0.0
+        target = impact_velocity(vn_[k], vk_[k])
         VX[k] += (target - vn) * mx if held else 0.0
         VY[k] += (target - vn) * my if held else 0.0
     for b in range(nl):
