@@ -17,7 +17,7 @@ T_ALARM = t_quantile(0.997, DRAWS["replicas"] - 1)  # 0.3 % two-sided false-alar
 def test_implicit_axial_with_the_penalty_contact_is_unbiased_on_the_reference():
     """Case C on the reference, 8 common draws: every per-step mean of implicit_axial (cfl 0.9, its step 2.2x the
     explicit one, bounded by the contact) within max(2 %, 4.44 SE of the paired difference) of verlet_lanes'.
-    On 32 draws the report measures -0.2, +0.6, -0.9 % (docs/long_step.md)."""
+    On 32 draws the report measures -0.2, +0.3, -1.6 % (docs/long_step.md)."""
     scene = reference_scene("booms_rotatable_hub")
     sched = on_reference_grid(scene, "case_c")
     base = ensemble(scene, sched, **DRAWS).peaks()
