@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 
 from .jit import kernel
+from .layout import F_AXIAL_DAMPING, F_AXIAL_IMPLICIT, P_C_AXIAL, P_EA, P_L0
 
 W_XOLD, W_YOLD = 0, 1  # positions before the drift
 W_SX, W_SY = 2, 3  # old chord vectors
@@ -91,6 +92,14 @@ def impact_velocity(vn, vk):
     vn and that kick's radial part vk: the reflection of its approach when it was approaching faster than the kick
     pushes it in (vn - vk, its radial velocity at the end of the last step, below min(vk, 0)), else zero (resting)."""
     return -min(vn, 0.0) if vn - vk < min(vk, 0.0) else 0.0
+
+
+@kernel(inline=True)
+def implicit_chord_law(params, flags):
+    """(k N/m, c N s/m) of the chords the solver holds as implicit springs and dashpots; (0, 0) for rigid chords."""
+    if flags[F_AXIAL_IMPLICIT] == 0:
+        return 0.0, 0.0
+    return params[P_EA] / params[P_L0], (params[P_C_AXIAL] if flags[F_AXIAL_DAMPING] != 0 else 0.0)
 
 
 @kernel(inline=True)

@@ -7,8 +7,9 @@ booms and rows alike: chords (axial spring and dashpot, eq. 1) and hinge moments
 force ``T_j = f_j q_j + Q_j n_j`` with the shear ``Q_j = (M_{j+1} - M_j) / l_j`` (eq. 2), so a node's force is
 ``T_i - T_{i-1}`` (eq. 4). Riding particles are masked with selects, never multiplied by zero, so a value there cannot
 leak a NaN. The state is copied to the ``(n_booms, n_particles, 2)`` arrays of the simulator at every sample, where
-the energies and the guard of ``verlet_run`` are reused. Boom-only scenes: no membrane, no boom-boom contact, no
-constraints (the stepper's spec refuses those).
+the energies and the guard of ``verlet_run`` are reused. Boom-only scenes: no membrane, no boom-boom contact (the
+steppers' specs refuse those); the constrained flag means implicit axial chords (kernels/lanes_chords.py), never the
+rigid chords of RATTLE, which run on the scalar loop.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from .angles import angle_finish, angle_split
 from .axial import axial_power, axial_strain, axial_tension
 from .bending import ei_at, ei_law, hinge_dashpot
 from .boom import boom_energy
+from .constraints import implicit_chord_law
 from .damping import lateral_damping
 from .hub_contact import hub_contact
 from .jit import kernel
@@ -426,8 +428,7 @@ def verlet_lanes_run(bm, state, scratch, run, out):
     stretch and samples (no membrane or boom contact), the same guard. With implicit axial chords (the
     constrained flag) the drift is followed by the chords' projection (lanes_chords.project_chords) and, on a step
     that holds a particle on the hub (rigid contact), the second kick by the velocity half of the impact
-    (lanes_chords.rattle_held). Returns (status,
-    steps done, samples written)."""
+    (lanes_chords.rattle_held). Returns (status, steps done, samples written)."""
     pos, vel, free_start, hub, F, diag = state
     W, bvec = scratch.W, scratch.bvec
     dt, n_steps, stride, k0, e_ref, fresh = run
@@ -448,8 +449,7 @@ def verlet_lanes_run(bm, state, scratch, run, out):
     friction = flags[F_FRICTION] != 0
     chords = flags[F_CONSTRAINED] != 0
     rigid_contact = flags[F_CONTACT_CONSTRAINT] != 0
-    k_chord = params[P_EA] / params[P_L0]
-    c_chord = params[P_C_AXIAL] if flags[F_AXIAL_DAMPING] != 0 else 0.0
+    k_chord, c_chord = implicit_chord_law(params, flags)
     C = chord_scratch(K[K_MASS], free_, W, clamp)
     tau_f = params[P_TAU_FRICTION]
     theta = hub[H_ANGLE]

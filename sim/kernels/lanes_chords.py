@@ -132,8 +132,8 @@ def _moved(dx, dy, sx, sy, hx, hy, qx, qy):
 
 @kernel(inline=True)
 def _thomas(C, lo, n, nl, hub_free):
-    """Every lane's tridiagonal system (C_LO, C_DIAG, C_UP) for C_RHS into C_Y and, when the hub is free, for C_A
-    into C_Z; rows from the lowest clamp's chord, the lanes innermost. C_BETA keeps the inverse pivots."""
+    """Every lane's tridiagonal system (C.low, C.diag, C.up) for C.rhs into C.y and, when the hub is free, for C.a
+    into C.z; rows from the lowest clamp's chord, the lanes innermost. C.ib keeps the inverse pivots."""
     diag, up, low, rhs, a = C.diag, C.up, C.low, C.rhs, C.a
     y, z, cp, ib = C.y, C.z, C.cp, C.ib
     r0 = (lo + 1) * nl
@@ -161,7 +161,7 @@ def _thomas(C, lo, n, nl, hub_free):
 
 @kernel(inline=True)
 def _solve(C, clamp, lo, n, bvec, hub_free):
-    """(T + a b^T) x = rhs into C_Y: T every lane's tridiagonal rows, a (C_A) and b (bvec, one per lane) nonzero
+    """(T + a b^T) x = rhs into C.y: T every lane's tridiagonal rows, a (C.a) and b (bvec, one per lane) nonzero
     only at the root chords, the hub's coupling of the booms (Sherman-Morrison, as constraints._solve)."""
     nl = clamp.shape[0]
     y, z = C.y, C.z
@@ -248,15 +248,10 @@ def project_chords(C, X, Y, VX, VY, free_, rs_, stx, sty, clamp, lo, theta_old, 
             Y[k] = uy if free else Y[k]
         for k in range(k_lo, k_ch):
             r = k + u
-            if contact:
-                e, g, dia, upp, lwr, inv = _row(X[k], Y[k], X[k + u], Y[k + u], sx_[r], sy_[r], sx_[r + u],
-                                                sy_[r + u], sx_[k], sy_[k], ls_[r], mu[r], im_[k], im_[k + u], hx_[k],
-                                                hy_[k], qx_[k], qy_[k], hx_[k + u], hy_[k + u], qx_[k + u],
-                                                qy_[k + u], l0, c_dt, big_k)
-            else:
-                e, g, dia, upp, lwr, inv = _row(X[k], Y[k], X[k + u], Y[k + u], sx_[r], sy_[r], sx_[r + u],
-                                                sy_[r + u], sx_[k], sy_[k], ls_[r], mu[r], im_[k], im_[k + u], 0.0,
-                                                0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, l0, c_dt, big_k)
+            e, g, dia, upp, lwr, inv = _row(X[k], Y[k], X[k + u], Y[k + u], sx_[r], sy_[r], sx_[r + u], sy_[r + u],
+                                            sx_[k], sy_[k], ls_[r], mu[r], im_[k], im_[k + u], hx_[k], hy_[k],
+                                            qx_[k], qy_[k], hx_[k + u], hy_[k + u], qx_[k + u], qy_[k + u], l0, c_dt,
+                                            big_k)  # h, q: zero unless held (always without contact)
             a = act[r] != 0.0
             err[r] = e if a else 0.0
             rhs[r] = g if a else 0.0

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from .boom import boom_energy, boom_forces
-from .constraints import rattle_velocities, save_old, shake_positions
+from .constraints import implicit_chord_law, rattle_velocities, save_old, shake_positions
 from .contact import (
     boom_contact_energy,
     boom_contact_forces,
@@ -46,7 +46,6 @@ from .layout import (
     E_CONTACT,
     E_KINETIC,
     E_MEMBRANE,
-    F_AXIAL_DAMPING,
     F_AXIAL_IMPLICIT,
     F_BOOM_CONTACT,
     F_CONSTRAINED,
@@ -70,8 +69,6 @@ from .layout import (
     MD_POWER,
     N_ENERGY,
     OK,
-    P_C_AXIAL,
-    P_EA,
     P_GX,
     P_GY,
     P_L0,
@@ -164,8 +161,7 @@ def verlet_run(bm, state, scratch, mem, mdiag, con, run, out):
     constrained = flags[F_CONSTRAINED] != 0
     rigid_contact = flags[F_CONTACT_CONSTRAINT] != 0
     compliant = flags[F_AXIAL_IMPLICIT] != 0
-    k_chord = params[P_EA] / params[P_L0] if compliant else 0.0
-    c_chord = params[P_C_AXIAL] if compliant and flags[F_AXIAL_DAMPING] != 0 else 0.0
+    k_chord, c_chord = implicit_chord_law(params, flags)
     membrane = flags[F_MEMBRANE] != 0
     bcontact = flags[F_BOOM_CONTACT] != 0
     mhub = flags[F_MEMBRANE_HUB] != 0
