@@ -95,7 +95,7 @@ class HubParams:
     contact: bool = True
     contact_stiffness: float | None = _num(None, 0.0, 1e12, lo_open=True)  # None: 24 EI_max / l0^3
     # penalty: a radial spring of contact_stiffness (every stepper); rigid: particles held on their stowed radius
-    # with elastic impacts, the stiff limit (the constrained steppers, rattle and implicit_axial)
+    # with elastic impacts, the stiff limit (the lane kernel's steppers verlet_lanes and implicit_axial, and rattle)
     contact_model: str = _choice("penalty", ("penalty", "rigid"))
 
     def __post_init__(self):

@@ -9,7 +9,8 @@ force ``T_j = f_j q_j + Q_j n_j`` with the shear ``Q_j = (M_{j+1} - M_j) / l_j``
 leak a NaN. The state is copied to the ``(n_booms, n_particles, 2)`` arrays of the simulator at every sample, where
 the energies and the guard of ``verlet_run`` are reused. Boom-only scenes: no membrane, no boom-boom contact (the
 steppers' specs refuse those); the constrained flag means implicit axial chords (kernels/lanes_chords.py), never the
-rigid chords of RATTLE, which run on the scalar loop.
+rigid chords of RATTLE, which run on the scalar loop. Rigid hub contact (the penalty's stiff limit) runs with either
+chord law: with explicit chords each impact is the held particle's alone (lanes_chords.hold_free, reflect_held).
 """
 
 from __future__ import annotations
@@ -29,9 +30,11 @@ from .jit import kernel
 from .lanes_chords import (
     chord_scratch,
     held_particles,
+    hold_free,
     old_chords,
     project_chords,
     rattle_held,
+    reflect_held,
     save_positions,
     store_multipliers,
 )
@@ -428,7 +431,8 @@ def verlet_lanes_run(bm, state, scratch, run, out):
     stretch and samples (no membrane or boom contact), the same guard. With implicit axial chords (the
     constrained flag) the drift is followed by the chords' projection (lanes_chords.project_chords) and, on a step
     that holds a particle on the hub (rigid contact), the second kick by the velocity half of the impact
-    (lanes_chords.rattle_held). Returns (status, steps done, samples written)."""
+    (lanes_chords.rattle_held); with explicit chords and rigid contact, by the held particles' own (hold_free,
+    reflect_held). Returns (status, steps done, samples written)."""
     pos, vel, free_start, hub, F, diag = state
     W, bvec = scratch.W, scratch.bvec
     dt, n_steps, stride, k0, e_ref, fresh = run
@@ -481,7 +485,7 @@ def verlet_lanes_run(bm, state, scratch, run, out):
     for s in range(n_steps):
         omega_old = omega
         theta_old = theta
-        if chords:
+        if chords or rigid_contact:
             save_positions(C, X, Y, lo, nl)
         for k in range(kf, ke):
             VX[k] += hk[k] * FX[k]
@@ -505,6 +509,8 @@ def verlet_lanes_run(bm, state, scratch, run, out):
                 diag[D_FAIL_ITEM] = 0
                 break
             omega = omega_c if hub_free else omega
+        elif rigid_contact:
+            hold_free(C, X, Y, VX, VY, FX, FY, free_, K[K_R_STOW], lo, nl, dt)
         if hub_free:
             ct = math.cos(theta)
             st = math.sin(theta)
@@ -517,8 +523,11 @@ def verlet_lanes_run(bm, state, scratch, run, out):
             VY[k] += hk[k] * FY[k]
         if hub_free:
             omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
-        if chords and rigid_contact and held_particles(C, lo, nl) > 0.0:
-            omega = rattle_held(C, X, Y, VX, VY, clamp, lo, omega, inertia, hub_free, bvec)
+        if rigid_contact and held_particles(C, lo, nl) > 0.0:
+            if chords:
+                omega = rattle_held(C, X, Y, VX, VY, clamp, lo, omega, inertia, hub_free, bvec)
+            else:
+                reflect_held(C, X, Y, VX, VY, lo, nl)
         if hub_free:
             accel = (omega - omega_old) / dt
         done = s + 1

@@ -102,16 +102,78 @@ def old_chords(C, VX, VY, FX, FY, lo, nl, dt, contact):
         sy_[k + u] = sy if a else 0.0
         ls_[k + u] = math.sqrt(sx * sx + sy * sy) if a else 0.0
     if contact:
-        nx_, ny_, vn_, vk_, im_ = C.nx, C.ny, C.vn, C.vk, C.inv_m
+        radial_start(C, VX, VY, FX, FY, lo, nl, dt)
+
+
+@kernel(inline=True)
+def radial_start(C, VX, VY, FX, FY, lo, nl, dt):
+    """Each particle's radial at the start of the step (from the saved positions), its radial velocity after the
+    first kick and the radial part of that kick (FX, FY: the step's first forces), which tell a resting particle
+    from an impact. Call after the first kick."""
+    xo, yo = C.xo, C.yo
+    nx_, ny_, vn_, vk_, im_ = C.nx, C.ny, C.vn, C.vk, C.inv_m
+    for k in range(np.uint64(lo * nl), np.uint64(VX.shape[0])):
+        r = math.sqrt(xo[k] * xo[k] + yo[k] * yo[k])
+        inv = 1.0 / r if r > 0.0 else 0.0
+        nx = xo[k] * inv
+        ny = yo[k] * inv
+        nx_[k] = nx
+        ny_[k] = ny
+        vn_[k] = nx * VX[k] + ny * VY[k]
+        vk_[k] = 0.5 * dt * im_[k] * (nx * FX[k] + ny * FY[k])
+
+
+@kernel(inline=True)
+def hold_free(C, X, Y, VX, VY, FX, FY, free_, rs_, lo, nl, dt):
+    """Rigid hub contact with explicit chords, the position half (after the drift; FX, FY: the step's first forces):
+    a free particle whose drift ends inside its stowed radius (rs_, m) is put back on it along the step's initial
+    radial (constraints.hold_on_radius, radials from radial_start), and its half-step velocity moves by the same
+    displacement / dt, a radial impulse at its old position (no torque about the axis). The particle alone takes
+    the impulse: with the chords resolved by the step, the impact is faster than they are, as in the stiff limit
+    of the penalty. Returns how many particles it holds."""
+    nx_, ny_, held_ = C.nx, C.ny, C.held
+    k_lo = np.uint64(lo * nl)
+    k_end = np.uint64(X.shape[0])
+    hits = 0.0  # a cheap pass first: contact is rare
+    for k in range(k_lo, k_end):
+        hits += 1.0 if (free_[k] != 0.0 and X[k] * X[k] + Y[k] * Y[k] < rs_[k] * rs_[k]) else 0.0
+    if hits == 0.0:
         for k in range(k_lo, k_end):
-            r = math.sqrt(xo[k] * xo[k] + yo[k] * yo[k])
-            inv = 1.0 / r if r > 0.0 else 0.0
-            nx = xo[k] * inv
-            ny = yo[k] * inv
-            nx_[k] = nx
-            ny_[k] = ny
-            vn_[k] = nx * VX[k] + ny * VY[k]
-            vk_[k] = 0.5 * dt * im_[k] * (nx * FX[k] + ny * FY[k])
+            held_[k] = 0.0
+        return 0.0
+    radial_start(C, VX, VY, FX, FY, lo, nl, dt)
+    count = 0.0
+    for k in range(k_lo, k_end):
+        ux = X[k]
+        uy = Y[k]
+        x, y, held = hold_on_radius(ux, uy, nx_[k], ny_[k], rs_[k])
+        h = held != 0.0 and free_[k] != 0.0
+        held_[k] = 1.0 if h else 0.0
+        count += 1.0 if h else 0.0
+        VX[k] += (x - ux) / dt if h else 0.0
+        VY[k] += (y - uy) / dt if h else 0.0
+        X[k] = x if h else ux
+        Y[k] = y if h else uy
+    return count
+
+
+@kernel(inline=True)
+def reflect_held(C, X, Y, VX, VY, lo, nl):
+    """The velocity half of an impact on the held particles: each leaves with the reflection of its radial approach
+    velocity, zero when it rests (constraints.impact_velocity, see constraints.reflect_held); C.nx, C.ny receive the
+    radial at the end of the step (zero unless held). With explicit chords this is the whole velocity half."""
+    held_, mx_, my_, vn_, vk_ = C.held, C.nx, C.ny, C.vn, C.vk
+    for k in range(np.uint64(lo * nl), np.uint64(X.shape[0])):
+        r = math.sqrt(X[k] * X[k] + Y[k] * Y[k])
+        held = held_[k] != 0.0
+        mx = X[k] / r if held else 0.0
+        my = Y[k] / r if held else 0.0
+        mx_[k] = mx
+        my_[k] = my
+        vn = mx * VX[k] + my * VY[k]
+        target = impact_velocity(vn_[k], vk_[k])
+        VX[k] += (target - vn) * mx if held else 0.0
+        VY[k] += (target - vn) * my if held else 0.0
 
 
 @kernel(inline=True)
@@ -318,26 +380,16 @@ def rattle_held(C, X, Y, VX, VY, clamp, lo, omega, inertia, hub_free, bvec):
     chord back the rate it had before, so an impact meets the chain as it is at that instant. Returns the hub
     rate, rad/s."""
     nl, n, u, k_lo, k_ch, k_end = _bounds(clamp, lo, X)
-    act, im_, held_ = C.act, C.inv_m, C.held
+    act, im_ = C.act, C.inv_m
     sx_, sy_, g0_, mx_, my_ = C.sx, C.sy, C.err, C.nx, C.ny
-    vn_, vk_, nu = C.vn, C.vk, C.y
+    nu = C.y
     for k in range(k_lo, k_ch):  # the current chords and their rates before the impacts
         a = act[k + u] != 0.0
         sx_[k + u] = X[k + u] - X[k] if a else 0.0
         sy_[k + u] = Y[k + u] - Y[k] if a else 0.0
         g = _rate(sx_[k + u], sy_[k + u], VX[k + u], VY[k + u], VX[k], VY[k], X[k], Y[k], im_[k] == 0.0, omega)
         g0_[k + u] = g if a else 0.0
-    for k in range(k_lo, k_end):  # each held particle's radial, and its reflected radial velocity
-        r = math.sqrt(X[k] * X[k] + Y[k] * Y[k])
-        held = held_[k] != 0.0
-        mx = X[k] / r if held else 0.0
-        my = Y[k] / r if held else 0.0
-        mx_[k] = mx
-        my_[k] = my
-        vn = mx * VX[k] + my * VY[k]
-        target = impact_velocity(vn_[k], vk_[k])
-        VX[k] += (target - vn) * mx if held else 0.0
-        VY[k] += (target - vn) * my if held else 0.0
+    reflect_held(C, X, Y, VX, VY, lo, nl)  # each held particle's radial, and its reflected radial velocity
     for b in range(nl):
         kc = clamp[b] * nl + b
         bvec[b] = X[kc] * sy_[kc + nl] - Y[kc] * sx_[kc + nl]  # q_b

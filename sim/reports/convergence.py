@@ -63,7 +63,7 @@ class Settings:
     seed: int = 200
     t_end: float = 3.0
     particles: tuple[int, ...] = (16, 63, 125)  # 63 and 125: nested in 32 (62 and 124 elements), the same releases
-    contact: tuple[float, ...] = (0.25, 4.0)
+    contact: tuple[float, ...] = (64.0, 4096.0)  # penalty contact, x the default: the former reference, the stiff side
     axial: tuple[float, ...] = (4.0,)
     step: tuple[float, ...] = (0.5,)
     dashpot: tuple[float, ...] = (0.0, 0.2)  # axial dashpot ratios at the chain's top axial mode (reference 0.1)
@@ -72,50 +72,56 @@ class Settings:
     mechanism_replicas: int = 16  # the rows beyond the acceptance's (contact / 4, step, dashpot): case C only
     energy_draws: int = 3
     spectra_particles: tuple[int, ...] = (32, 64, 128)
-    sweep_factors: tuple[float, ...] = (1.0, 4.0, 16.0, 64.0, 256.0, 1024.0)  # hub contact x the default penalty
+    sweep_factors: tuple[float, ...] = (1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 4096.0)  # penalty x its default
     mesh_mechanism: tuple[int, int] = (63, 64)  # nested and not: the rounding of the releases, and the EI law
 
 
-QUICK = Settings(cases=("case_c",), best="0:0.4,0.3:0.426", replicas=3, t_end=1.2, particles=(15,), contact=(4.0,),
+QUICK = Settings(cases=("case_c",), best="0:0.4,0.3:0.426", replicas=3, t_end=1.2, particles=(15,), contact=(64.0,),
                  axial=(4.0,), step=(), dashpot=(0.0,), heavy_particles=15, heavy_replicas=2, mechanism_replicas=2,
                  energy_draws=1, spectra_particles=(16, 32), sweep_factors=(1.0, 256.0), mesh_mechanism=(15, 16))
 
 
-CONTACT_FACTOR = 64.0  # reference hub contact penalty: 64 x the default 24 EI_max / l0^3 (a local plateau)
+FORMER_CONTACT = 64.0  # the former reference's penalty, x the default 24 EI_max / l0^3: the bottom of a dip
+STIFF_CONTACT = 4096.0  # the penalty on its stiff plateau, x the default: what rigid contact is the limit of
 PAPER = "paper model"
 MECHANISMS = ("mechanism", "mesh mechanism")  # experiment rows: neither refinements of the reference nor panels
 
 
 def default_contact(scene: Scene) -> float:
-    """The scene's default hub contact penalty as built, N/m (24 EI_max / l0^3 at its mesh; 0 without contact)."""
-    return float(build_model(scene.replace(**{"hub.contact_stiffness": None})).params[L.P_K_CONTACT])
+    """The scene's default hub contact penalty as built, N/m (24 EI_max / l0^3 at its mesh; 0 without contact),
+    whichever contact model the scene runs."""
+    plain = scene.replace(**{"hub.contact_stiffness": None, "hub.contact_model": "penalty"})
+    return float(build_model(plain).params[L.P_K_CONTACT])
 
 
-def reference_contact(scene_name: str, particles: int) -> float:
-    """The reference's hub contact penalty at ``particles`` per boom, N/m (it follows the element length)."""
-    return reference_values(reference_scene(load_scene(scene_name), particles))["contact_stiffness"]
+def penalty_fields(scene: Scene, factor: float) -> tuple[tuple[str, object], ...]:
+    """The scene fields of penalty hub contact at ``factor`` x the scene's default penalty."""
+    return ("hub.contact_model", "penalty"), ("hub.contact_stiffness", factor * default_contact(scene))
 
 
 def reference_scene(scene: Scene | str, particles: int | None = None) -> Scene:
     """The reference of a boom scene: hinge dashpots (``booms.bending_damping_time`` = BETA, the grid-scale
     bending damped by a mesh-independent material constant, which takes the axial stiffness out of the answer)
-    and the hub contact at CONTACT_FACTOR x its default penalty, at ``particles`` per boom (default: the scene's).
-    The same as ``--set booms.bending_damping_time=BETA --set hub.contact_stiffness=K``."""
+    and rigid hub contact (``hub.contact_model = "rigid"``, the stiff limit of the penalty, which leaves no
+    contact stiffness to converge), at ``particles`` per boom (default: the scene's).
+    The same as ``--set booms.bending_damping_time=BETA --set hub.contact_model=rigid``."""
     base = load_scene(scene)
     if particles is not None:
         base = base.replace(**{"booms.particles": particles})
+    return base.replace(**reference_fields_of(base))
+
+
+def reference_fields_of(scene: Scene) -> dict:
+    """The scene fields that make the reference of a boom scene (for ``Scene.replace`` or ``--set``)."""
     fields: dict = {"booms.bending_damping_time": BETA}
-    k = default_contact(base)
-    if k > 0.0:
-        fields["hub.contact_stiffness"] = CONTACT_FACTOR * k
-    return base.replace(**fields)
+    if scene.hub.contact:
+        fields["hub.contact_model"] = "rigid"
+    return fields
 
 
 def reference_fields(scene_name: str = "booms_rotatable_hub") -> dict:
     """The scene fields that make the reference of a bundled boom scene (for ``Scene.replace`` or ``--set``)."""
-    ref = reference_scene(scene_name)
-    return {"booms.bending_damping_time": ref.booms.bending_damping_time,
-            "hub.contact_stiffness": ref.hub.contact_stiffness}
+    return reference_fields_of(load_scene(scene_name))
 
 
 def on_reference_grid(scene: Scene, schedule: str | Schedule) -> Schedule:
@@ -126,8 +132,8 @@ def on_reference_grid(scene: Scene, schedule: str | Schedule) -> Schedule:
 
 
 def reference_values(scene: Scene) -> dict[str, float]:
-    """The numerical parameters of a scene as built: contact penalty N/m, axial stiffening, cfl, particles, axial
-    dashpot ratio."""
+    """The numerical parameters of a scene as built: contact penalty N/m (0 with rigid contact), axial stiffening,
+    cfl, particles, axial dashpot ratio."""
     model = build_model(scene)
     bm = scene.booms
     return {"contact_stiffness": float(model.params[L.P_K_CONTACT]), "axial_stiffening": bm.axial_stiffening,
@@ -137,9 +143,9 @@ def reference_values(scene: Scene) -> dict[str, float]:
 
 def variants(scene: Scene, s: Settings) -> list[Variant]:
     """The reference (``scene``, already the reference) and every refinement of s around it, each as absolute
-    scene fields. A mesh row is the reference rebuilt at that mesh (its contact penalty follows the element
-    length); the paper-model row is the bundled scene's own numerical parameters (no hinge dashpots, the default
-    contact penalty)."""
+    scene fields. A mesh row is the reference rebuilt at that mesh; a hub-contact row replaces the rigid contact by
+    the penalty at a factor of its default; the paper-model row is the bundled scene's own numerical parameters (no
+    hinge dashpots, the default contact penalty)."""
     ref = reference_values(scene)
     heavy = (s.cases[-1],) + ((s.best,) if s.best else ())
     out = [Variant("reference", 1.0, "reference")]
@@ -149,12 +155,9 @@ def variants(scene: Scene, s: Settings) -> list[Variant]:
         nested = (n - 1) % (ref["particles"] - 1) == 0
         big = n >= s.heavy_particles
         out.append(Variant("mesh", n / ref["particles"], f"{n} particles" + ("" if nested else " (not nested)"),
-                           (("booms.particles", n), ("hub.contact_stiffness", reference_contact(s.scene, n))),
-                           heavy if big else None, s.heavy_replicas if big else None))
+                           (("booms.particles", n),), heavy if big else None, s.heavy_replicas if big else None))
     for f in s.contact:
-        out.append(Variant("hub contact", f, f"hub contact x{f:g}",
-                           (("hub.contact_stiffness", f * ref["contact_stiffness"]),),
-                           None if f == 4.0 else heavy[:1], None if f == 4.0 else s.mechanism_replicas))
+        out.append(Variant("hub contact", f, f"penalty contact x{f:g}", penalty_fields(scene, f)))
     for f in s.axial:
         out.append(Variant("axial stiffness", f, f"EA x{f:g}",
                            (("booms.axial_stiffening", max(1.0, f * ref["axial_stiffening"])),),
@@ -167,7 +170,8 @@ def variants(scene: Scene, s: Settings) -> list[Variant]:
                            heavy[:1], s.mechanism_replicas))
     plain = load_scene(s.scene)
     out.append(Variant("paper model", 1.0, PAPER,
-                       (("hub.contact_stiffness", plain.hub.contact_stiffness),
+                       (("hub.contact_model", plain.hub.contact_model),
+                        ("hub.contact_stiffness", plain.hub.contact_stiffness),
                         ("booms.bending_damping_time", plain.booms.bending_damping_time))))
     return out
 
@@ -178,7 +182,8 @@ def mechanism_variants(scene: Scene, s: Settings) -> list[Variant]:
     finer, not nested mesh with the releases rounded on its own grid (against the nested one, the rounding), and
     the constant EI law at the reference mesh and the nested one (a law without the softening of eq. 7)."""
     plain = load_scene(s.scene)
-    paper = (("hub.contact_stiffness", plain.hub.contact_stiffness), ("booms.bending_damping_time", 0.0))
+    paper = (("hub.contact_model", plain.hub.contact_model), ("hub.contact_stiffness", plain.hub.contact_stiffness),
+             ("booms.bending_damping_time", 0.0))
     out = []
     for ratio in (0.1, 0.0):
         for f in (1.0, 4.0):
@@ -189,7 +194,7 @@ def mechanism_variants(scene: Scene, s: Settings) -> list[Variant]:
     nested, own = s.mesh_mechanism
 
     def mesh(n: int) -> tuple:
-        return ("booms.particles", n), ("hub.contact_stiffness", reference_contact(s.scene, n))
+        return (("booms.particles", n),)
 
     out.append(Variant("mesh mechanism", own / n_ref, f"{own} particles, own rounding", mesh(own), (s.cases[-1],),
                        s.mechanism_replicas, own_rounding=True))
@@ -366,14 +371,14 @@ def spectra(scene_name: str = "cantilever", particles=(32, 64, 128), factors=(1.
 def contact_sweep(s: Settings, cache: Path | None, progress: bool) -> list[dict]:
     """Case C's per-step means on the reference (mechanism_replicas draws) against the hub contact penalty, in
     factors of the default 24 EI_max / l0^3, with the contact frequency sqrt(k / m) of one particle (rad/s): where
-    the answer stops moving as the contact stiffens (the plateau the reference sits on)."""
+    the answer stops moving as the contact stiffens, toward the rigid contact of the reference."""
     scene = reference_scene(s.scene)
     plain = default_contact(scene)
     bm = scene.booms
     m_e = bm.density * bm.area * bm.element_length
     out = []
     for f in s.sweep_factors:
-        v = Variant("contact sweep", f, f"contact x{f:g}", (("hub.contact_stiffness", f * plain),))
+        v = Variant("contact sweep", f, f"contact x{f:g}", penalty_fields(scene, f))
         run = run_variant(scene, v, s.cases[-1], s.mechanism_replicas, s.seed, s.t_end, cache, progress)
         out.append({"factor": f, "contact_w": math.sqrt(f * plain / m_e),
                     "steps": [estimate(run.peaks[:, k]) for k in range(run.peaks.shape[1])]})
@@ -421,6 +426,10 @@ def _axis(study: Study, p: str, vs: list[Variant]) -> tuple[list[float], list[st
         return xs, [f"{x:g}" for x in xs], "linear", "ratio at the top axial mode"
     if p == "paper model":
         return list(range(len(vs))), [v.label for v in vs], "linear", ""
+    if p == "hub contact":  # the reference's rigid contact to the right of the stiffest penalty
+        top = 4.0 * max(v.factor for v in vs if v.parameter == p)
+        xs = [v.factor if v.parameter == p else top for v in vs]
+        return xs, [f"x{v.factor:g}" if v.parameter == p else "rigid" for v in vs], "log", "penalty x its default"
     return [v.factor for v in vs], [f"x{v.factor:g}" for v in vs], "log", "factor on the reference's value"
 
 
@@ -604,7 +613,7 @@ def convergence_report(out: Path, s: Settings = Settings(), progress: bool = Tru
     ref = reference_values(study.scene)
     text = _TEXT.format(
         machine=machine(), scene=s.scene, cases=", ".join(s.cases), best=s.best, replicas=s.replicas, seed=s.seed,
-        t_end=s.t_end, k=ref["contact_stiffness"], beta=ref["bending_damping_time"], factor=CONTACT_FACTOR,
+        t_end=s.t_end, beta=ref["bending_damping_time"], stiff=STIFF_CONTACT, former=FORMER_CONTACT,
         reference=markdown(["case", "step", "mean peak [rad/s] (95 % CI)", "replicas"], ref_rows),
         acceptance=markdown(head, rows),
         cases_table=markdown(["parameter", "variant", *(f"{c} worst-step peak [rad/s]" for c in s.cases),
@@ -652,12 +661,12 @@ reference (`sim.reports.convergence.reference_scene`) changes two parameters:
 | parameter | paper model | reference | why (section) |
 |---|---|---|---|
 | hinge dashpots (`booms.bending_damping_time`) | 0 | {beta:.3g} s (zeta 0.1 at the top mode) | "Axial stiffness" |
-| hub contact penalty | 24 EI_max / l0^3 (1.1e5 N/m at 32 particles) | {factor:g} x that ({k:.3g} N/m) | "Hub contact" |
+| hub contact | penalty 24 EI_max / l0^3 (1.1e5 N/m at 32 particles) | rigid, the stiff limit | "Hub contact" |
 | mesh | 32 particles | 32 particles: the mesh eq. 7 was measured on (its fold length) | "Mesh" |
 | axial stiffness, step, axial dashpot | E A, cfl 0.9, ratio 0.1 | the same (the acceptance table) | table below |
 
 ```sh
-python -m sim run {scene} --replicas 32 --set booms.bending_damping_time={beta!r} --set hub.contact_stiffness={k!r}
+python -m sim run {scene} --replicas 32 --set booms.bending_damping_time={beta!r} --set hub.contact_model=rigid
 ```
 
 ![convergence](convergence.png)
@@ -682,7 +691,8 @@ C: the paper's ranking of its three schedules (Sec. 5.3 finds C the best).
 ## What each refinement costs
 
 Wall time of the variant's ensembles on this machine (both cores), per replica relative to the reference's; dt is
-the explicit step (cfl x the stable bound, which counts the hinge dashpots and the contact penalty).
+the explicit step (cfl x the stable bound, which counts the hinge dashpots and, on the penalty rows, the contact
+penalty; rigid contact does not bound it).
 
 {cost}
 
@@ -730,21 +740,25 @@ drain: measured while building this report (case A, first step, 16 draws), EA x2
 +3.8 / +4.3 %, saturating toward the inextensible limit, and the same with the axial dashpot off (+3.4 % at x4;
 the dashpot off alone +0.7 %, not significant). The physical EA is the model's, so the reference keeps it.
 
-### Hub contact: the first step's peak against the penalty
+### Hub contact: the penalty against its rigid limit
 
-The sweep, case C on the reference, {mech_replicas} draws:
+A penalty contact has a stiffness that is numerical: the boom roots touch a hard hub. Swept on the reference's
+draws (case C, {mech_replicas} draws, the penalty in factors of the default 24 EI_max / l0^3):
 
 {sweep}
 
-The first step rises by a few per cent from the default penalty to 16x and then stays on a plateau, where a
-further factor 4 moves it by 1-2 % either way without a trend (a deterministic wobble: the first step's spread
-over the draws is small, so these differences are many standard errors); the later steps do not follow the
-penalty. The reference sits on the plateau ({factor:g}x, 11 % shorter step than the default). What is left (about
-+-1.5 % on step 1) is what a penalty contact leaves uncertain; contact as a constraint (an impact law) would
-remove it, and a long-step stepper wants that anyway, because a stiff penalty bounds its step. Case C's first
-step is the flattest of the three: on cases A and B, swept further (docs/long_step.md), x64 is the bottom of a
-dip where the contact frequency nears the axial chain mode, and the stiff side (x4096 of the default and
-beyond) lies 6-7 % (case A) and 1-2 % (case B) higher: the plateau here is local.
+Case C's first step rises by a few per cent from the default penalty to 16x and then wobbles by 1-2 % per factor
+4 without a trend; on cases A and B, swept further (docs/long_step.md), the first step has a dip near 64x, where
+the contact frequency nears the axial chain mode (2.7e5 rad/s), and a plateau from {stiff:g}x on, where a further
+factor 4 changes it by about a per cent. The former reference sat in that dip ({former:g}x): the acceptance
+table's penalty rows show what it cost. The reference therefore takes the limit itself: rigid contact
+(kernels/lanes_chords.py, `hold_free` and `reflect_held`), a particle that would end a drift inside its stowed
+radius is put back on it by a radial impulse and leaves with the reflection of its radial approach velocity (zero
+when a steady force presses it on the hub). With the explicit chords resolved by the step, each impact is the
+particle's alone, as in the penalty's stiff limit where the contact is faster than the chords. It conserves
+angular momentum (the impulses are radial), leaves no stiffness to converge, and does not bound the step: the
+reference's step is the axial chords' alone (the cost table). docs/long_step.md checks
+that it is the penalty's limit on the first steps of cases A and B, and at half its step.
 
 ### Mesh: the rounding of the releases, and the softening of eq. 7
 

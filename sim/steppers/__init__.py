@@ -23,7 +23,7 @@ from .calls import call_lanes, call_verlet
 BOOM_TERMS = frozenset({"boom_axial", "boom_bending", "boom_root_clamp", "boom_axial_damping", "boom_lateral_damping",
                         "boom_bending_damping", "hub_contact", "hub_rotation", "bearing_friction", "gravity",
                         "tip_force"})
-SOLVED_TERMS = BOOM_TERMS | {"hub_contact_constraint"}  # the constraint solver's steppers: rigid contact as well
+SOLVED_TERMS = BOOM_TERMS | {"hub_contact_constraint"}  # the lane kernel's and the constraint solver's: rigid contact
 INEXTENSIBLE_TERMS = SOLVED_TERMS - {"boom_axial", "boom_axial_damping"} | {"boom_axial_constraint"}
 MEMBRANE_TERMS = frozenset({"membrane_springs", "membrane_buckling", "membrane_damping", "membrane_ties",
                             "membrane_hub_contact", "membrane_boom_contact"})
@@ -68,7 +68,7 @@ SPECS = (
     StepperSpec("verlet", "explicit velocity Verlet on every boom (the reference)", call_verlet,
                 BOOM_TERMS | MEMBRANE_TERMS | {"boom_contact"}),
     StepperSpec("verlet_lanes", "the same explicit Verlet on every boom, the booms as SIMD lanes (booms and hub "
-                "only)", call_lanes, BOOM_TERMS),
+                "only; rigid hub contact as well)", call_lanes, SOLVED_TERMS),
     StepperSpec("verlet_cyclic", "explicit velocity Verlet on one boom standing for all (ideal scenes only)",
                 call_verlet, BOOM_TERMS, cyclic=True),
     StepperSpec("implicit_axial", "velocity Verlet on every boom with the axial springs and dashpots implicit "

@@ -1,8 +1,8 @@
 """What ``stepper = "auto"`` runs.
 
 Without ``run.tolerance``: the explicit velocity Verlet on every boom, as ``verlet_lanes`` (the booms as SIMD lanes,
-2.6x faster on the paper scene in docs/speed.md) where it applies (booms and hub alone), else ``verlet``, the
-reference (``implicit_axial`` for a scene with ``hub.contact_model = "rigid"``, which no explicit stepper carries).
+2.6x faster on the paper scene in docs/speed.md) where it applies (booms and hub alone, with either hub contact
+model), else ``verlet``, the reference.
 The two explicit ones are one scheme with the same forces; they differ in the order of floating-point sums only, and
 their ensembles agree within the sampling error (docs/ensemble_bias.md). Never the cyclic reduction: it is exact
 only on the six-fold symmetric solution, which is unstable after the first release, and on ensembles its later-step
@@ -35,7 +35,8 @@ QUARTER = 0.25  # the reference runs at a quarter of the candidate's cfl
 HORIZON = 1.0  # s: calibration ends at the second release or here
 
 
-REFERENCE = "verlet"
+REFERENCE = "verlet"  # with rigid hub contact, which verlet does not carry: the same scheme on the lanes
+REFERENCE_RIGID = "verlet_lanes"
 DEFAULT = ("verlet_lanes", "verlet", "implicit_axial")  # without run.tolerance: the first that applies
 # never a cyclic stepper: its ensembles are biased
 FASTEST_FIRST = ("rattle", "implicit_axial", "verlet_lanes", "verlet")
@@ -69,7 +70,8 @@ _MEASURED: dict[str, tuple[tuple[str, float], ...]] = {}  # scene (without its n
 
 def _measure(scene: Scene, run: Run) -> tuple[tuple[str, float], ...]:
     base, _ = _calibration_scene(scene)
-    ref = _first_peak(base, REFERENCE, QUARTER * scene.run.cfl, run)
+    reference = REFERENCE if REGISTRY[REFERENCE].refuses(scene) is None else REFERENCE_RIGID
+    ref = _first_peak(base, reference, QUARTER * scene.run.cfl, run)
     if ref is None or ref <= 0.0:
         raise SceneError("run.tolerance", scene.run.tolerance,
                          "None for this scene: its reference run has no peak to compare (nothing moves)")

@@ -154,12 +154,12 @@ def _point_at(a, b):
     return max(mid + off, mid - off, key=np.linalg.norm)
 
 
-@pytest.mark.parametrize("stepper", ["rattle", "implicit_axial"])
+@pytest.mark.parametrize("stepper", ["rattle", "implicit_axial", "verlet_lanes"])
 def test_rigid_contact_holds_every_particle_outside_the_hub_and_conserves_angular_momentum(stepper):
     """The reference (hinge dashpots, paper EI law) with rigid contact and a frictionless hub, case C to 1 s, checked
     every 10 ms: no free particle inside its stowed radius (beyond the projection's 1e-9), some held on it (the
     first step wraps the booms onto the hub), and the total angular momentum kept to 1e-9 of the hub's: every
-    constraint impulse is central or radial."""
+    constraint impulse is central or radial (verlet_lanes: explicit chords, each impact the particle's alone)."""
     scene = reference_scene("booms_rotatable_hub").replace(
         **{"hub.friction_coefficient": 0.0, "hub.contact_model": "rigid", "run.stepper": stepper, "run.cfl": 0.5})
     s = sim.Simulator(scene)

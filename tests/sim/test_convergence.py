@@ -12,10 +12,11 @@ from sim.ensembles import ensemble
 from sim.kernels import layout as L
 from sim.model.assemble import build_model
 from sim.reports.convergence import (
-    CONTACT_FACTOR,
     QUICK,
+    STIFF_CONTACT,
     convergence_report,
     on_reference_grid,
+    penalty_fields,
     reference_scene,
     spectra,
 )
@@ -49,15 +50,20 @@ def test_the_axial_spectrum_overlaps_the_bending_spectrum_only_below_ea_x3():
 
 
 def test_reference_scene_fields():
-    """Hinge dashpots at BETA and the contact penalty CONTACT_FACTOR x the default of the mesh it is built on;
-    everything else (EA, the step, the axial dashpot) the bundled scene's."""
+    """Hinge dashpots at BETA and rigid hub contact (no penalty in the model, none in the step bound), at every
+    mesh; everything else (EA, the step, the axial dashpot) the bundled scene's; a penalty row's stiffness is its
+    factor x the default 24 EI_max / l0^3 of the mesh it is built on."""
     base = load_scene(SCENE)
     for n in (None, 63):
         ref = reference_scene(SCENE, n)
         plain = build_model(base if n is None else base.replace(**{"booms.particles": n}))
+        model = build_model(ref)
         assert ref.booms.bending_damping_time == BETA
-        assert ref.hub.contact_stiffness == pytest.approx(CONTACT_FACTOR * plain.params[L.P_K_CONTACT])
+        assert ref.hub.contact_model == "rigid" and model.params[L.P_K_CONTACT] == 0.0
+        assert "hub_contact_constraint" in model.active_terms and "hub_contact" not in model.active_terms
         assert ref.booms.axial_stiffening == 1.0 and ref.run.cfl == base.run.cfl
+        pen = ref.replace(**dict(penalty_fields(ref, 4.0)))
+        assert build_model(pen).params[L.P_K_CONTACT] == pytest.approx(4.0 * plain.params[L.P_K_CONTACT])
     with pytest.raises(SceneError, match="booms.axial_stiffening"):
         base.replace(**{"booms.axial_stiffening": 0.5})
 
@@ -105,12 +111,12 @@ def reference_peaks():
 
 
 @pytest.mark.slow
-def test_reference_does_not_move_with_a_stiffer_hub_contact(reference_peaks):
-    """Hub contact x4 on the reference: every per-step mean within max(2 %, 4.44 SE) (8 draws detect about 10 %
-    on the later steps; the first step's 1-2 % wobble on the plateau, docs/convergence.md, is within the 2 %)."""
+def test_the_reference_is_the_stiff_limit_of_the_penalty(reference_peaks):
+    """The penalty on its stiff plateau (STIFF_CONTACT x the default) against the reference's rigid contact: every
+    per-step mean within max(2 %, 4.44 SE) (8 draws detect about 10 % on the later steps; on the first step, whose
+    spread is small, the 2 %: the penalty's 1-2 % wobble on its plateau, docs/convergence.md)."""
     ref, peaks = reference_peaks
-    k = ref.hub.contact_stiffness
-    _unchanged(_steps(ensemble(ref, "case_c", **DRAWS, **{"hub.contact_stiffness": 4.0 * k})), peaks)
+    _unchanged(_steps(ensemble(ref, "case_c", **DRAWS, **dict(penalty_fields(ref, STIFF_CONTACT)))), peaks)
 
 
 @pytest.mark.slow

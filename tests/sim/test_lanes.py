@@ -88,12 +88,13 @@ def test_trajectory_equals_the_reference_until_round_off_grows(name):
     assert np.abs(a.energy - b.energy).max() <= 1e-6 * np.abs(a.energy).max()
 
 
-@pytest.mark.parametrize("stepper", ["verlet_lanes", "implicit_axial"])
-def test_a_run_split_into_calls_is_bit_identical(stepper):
+@pytest.mark.parametrize(("stepper", "contact"), [("verlet_lanes", "penalty"), ("verlet_lanes", "rigid"),
+                                                   ("implicit_axial", "rigid")])
+def test_a_run_split_into_calls_is_bit_identical(stepper, contact):
     """Forces (and the implicit chords' multipliers, the Newton iteration's warm start) carry over between kernel
-    calls, so how advance() splits a run does not change one bit; implicit_axial with rigid hub contact, whose
-    first steps hold particles on the hub."""
-    over = {"hub.contact_model": "rigid"} if stepper == "implicit_axial" else {}
+    calls, so how advance() splits a run does not change one bit; with rigid hub contact, whose first steps hold
+    particles on the hub."""
+    over = {"hub.contact_model": contact}
     one = sim.Simulator("booms_rotatable_hub", stepper=stepper, **over)
     one.release(0.3)
     one.advance(0.03)
