@@ -17,7 +17,7 @@ from tqdm import tqdm
 from .cliutil import Parser
 from .config.scene import load_scene
 from .config.schedule import parse_schedule
-from .reports.convergence import reference_fields, reference_scene
+from .reports.convergence import FORMER_CONTACT, STIFF_CONTACT, default_contact, reference_fields, reference_scene
 from .reports.machine import machine
 from .simulator import Simulator
 from .tables import markdown, write_atomic
@@ -29,8 +29,9 @@ def speed_cases() -> tuple:
     """The full speed table's rows: (case: its first word is the scene, stepper, schedule, simulated s, scene
     overrides); the reference rows take their fields from sim.reports.convergence (built here, not at import)."""
     ref = reference_fields()
-    rigid = {**ref, "hub.contact_model": "rigid"}
-    stiff = {**ref, "hub.contact_stiffness": 64 * ref["hub.contact_stiffness"]}
+    k0 = default_contact(reference_scene("booms_rotatable_hub"))
+    stiff = {**ref, "hub.contact_model": "penalty", "hub.contact_stiffness": STIFF_CONTACT * k0}
+    former = {**ref, "hub.contact_model": "penalty", "hub.contact_stiffness": FORMER_CONTACT * k0}
     return (
         ("booms_fixed_hub", "verlet", "paper", 4.0, {}),
         ("booms_rotatable_hub", "verlet", "paper", 4.0, {}),
@@ -42,16 +43,14 @@ def speed_cases() -> tuple:
         ("booms_rotatable_hub", "verlet_cyclic", "paper", 4.0, {}),
         ("booms_rotatable_hub (smooth law)", "verlet", "paper", 4.0, SMOOTH),
         ("booms_rotatable_hub (smooth law)", "rattle", "paper", 4.0, {**SMOOTH, "run.cfl": 0.5}),
-        ("booms_rotatable_hub (reference)", "verlet", "paper", 4.0, ref),
+        ("booms_rotatable_hub (reference, penalty x4096)", "verlet", "paper", 4.0, stiff),
+        ("booms_rotatable_hub (reference, penalty x4096)", "verlet_lanes", "paper", 4.0, stiff),
         ("booms_rotatable_hub (reference)", "verlet_lanes", "paper", 4.0, ref),
         ("booms_rotatable_hub (reference)", "implicit_axial", "paper", 4.0, ref),
-        ("booms_rotatable_hub (reference, contact x64)", "verlet", "paper", 4.0, stiff),
-        ("booms_rotatable_hub (reference, contact x64)", "verlet_lanes", "paper", 4.0, stiff),
-        ("booms_rotatable_hub (reference, rigid contact)", "implicit_axial", "paper", 4.0, rigid),
-        ("booms_rotatable_hub (reference, rigid contact, cfl 0.5)", "implicit_axial", "paper", 4.0,
-         {**rigid, "run.cfl": 0.5}),
-        ("booms_rotatable_hub (reference, rigid contact, cfl 0.1)", "implicit_axial", "paper", 4.0,
-         {**rigid, "run.cfl": 0.1}),
+        ("booms_rotatable_hub (reference, cfl 0.5)", "implicit_axial", "paper", 4.0, {**ref, "run.cfl": 0.5}),
+        ("booms_rotatable_hub (reference, cfl 0.1)", "implicit_axial", "paper", 4.0, {**ref, "run.cfl": 0.1}),
+        ("booms_rotatable_hub (reference, penalty x64)", "verlet", "paper", 4.0, former),
+        ("booms_rotatable_hub (reference, penalty x64)", "implicit_axial", "paper", 4.0, former),
         ("cantilever", "verlet", None, 2.0, {}),
         ("cantilever", "verlet_lanes", None, 2.0, {}),
         ("membrane_fixed_hub", "verlet", "paper", 4.0, {}),
@@ -118,12 +117,13 @@ ratio are timed side by side in every round; kernels compiled beforehand; wall t
 of the chaotic deployment, so its step count is the same and its trajectory is not. `rattle` runs the `smooth` law
 at cfl 0.5: on the measured `paper` law the guard stops it (its moment jumps make the long step's energy error
 exceed the 25 % limit), so it is timed against `verlet` on the same smooth law, which is a different model from
-the paper's. The reference rows run `sim.reports.convergence.reference_scene` (hinge dashpots, hub contact 64x its
-default) with the paper's releases: `implicit_axial` solves the axial springs implicitly, so its step is bounded by
-the contact penalty there; the rigid-contact rows (its step bounded by the bending) are divided by `verlet` on the
-penalty's stiff limit (another 64x, "contact x64"), which rigid contact is the limit of (docs/long_step.md has the
-bias of each: at cfl 0.1 rigid contact is within 2 SE of that limit on 7 of 9 case-steps). `implicit_axial` runs on
-the lane kernel (kernels/lanes_chords.py), about 2x its scalar solver measured side by side. The membrane scenes
+the paper's. The reference rows run `sim.reports.convergence.reference_scene` (hinge dashpots, rigid hub contact)
+with the paper's releases. `verlet` does not carry rigid contact, so those rows are divided by `verlet` on the
+penalty's stiff plateau ("penalty x4096", 4096x its default), which rigid contact is the limit of; `verlet_lanes`
+on the reference is the reference as the reports run it (its step the axial chords'), and `implicit_axial` there
+has its step bounded by the bending alone (docs/long_step.md has the bias at each cfl). The "penalty x64" rows are
+the former reference, whose penalty bounds `implicit_axial`'s step. `implicit_axial` runs on the lane kernel
+(kernels/lanes_chords.py), about 2x its scalar solver measured side by side. The membrane scenes
 skip springs whose two ends still ride on the hub, so a step costs less early in the deployment than at the end
 (the next table has the end).
 """
@@ -140,8 +140,8 @@ def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
     rows = _time_cases(QUICK_CASES if quick else speed_cases(), progress="speed")
     reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
 
-    def base(case: str) -> float:  # a rigid-contact row (no explicit stepper carries it) against the x64 penalty's
-        return reference.get(case) or reference[case.split(",")[0] + ", contact x64)"]
+    def base(case: str) -> float:  # a rigid-contact row (verlet does not carry it): the penalty's stiff plateau
+        return reference.get(case) or reference[case.split(" (")[0] + " (reference, penalty x4096)"]
 
     text = markdown(["case", "stepper", "particles", "dt [s]", "steps", "wall [s]", "wall s / sim s", "us / step",
                      "vs verlet"],
@@ -319,7 +319,7 @@ def ensemble_scaling(replicas: int = 16, t_end: float = 4.0) -> list[dict]:
     start-up included: it is part of what a user waits for)."""
     from .ensembles import ensemble
 
-    long_step = {"run.stepper": "implicit_axial", "hub.contact_model": "rigid"}
+    long_step = {"run.stepper": "implicit_axial"}
     rows = []
     for _ in range(2):  # interleaved: a slow phase of a shared machine hits every mode
         for how, n, what in ENSEMBLE_MODES:
@@ -340,8 +340,8 @@ imperfections of the scene file): wall time of `sim.ensemble(...)` including the
 of two interleaved runs each. `batched` runs the replicas in one process on threads, their simulators advanced
 together by `sim.batch.KernelBatch` in shared kernel calls, one core each (`sim.ensemble(..., batched=True)`,
 `python -m sim run ... --replicas K --batched`): the same results, bit for bit, with no worker processes. The
-last row is the long step: the reference (hinge dashpots, sim.reports.convergence) with `implicit_axial` and rigid
-hub contact at cfl 0.9, its step bounded by the bending alone (docs/long_step.md has its bias), batched the same
+last row is the long step: the reference (hinge dashpots and rigid hub contact, sim.reports.convergence) with
+`implicit_axial` at cfl 0.9, its step bounded by the bending alone (docs/long_step.md has its bias), batched the same
 way; "vs 1 worker" divides the first row's wall time.
 """
 

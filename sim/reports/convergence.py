@@ -74,6 +74,7 @@ class Settings:
     spectra_particles: tuple[int, ...] = (32, 64, 128)
     sweep_factors: tuple[float, ...] = (1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 4096.0)  # penalty x its default
     mesh_mechanism: tuple[int, int] = (63, 64)  # nested and not: the rounding of the releases, and the EI law
+    long_step_cfl: tuple[float, ...] = (0.9,)  # implicit_axial at the reference mesh and each nested one
 
 
 QUICK = Settings(cases=("case_c",), best="0:0.4,0.3:0.426", replicas=3, t_end=1.2, particles=(15,), contact=(64.0,),
@@ -84,7 +85,8 @@ QUICK = Settings(cases=("case_c",), best="0:0.4,0.3:0.426", replicas=3, t_end=1.
 FORMER_CONTACT = 64.0  # the former reference's penalty, x the default 24 EI_max / l0^3: the bottom of a dip
 STIFF_CONTACT = 4096.0  # the penalty on its stiff plateau, x the default: what rigid contact is the limit of
 PAPER = "paper model"
-MECHANISMS = ("mechanism", "mesh mechanism")  # experiment rows: neither refinements of the reference nor panels
+LONG_STEP = "long step"
+MECHANISMS = ("mechanism", "mesh mechanism", LONG_STEP)  # experiment rows: neither refinements nor panels
 
 
 def default_contact(scene: Scene) -> float:
@@ -203,6 +205,24 @@ def mechanism_variants(scene: Scene, s: Settings) -> list[Variant]:
                            (("booms.ei_law", "constant"), *(mesh(n) if n != n_ref else ())), (s.cases[-1],),
                            s.mechanism_replicas))
     return out
+
+
+def nested_meshes(s: Settings, n_ref: int) -> tuple[int, ...]:
+    """The reference mesh and the finer meshes of s nested in it (the same releases)."""
+    return (n_ref,) + tuple(n for n in s.particles if n > n_ref and (n - 1) % (n_ref - 1) == 0)
+
+
+def long_step_variants(scene: Scene, s: Settings) -> list[Variant]:
+    """implicit_axial (rigid contact, its step bounded by the bending, which scales as l0^2) at each cfl of s on
+    the reference mesh and each nested one: case C and the best schedule on the first heavy_replicas draws,
+    beside the explicit rows of the same mesh (the error, and the cost, of the long step as the mesh refines)."""
+    n_ref = scene.booms.particles
+    heavy = (s.cases[-1],) + ((s.best,) if s.best else ())
+    return [Variant(LONG_STEP, cfl, f"implicit_axial cfl {cfl:g}, {n} particles",
+                    ((("booms.particles", n),) if n != n_ref else ()) + (("run.stepper", "implicit_axial"),
+                                                                         ("run.cfl", cfl)),
+                    heavy, s.heavy_replicas)
+            for n in nested_meshes(s, n_ref) for cfl in s.long_step_cfl]
 
 
 def code_digest() -> str:
@@ -328,7 +348,7 @@ class Study:
 def run_study(s: Settings, cache: Path | None = None, progress: bool = True) -> Study:
     """Every ensemble of the report, the cheap rows first (an interrupted report resumes from ``cache``)."""
     scene = reference_scene(s.scene)
-    vs = variants(scene, s) + mechanism_variants(scene, s)
+    vs = variants(scene, s) + mechanism_variants(scene, s) + long_step_variants(scene, s)
     study = Study(s, scene, vs)
     order = sorted(vs, key=lambda v: (v.parameter == "mesh" and v.factor > 1, v.parameter in MECHANISMS))
     for v in order:
@@ -547,6 +567,41 @@ def mesh_mechanism_rows(study: Study) -> list[list]:
     return out
 
 
+def long_step_rows(study: Study) -> list[list]:
+    """Per mesh: the explicit stepper's row (the reference, or the mesh row) and each long-step row on the same
+    first draws: dt, case C's per-step means, the long step's paired difference to the explicit one per step, the
+    best schedule's paired difference to case C, and the wall time per ensemble of heavy_replicas draws."""
+    s = study.settings
+    case, n_ref = s.cases[-1], study.scene.booms.particles
+    reps = s.heavy_replicas
+    by_mesh: dict[int, list[Variant]] = {}
+    for v in study.variants:
+        if v.parameter == LONG_STEP:
+            by_mesh.setdefault(int(v.overrides.get("booms.particles", n_ref)), []).append(v)
+    out = []
+    for n, longs in by_mesh.items():
+        explicit = next(v for v in study.variants if (v.parameter == "reference" and n == n_ref)
+                        or (v.parameter == "mesh" and v.overrides.get("booms.particles") == n))
+        base = study.runs[(explicit.label, case)].peaks[:reps]
+        for v in (explicit, *longs):
+            got = study.runs[(v.label, case)].peaks[:reps]
+            sc = study.scene.replace(**v.overrides) if v.fields else study.scene
+            dt = build_model(sc).stable_dt * sc.run.cfl
+            means = " / ".join(f"{np.nanmean(got[:, k]):.2f}" for k in range(got.shape[1]))
+            diffs = "-" if v is explicit else "; ".join(
+                _fmt_diff(_paired(got[:, k], base[:, k]), float(np.nanmean(base[:, k]))) for k in range(got.shape[1]))
+            if s.best and (v.label, s.best) in study.runs:
+                b = worst(study.runs[(v.label, s.best)].peaks[:reps])
+                c = worst(got)
+                best = _fmt_diff(_paired(b, c), float(np.nanmean(c)))
+            else:
+                best = "-"
+            wall = study.cost(v)[1] * reps
+            name = "verlet_lanes cfl 0.9 (explicit)" if v is explicit else v.label.split(",")[0]
+            out.append([n, name, f"{dt:.3g}", means, diffs, best, f"{wall:.1f}"])
+    return out
+
+
 def richardson(study: Study) -> list[list]:
     """Per step of the last case: the means at the nested meshes run (coarse to fine; the same releases on each)
     and, with three meshes in ratio 2, the observed order and the order-p extrapolation (Richardson), rad/s."""
@@ -637,7 +692,11 @@ def convergence_report(out: Path, s: Settings = Settings(), progress: bool = Tru
         mesh_mech=markdown(["comparison (first vs second)", "step", "second mean [rad/s]", "first mean [rad/s]",
                             "paired difference first - second [rad/s] (95 % CI)", "replicas"],
                            mesh_mechanism_rows(study)),
-        mesh=markdown(rich[0], rich[1:]), mech_replicas=s.mechanism_replicas, draws=s.energy_draws, z=Z_ACCEPT)
+        mesh=markdown(rich[0], rich[1:]), mech_replicas=s.mechanism_replicas, draws=s.energy_draws, z=Z_ACCEPT,
+        long_step=markdown(["particles", "stepper", "dt [s]", f"{s.cases[-1]} per-step means [rad/s]",
+                            "paired difference to the explicit stepper, per step [rad/s] (95 % CI)",
+                            "best - case C [rad/s] (95 % CI)", f"wall s per {s.heavy_replicas}-draw ensemble"],
+                           long_step_rows(study)), heavy=s.heavy_replicas)
     write_atomic(out / "convergence.md", text)
     return out / "convergence.md"
 
@@ -695,6 +754,16 @@ the explicit step (cfl x the stable bound, which counts the hinge dashpots and, 
 penalty; rigid contact does not bound it).
 
 {cost}
+
+## Error against run time: the long step at each mesh
+
+`implicit_axial` (the axial springs implicit per boom, rigid contact: its step bounded by the bending alone) beside
+the explicit stepper at the reference mesh and each nested finer one, case C and the best schedule on the first
+{heavy} draws of each mesh's explicit rows. The bending bound scales as l0^2 and the axial one as l0, so the long
+step gains on the explicit one as the mesh refines while a step of it costs a few explicit steps (the projection);
+its bias is docs/long_step.md's subject at the reference mesh:
+
+{long_step}
 
 ## Mechanisms
 

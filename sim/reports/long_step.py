@@ -2,7 +2,7 @@
 the step (``implicit_axial``: axial springs and dashpots implicit per boom; rigid hub contact), on the statistics.
 
 Every row is an ensemble of cases A-C and the best schedule on the reference (sim.reports.convergence:
-hinge dashpots, hub contact 64x, 32 particles) on the same imperfection draws; the reference of the comparison
+hinge dashpots, rigid hub contact, 32 particles) on the same imperfection draws; the reference of the comparison
 is the explicit stepper at half its step. A row is unbiased on a step when its paired difference to the
 reference is within 2 SE; the test detects a bias of about 2.8 SE at 5 % false alarms and 80 % power, which the
 table states per row. ``python -m sim.bench long-step`` writes long_step.md and long_step.csv.
@@ -22,7 +22,7 @@ from ..simulator import Simulator
 from ..stats import estimate, paired_difference
 from ..tables import markdown, write_atomic, write_csv
 from .convergence import (
-    CONTACT_FACTOR,
+    STIFF_CONTACT,
     Settings,
     Study,
     Variant,
@@ -30,12 +30,13 @@ from .convergence import (
     _mean_cell,
     default_contact,
     on_reference_grid,
+    penalty_fields,
     reference_scene,
     run_variant,
 )
 
 NO_CONTACT_BASE = "verlet_lanes cfl 0.45, no hub contact"
-CONTACT_LIMIT = 64.0  # x the reference's hub contact penalty: past the axial chain mode, on the stiff plateau
+AS_RUN = "verlet_lanes cfl 0.9 (the reference as run)"
 
 
 @dataclass(frozen=True)
@@ -52,19 +53,17 @@ QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0, 10
 
 
 def variants(s: LongStepSettings) -> list[Variant]:
-    """The half-step reference, the explicit default step, the long-step stepper with the reference's penalty
-    contact, the explicit stepper with the contact penalty at its stiff limit (what rigid contact is the limit
-    of), and the long-step stepper with rigid contact at each cfl."""
-    k = reference_scene(s.scene).hub.contact_stiffness
+    """The half-step reference, the explicit default step (the reference as run), the explicit stepper with the
+    contact penalty on its stiff plateau (what the reference's rigid contact is the limit of), and the long-step
+    stepper at each cfl; then the same without hub contact."""
+    scene = reference_scene(s.scene)
     out = [Variant("reference", 1.0, "reference", (("run.cfl", 0.45),)),
-           Variant("explicit", 1.0, "verlet_lanes cfl 0.9 (the reference as run)", ()),
-           Variant("long step", 0.9, "implicit_axial cfl 0.9, penalty contact",
-                   (("run.stepper", "implicit_axial"), ("run.cfl", 0.9))),
-           Variant("contact limit", CONTACT_LIMIT, f"verlet_lanes cfl 0.9, hub contact x{CONTACT_LIMIT:g}",
-                   (("hub.contact_stiffness", CONTACT_LIMIT * k),))]
+           Variant("explicit", 1.0, AS_RUN, ()),
+           Variant("contact limit", STIFF_CONTACT, f"verlet_lanes cfl 0.9, penalty contact x{STIFF_CONTACT:g}",
+                   penalty_fields(scene, STIFF_CONTACT))]
     for cfl in s.cfl:
-        out.append(Variant("long step", cfl, f"implicit_axial cfl {cfl:g}, rigid contact",
-                           (("run.stepper", "implicit_axial"), ("run.cfl", cfl), ("hub.contact_model", "rigid"))))
+        out.append(Variant("long step", cfl, f"implicit_axial cfl {cfl:g}",
+                           (("run.stepper", "implicit_axial"), ("run.cfl", cfl))))
     off = (("hub.contact", False),)
     out.append(Variant("no contact", 1.0, NO_CONTACT_BASE, off + (("run.cfl", 0.45),)))
     out.append(Variant("no contact", 0.9, "implicit_axial cfl 0.9, no hub contact",
@@ -91,22 +90,22 @@ SWEEP_CASES = ("case_a", "case_b")  # the steps that move with the contact (case
 
 def contact_sweep(s: LongStepSettings, cache: Path | None, progress: bool) -> list[list]:
     """The first release step of cases A and B against the hub contact penalty (explicit stepper, 16 draws, to the
-    second release): where the reference's penalty sits on the curve, and the stiff plateau. Rows: case, factor,
-    contact frequency sqrt(k / m) rad/s, first-step peaks, paired difference to the reference's, its mean."""
+    second release), against the reference's rigid contact: how the penalty reaches its limit. Rows: case,
+    factor, contact frequency sqrt(k / m) rad/s, first-step peaks, paired difference to the rigid contact's, its
+    mean."""
     scene = reference_scene(s.scene)
     plain = default_contact(scene)
     m_e = float(build_model(scene).mass[1])
     rows = []
     for case in SWEEP_CASES:
-        base = None
         t1 = on_reference_grid(scene, case).releases[1][0]  # the first step ends at the second release
+        rigid = Variant("contact sweep", math.inf, "rigid contact", ())
+        base = run_variant(scene, rigid, case, min(16, s.replicas), s.seed, min(t1, s.t_end), cache,
+                           progress).peaks[:, 0]
         for f in s.sweep:
-            v = Variant("contact sweep", f, f"contact x{f:g}", (("hub.contact_stiffness", f * plain),))
+            v = Variant("contact sweep", f, f"contact x{f:g}", penalty_fields(scene, f))
             got = run_variant(scene, v, case, min(16, s.replicas), s.seed, min(t1, s.t_end), cache, progress)
-            p1 = got.peaks[:, 0]
-            if f == CONTACT_FACTOR:
-                base = p1
-            rows.append([case, f, math.sqrt(f * plain / m_e), p1])
+            rows.append([case, f, math.sqrt(f * plain / m_e), got.peaks[:, 0]])
         for r in rows:
             if r[0] == case:
                 r += [paired_difference(r[3], base), float(np.mean(base))]
@@ -114,33 +113,34 @@ def contact_sweep(s: LongStepSettings, cache: Path | None, progress: bool) -> li
 
 
 def limit_routes(s: LongStepSettings, cache: Path | None, progress: bool) -> list[list]:
-    """The first release step of cases A and B on the sweep's draws (16, to the second release), reached three
+    """The first release step of cases A and B on the sweep's draws (16, to the second release), reached several
     ways against the explicit stepper at the stiffest penalty but one of the sweep: the stiffest penalty (cfl 0.45,
     its own step); implicit_axial at the same penalty (cfl 0.9: the contact bounds its step, so the impacts are
-    resolved while the backward-Euler chords damp the axial mode); rigid contact as its step shrinks. Rows: case,
-    label, step s, first-step peaks, paired difference to the base, its mean."""
+    resolved while the backward-Euler chords damp the axial mode); rigid contact with explicit chords (the
+    reference) at its step and half of it; rigid contact on the long step as its step shrinks. Rows: case, label,
+    step s, first-step peaks, paired difference to the base, its mean."""
     scene = reference_scene(s.scene)
-    plain = default_contact(scene)
     stiff, stiffer = s.sweep[-2], s.sweep[-1]
-    routes = [Variant("stiff limit", stiff, f"verlet_lanes, contact x{stiff:g} (base)",
-                      (("hub.contact_stiffness", stiff * plain),)),  # the sweep's fields: its cached ensemble
+    routes = [Variant("contact sweep", stiff, f"contact x{stiff:g}", penalty_fields(scene, stiff)),  # the sweep's
               Variant("stiff limit", stiffer, f"verlet_lanes cfl 0.45, contact x{stiffer:g}",
-                      (("hub.contact_stiffness", stiffer * plain), ("run.cfl", 0.45))),
+                      penalty_fields(scene, stiffer) + (("run.cfl", 0.45),)),
               Variant("stiff limit", stiff, f"implicit_axial cfl 0.9, contact x{stiff:g}",
-                      (("hub.contact_stiffness", stiff * plain), ("run.stepper", "implicit_axial"), ("run.cfl", 0.9)))]
+                      penalty_fields(scene, stiff) + (("run.stepper", "implicit_axial"), ("run.cfl", 0.9))),
+              Variant("contact sweep", math.inf, "rigid contact", ()),  # the sweep's base: its cached ensemble
+              Variant("stiff limit", 0.45, "verlet_lanes cfl 0.45, rigid contact", (("run.cfl", 0.45),))]
     routes += [Variant("stiff limit", c, f"implicit_axial cfl {c:g}, rigid contact",
-                       (("run.stepper", "implicit_axial"), ("run.cfl", c), ("hub.contact_model", "rigid")))
-               for c in s.cfl]
+                       (("run.stepper", "implicit_axial"), ("run.cfl", c))) for c in s.cfl]
+    names = {0: f"verlet_lanes, contact x{stiff:g} (base)", 3: "verlet_lanes cfl 0.9, rigid contact (the reference)"}
     rows = []
     for case in SWEEP_CASES:
         t1 = on_reference_grid(scene, case).releases[1][0]
         base = None
-        for v in routes:
+        for i, v in enumerate(routes):
             got = run_variant(scene, v, case, min(16, s.replicas), s.seed, min(t1, s.t_end), cache, progress)
             p1 = got.peaks[:, 0]
             diff = None if base is None else paired_difference(p1, base)
             base = p1 if base is None else base
-            rows.append([case, v.label, step_of(scene, v), p1, diff, float(np.mean(base))])
+            rows.append([case, names.get(i, v.label), step_of(scene, v), p1, diff, float(np.mean(base))])
     return rows
 
 
@@ -171,13 +171,11 @@ def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool =
     study = run(s, cache, progress)
     sweep = contact_sweep(s, cache, progress)
     routes = limit_routes(s, cache, progress)
-    limit = next(v.label for v in study.variants if v.parameter == "contact limit")
     ref_wall = study.cost(study.variants[1])[0]
     head = ["variant", "dt [s]", "case", "step", "mean peak [rad/s] (95 % CI)",
             "paired difference [rad/s] (95 % CI)", "within 2 SE", "detectable bias (2.8 SE)"]
     with_contact = [v.label for v in study.variants if v.parameter != "no contact"]
     rows, csv_rows = compare_rows(study, "reference", with_contact)
-    rows2, csv2 = compare_rows(study, limit, [limit] + [v.label for v in study.variants if "rigid" in v.label])
     rows3, csv3 = compare_rows(study, NO_CONTACT_BASE, [v.label for v in study.variants if v.parameter == "no contact"])
     best_head = ["variant", "best schedule worst-step peak [rad/s]", "case C worst-step peak",
                  "paired difference best - case C [rad/s] (95 % CI)", "wall s per ensemble (both cores)",
@@ -199,14 +197,14 @@ def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool =
             per_step.append([v.label, " / ".join(f"{m:.2f}" for m in means),
                              " / ".join(str(int(c)) for c in worst_at)])
     sweep_head = ["case", "hub contact (x default)", "contact sqrt(k/m) [rad/s]", "step 1 mean [rad/s] (95 % CI)",
-                  f"paired difference to x{CONTACT_FACTOR:g} (the reference)"]
-    sweep_rows = [[c, f"x{f:g}", f"{w:.3g}", _mean_cell(estimate(p1)),
-                   "the reference" if f == CONTACT_FACTOR else _fmt_diff(d, m)] for c, f, w, p1, d, m in sweep]
+                  "paired difference to rigid contact (the reference)"]
+    sweep_rows = [[c, f"x{f:g}", f"{w:.3g}", _mean_cell(estimate(p1)), _fmt_diff(d, m)]
+                  for c, f, w, p1, d, m in sweep]
     route_head = ["case", "route", "dt [s]", "step 1 mean [rad/s] (95 % CI)", "paired difference to the base"]
     route_rows = [[c, lab, f"{dt:.3g}", _mean_cell(estimate(p1)), "-" if d is None else _fmt_diff(d, m)]
                   for c, lab, dt, p1, d, m in routes]
     count = {}
-    for r in csv_rows + csv2 + csv3:
+    for r in csv_rows + csv3:
         count.setdefault((r[0], r[1]), []).append(r[10])
     reading = "\n".join(f"- {lab} against {base}: within 2 SE on {sum(ok)} of {len(ok)} case-steps."
                          for (base, lab), ok in count.items())
@@ -219,17 +217,19 @@ def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool =
         rel = [100 * r[4].mean / r[5] for r in stiff]
         reading += (f"\n- {case}, first step: lowest at x{low[1]:g} (contact frequency {low[2]:.3g} rad/s, against the "
                     f"axial chain mode's {omega_ax:.3g} rad/s); on the stiff side (x{s.sweep[-2]:g}, x{s.sweep[-1]:g}) "
-                    f"{', '.join(f'{x:+.1f}' for x in rel)} % from the reference's x{CONTACT_FACTOR:g}.")
+                    f"{', '.join(f'{x:+.1f}' for x in rel)} % from the reference's rigid contact.")
     write_csv(out / "long_step.csv", ["base", "variant", "dt_s", "case", "step", "mean", "diff", "diff_lo",
-                                      "diff_hi", "diff_se", "within_2se"], csv_rows + csv2 + csv3)
+                                      "diff_hi", "diff_se", "within_2se"], csv_rows + csv3)
     text = f"""# The long step against the converged reference
 
 Generated by `python -m sim.bench long-step --out docs`: the reference of docs/convergence.md (scene `{s.scene}`,
-hinge dashpots, hub contact {CONTACT_FACTOR:g}x its default, 32 particles) with its imperfections, cases A-C and
+hinge dashpots, rigid hub contact, 32 particles) with its imperfections, cases A-C and
 the best schedule on the reference's grid, {s.replicas} common draws (seed {s.seed}), {s.t_end:g} s, per-step peak
 |hub rate|. The comparison's reference is the explicit stepper (`verlet_lanes`) at half its step (cfl 0.45).
-`implicit_axial` solves the axial springs and dashpots implicitly per boom (E A kept); with the penalty contact
-its step is bounded by the contact (and the bending), with `hub.contact_model = "rigid"` by the bending alone.
+`implicit_axial` solves the axial springs and dashpots implicitly per boom (E A kept); with rigid hub contact its
+step is bounded by the bending alone. The penalty row is the explicit stepper with the contact penalty on its
+stiff plateau ({STIFF_CONTACT:g}x its default), what rigid contact is the limit of, with its step bounded by the
+contact.
 Wall times are this machine's, both cores, one ensemble per schedule, run one after another. A row is within
 sampling error when |difference| < 2 SE; the smallest bias the test detects (5 % false alarms, 80 % power) is
 2.8 SE, stated per row.
@@ -237,15 +237,6 @@ sampling error when |difference| < 2 SE; the smallest bias the test detects (5 %
 ## Per-step means against the half-step reference
 
 {markdown(head, rows)}
-## The rigid contact against the stiff limit of the penalty
-
-Rigid contact is the limit of the penalty as it stiffens; the explicit stepper at {CONTACT_LIMIT:g}x the
-reference's penalty (past the axial chain mode, on the stiff plateau of the sweep below) is that limit with the
-axial dynamics resolved. Rigid contact at a falling cfl shows whether the rigid rule converges to the same limit
-as its step shrinks, and how large its step's own bias is at each cfl ("The stiff limit, three ways" below
-checks the limit itself on the first steps):
-
-{markdown(head, rows2)}
 ## Without hub contact
 
 The same model with `hub.contact = false`: what the long step does to everything but the contact (the bending at
@@ -259,19 +250,20 @@ The best schedule's per-step means (its eleven releases) and on how many draws e
 that holds the paper's three large releases can still move one small release's peak.
 
 {markdown(["variant", "per-step mean peak [rad/s]", "draws on which the step is the worst"], per_step)}
-## The contact penalty past the reference
+## The contact penalty and its rigid limit
 
 The first release step of cases A and B (the steps that move with the contact) against the hub contact penalty,
-explicit stepper, {min(16, s.replicas)} draws, to the second release:
+explicit stepper, {min(16, s.replicas)} draws, to the second release, each paired with the reference's rigid contact
+on the same draws:
 
 {markdown(sweep_head, sweep_rows)}
-## The stiff limit, three ways
+## The stiff limit, several ways
 
-The first step of cases A and B on the sweep's draws, reached three ways against the explicit stepper at
-x{s.sweep[-2]:g}: a 4x stiffer penalty at half the step; `implicit_axial` at the same penalty (the contact bounds
-its step, so the impacts are resolved, while its backward-Euler chords damp the axial mode: what the implicit axial
-springs alone change); rigid contact as its step shrinks (does the rigid rule converge to the penalty's limit, and
-how large is its step's own bias):
+The first step of cases A and B on the sweep's draws against the explicit stepper at x{s.sweep[-2]:g}: a 4x
+stiffer penalty at half the step; `implicit_axial` at the same penalty (the contact bounds its step, so the impacts
+are resolved, while its backward-Euler chords damp the axial mode: what the implicit axial springs alone change);
+rigid contact with explicit chords (the reference) at its step and half of it; rigid contact on the long step as
+its step shrinks (does the rigid rule converge to the penalty's limit, and how large is its step's own bias):
 
 {markdown(route_head, route_rows)}
 ## Reading

@@ -25,7 +25,7 @@ from .convergence import reference_fields
 BASE_SCENE = "booms_rotatable_hub"
 MEMBRANE_SCENE = "membrane_rotatable_hub"
 BASE_SCHEDULE = "0:0.3,0.4:0.3,0.7:0.226"  # three releases within the first second
-REFERENCE = reference_fields(BASE_SCENE)  # the converged reference: hinge dashpots, hub contact 64x its default
+REFERENCE = reference_fields(BASE_SCENE)  # the converged reference: hinge dashpots, rigid hub contact
 STEPPERS = tuple(REGISTRY)
 
 
@@ -66,8 +66,9 @@ CASES = (
     Case("fixed hub", {"hub.rotatable": False}),
     Case("contact stiffness x100", {"hub.contact_stiffness": 100 * 24 * 0.0879 / (0.826 / 31) ** 3}),
     Case("no hub contact", {"hub.contact": False}),
-    Case("the reference (hinge dashpots, contact x64)", REFERENCE),
-    Case("the reference, rigid hub contact", {**REFERENCE, "hub.contact_model": "rigid"}),
+    Case("the reference (hinge dashpots, rigid hub contact)", REFERENCE),
+    Case("the reference, penalty contact x4096", {**REFERENCE, "hub.contact_model": "penalty",
+                                                  "hub.contact_stiffness": 4096 * 24 * 0.0879 / (0.826 / 31) ** 3}),
     Case("the reference, step 2x estimated limit", REFERENCE, dt_factor=2.0),
     Case("the reference, EI x100", {**REFERENCE, "booms.ei_scale": 100.0}),
     Case("the reference, hub inertia x0.01", {**REFERENCE, "hub.inertia": 2.05e-5}),

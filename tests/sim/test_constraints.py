@@ -7,7 +7,7 @@ import pytest
 
 import sim
 from sim.kernels.constraints import N_W, W_ACT, W_VN, rattle_velocities, save_old, shake_positions
-from sim.reports.convergence import on_reference_grid, reference_scene
+from sim.reports.convergence import FORMER_CONTACT, on_reference_grid, penalty_fields, reference_scene
 
 L0 = 0.1
 R_STOW = 1.0
@@ -181,10 +181,11 @@ def test_rigid_contact_holds_every_particle_outside_the_hub_and_conserves_angula
 
 
 def test_implicit_axial_keeps_the_stretch_and_angular_momentum_with_penalty_contact():
-    """implicit_axial on the reference (penalty contact), frictionless hub, case C's first step: angular momentum
-    to 1e-9, the chords stretched (E A kept: the strain is of the explicit run's order, not the 1e-9 of rigid
-    chords), and its step free of the axial bound (longer than the explicit one)."""
-    scene = reference_scene("booms_rotatable_hub").replace(**{"hub.friction_coefficient": 0.0})
+    """implicit_axial on the reference with penalty contact (the former reference's 64x), frictionless hub, case C's
+    first step: angular momentum to 1e-9, the chords stretched (E A kept: the strain is of the explicit run's order,
+    not the 1e-9 of rigid chords), and its step free of the axial bound (longer than the explicit one)."""
+    ref = reference_scene("booms_rotatable_hub")
+    scene = ref.replace(**{"hub.friction_coefficient": 0.0, **dict(penalty_fields(ref, FORMER_CONTACT))})
     sched = on_reference_grid(scene, "case_c")
     imp = sim.simulate(scene, sched, t_end=0.5, stepper="implicit_axial")
     exp = sim.simulate(scene, sched, t_end=0.5, stepper="verlet_lanes")

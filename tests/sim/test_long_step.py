@@ -1,5 +1,5 @@
-"""The long step (implicit_axial): unbiased against the explicit stepper on the reference where its contact is the
-same penalty, on a short ensemble; the report (docs/long_step.md) writes every row."""
+"""The long step (implicit_axial): unbiased against the explicit stepper on the reference (rigid hub contact, in
+both), on a short ensemble; the report (docs/long_step.md) writes every row."""
 
 import numpy as np
 import pytest
@@ -14,10 +14,9 @@ T_ALARM = t_quantile(0.997, DRAWS["replicas"] - 1)  # 0.3 % two-sided false-alar
 
 
 @pytest.mark.slow
-def test_implicit_axial_with_the_penalty_contact_is_unbiased_on_the_reference():
-    """Case C on the reference, 8 common draws: every per-step mean of implicit_axial (cfl 0.9, its step 2.2x the
-    explicit one, bounded by the contact) within max(2 %, 4.44 SE of the paired difference) of verlet_lanes'.
-    On 32 draws the report measures -0.2, +0.3, -1.6 % (docs/long_step.md)."""
+def test_implicit_axial_is_unbiased_on_the_reference():
+    """Case C on the reference, 8 common draws: every per-step mean of implicit_axial (cfl 0.9, its step bounded by
+    the bending alone, 18x the explicit one) within max(2 %, 4.44 SE of the paired difference) of verlet_lanes'."""
     scene = reference_scene("booms_rotatable_hub")
     sched = on_reference_grid(scene, "case_c")
     base = ensemble(scene, sched, **DRAWS).peaks()
@@ -29,8 +28,8 @@ def test_implicit_axial_with_the_penalty_contact_is_unbiased_on_the_reference():
 
 
 def test_report_writes_every_row(tmp_path):
-    """The report on 3 draws for 1.2 s: a row per variant, case and step in the first table, one per rigid row in
-    the second, one per variant in the best-schedule table, the sweep for cases A and B."""
+    """The report on 3 draws for 1.2 s: a row per variant, case and step in the per-step tables, one per variant in
+    the best-schedule table, the sweep for cases A and B."""
     text = report(tmp_path, QUICK, progress=False).read_text()
     for v in variants(QUICK):
         assert text.count(f"| {v.label} |") >= 3 * 2 + 1  # 3 cases x 2 steps (1.2 s), and the best-schedule row
