@@ -2,10 +2,9 @@
 
 ``python -m agents.bench sweep``: sweep throughput on Ray with 1 and 2 CPUs (evaluations and schedules per minute)
 and its overhead against the same evaluations in one process; writes docs/sweep.md.
-``python -m agents.bench vec``: decisions per second of one environment on one core for the evaluation environment
-and the 12-decision closed-loop one, on the paper model and on the reference with each stepper; of the vector
-environments PPO can train on (DummyVecEnv, SubprocVecEnv, ThreadedVecEnv, BatchedVecEnv), measured side by side on
-the same seeds and actions; and the share of a decision spent in the simulator's kernels; writes docs/vec_env.md."""
+``python -m agents.bench vec``: decisions per second of the vector environments PPO can train on (DummyVecEnv,
+SubprocVecEnv, ThreadedVecEnv, BatchedVecEnv), measured side by side on the same seeds and actions, and the share of a
+decision spent in the simulator's kernels; writes docs/vec_env.md."""
 
 from __future__ import annotations
 
@@ -69,71 +68,6 @@ def _vec_rate(cls, kw: dict, n_envs: int, steps: int, seed: int) -> float:
     return rate
 
 
-SINGLE_ENVS = (  # (environment, model, stepper): one environment on one core
-    ("EVAL_ENV (3 decisions)", "paper", "auto"),
-    ("EVAL_ENV (3 decisions)", "reference", "auto"),
-    ("EVAL_ENV (3 decisions)", "reference", "implicit_axial"),
-    ("closed loop (12 decisions)", "paper", "auto"),
-    ("closed loop (12 decisions)", "reference", "auto"),
-    ("closed loop (12 decisions)", "reference", "implicit_axial"),
-)
-
-
-def single_env_kwargs(env: str, model: str, stepper: str, closed_loop: dict, scene: str | None = None) -> dict:
-    """The environment keywords of a SINGLE_ENVS row: EVAL_ENV, or ``closed_loop`` (the vector table's, 12
-    decisions with +-20 % randomization), on the scene (default EVAL_ENV's) as bundled (the paper model) or
-    as the reference (sim.reports.convergence: hinge dashpots, rigid hub contact), with the stepper."""
-    from sim.reports.convergence import reference_scene
-
-    kw = dict(closed_loop) if env.startswith("closed loop") else env_kwargs(scene)
-    name = scene or kw["scene"]
-    kw["scene"] = reference_scene(name) if model == "reference" else name
-    return kw | {"stepper": stepper}
-
-
-def env_rate(kw: dict, episodes: int, seed: int) -> tuple[float, str]:
-    """Decisions per second of one environment over ``episodes`` whole episodes of seeded random actions, after a
-    warm-up episode (kernels compiled or loaded), and the stepper it ran."""
-    import numpy as np
-
-    from deploy_env import StepwiseDeploymentEnv
-
-    env = StepwiseDeploymentEnv(**kw)
-    rng = np.random.default_rng(seed)
-
-    def play(n: int) -> int:
-        decisions = 0
-        for ep in range(n):
-            env.reset(seed=seed + ep)
-            done = False
-            while not done:
-                _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
-                decisions += 1
-                done = term or trunc
-        return decisions
-
-    play(1)
-    t0 = time.perf_counter()
-    decisions = play(episodes)
-    return decisions / (time.perf_counter() - t0), env.sim.stepper
-
-
-def bench_single(closed_loop: dict, episodes: int, rounds: int, scene: str | None = None) -> list[dict]:
-    """Every SINGLE_ENVS row, best of ``rounds`` interleaved rounds (a slow phase of a shared machine hits every
-    row)."""
-    from tqdm import tqdm
-
-    best: dict = {}
-    with tqdm(total=rounds * len(SINGLE_ENVS), desc="environments", leave=False) as bar:
-        for _ in range(rounds):
-            for row in SINGLE_ENVS:
-                rate, stepper = env_rate(single_env_kwargs(*row, closed_loop, scene), episodes, 0)
-                best[row] = (max(rate, best.get(row, (0.0, ""))[0]), stepper)
-                bar.update()
-    return [{"env": e, "model": m, "stepper": best[(e, m, st)][1], "decisions_per_s": best[(e, m, st)][0]}
-            for e, m, st in SINGLE_ENVS]
-
-
 def kernel_share(kw: dict, decisions: int, seed: int) -> float:
     """Fraction of a decision's wall time spent inside the stepping kernel (one environment, one thread)."""
     import numpy as np
@@ -185,34 +119,21 @@ def build_parser() -> Parser:
     v.add_argument("--rounds", type=int, default=2, help="interleaved rounds (best kept)")
     v.add_argument("--max-releases", type=int, default=12, help="decisions per episode")
     v.add_argument("--delay-max", type=float, default=0.25, help="longest delay before a release, s")
-    v.add_argument("--episodes", type=int, default=3, help="episodes per single-environment timing")
     v.add_argument("--out", type=Path, default=Path("out/bench/vec_env.md"),
                    help="report written (docs/vec_env.md: the committed one)")
     return p
 
 
 def main_vec(args, parser: Parser) -> int:
-    for name in ("envs", "steps", "rounds", "max_releases", "episodes"):
+    for name in ("envs", "steps", "rounds", "max_releases"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} = {getattr(args, name)}: an integer >= 1")
     if not 0.0 < args.delay_max < 1e3:
         parser.error(f"--delay-max = {args.delay_max}: a delay in (0, 1000) s")
     kw = env_kwargs(None, True, max_releases=args.max_releases, delay_max=args.delay_max)
     share = kernel_share(kw, 2 * args.max_releases, 0)
-    single = bench_single(kw, args.episodes, args.rounds)
     rows = bench_vec(kw, args.envs, args.steps, args.rounds)
-    lines = ["# Environment throughput", "", f"Measured on {machine()}.", "",
-             "## One environment on one core", "",
-             f"`StepwiseDeploymentEnv` alone, random actions over {args.episodes} whole episodes after a warm-up "
-             f"episode, best of {args.rounds} interleaved rounds: `EVAL_ENV` (agents/config.py: 3 decisions, the "
-             "paper's measure) and the closed-loop environment of the table below, on the bundled scene (the "
-             "paper model) and on the reference (sim.reports.convergence: hinge dashpots, rigid hub contact), "
-             "with `auto` (explicit `verlet_lanes`) and with the long step (`implicit_axial` at cfl 0.9, its step "
-             "bounded by the bending alone; docs/long_step.md has its bias). On the paper model the long step is "
-             "stopped by the energy guard (docs/stability.md), so it has no row there.", "",
-             markdown(["environment", "model", "stepper", "decisions / s"],
-                      [[r["env"], r["model"], r["stepper"], f"{r['decisions_per_s']:.2f}"] for r in single]), "",
-             "## Vector environments", "",
+    lines = ["# Vector environments", "", f"Measured on {machine()}.", "",
              f"`python -m agents.bench vec`: {args.envs} environments of `{kw['scene']}` (full six-boom model, "
              f"imperfections and +-20 % randomization, {args.max_releases} decisions per episode, delays up to "
              f"{args.delay_max} s), random actions, {args.steps} vector steps per timing, best of {args.rounds} "

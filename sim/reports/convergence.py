@@ -68,7 +68,8 @@ class Settings:
     step: tuple[float, ...] = (0.5,)
     dashpot: tuple[float, ...] = (0.0, 0.2)  # axial dashpot ratios at the chain's top axial mode (reference 0.1)
     heavy_particles: int = 125  # meshes at or above this run case C and the best schedule only, on heavy_replicas
-    heavy_replicas: int = 16
+    heavy_replicas: int = 8
+    heavy_cfl: float = 0.45  # meshes at or above heavy_particles: at cfl 0.9 the energy guard stops rigid contact
     mechanism_replicas: int = 16  # the rows beyond the acceptance's (contact / 4, step, dashpot): case C only
     energy_draws: int = 3
     spectra_particles: tuple[int, ...] = (32, 64, 128)
@@ -157,7 +158,8 @@ def variants(scene: Scene, s: Settings) -> list[Variant]:
         nested = (n - 1) % (ref["particles"] - 1) == 0
         big = n >= s.heavy_particles
         out.append(Variant("mesh", n / ref["particles"], f"{n} particles" + ("" if nested else " (not nested)"),
-                           (("booms.particles", n),), heavy if big else None, s.heavy_replicas if big else None))
+                           (("booms.particles", n),) + ((("run.cfl", s.heavy_cfl),) if big else ()),
+                           heavy if big else None, s.heavy_replicas if big else None))
     for f in s.contact:
         out.append(Variant("hub contact", f, f"penalty contact x{f:g}", penalty_fields(scene, f)))
     for f in s.axial:
@@ -214,15 +216,16 @@ def nested_meshes(s: Settings, n_ref: int) -> tuple[int, ...]:
 
 def long_step_variants(scene: Scene, s: Settings) -> list[Variant]:
     """implicit_axial (rigid contact, its step bounded by the bending, which scales as l0^2) at each cfl of s on
-    the reference mesh and each nested one: case C and the best schedule on the first heavy_replicas draws,
-    beside the explicit rows of the same mesh (the error, and the cost, of the long step as the mesh refines)."""
+    the reference mesh and each nested one below heavy_particles: case C and the best schedule on the first
+    mechanism_replicas draws, beside the explicit rows of the same mesh (the error, and the cost, of the long step
+    as the mesh refines)."""
     n_ref = scene.booms.particles
     heavy = (s.cases[-1],) + ((s.best,) if s.best else ())
     return [Variant(LONG_STEP, cfl, f"implicit_axial cfl {cfl:g}, {n} particles",
                     ((("booms.particles", n),) if n != n_ref else ()) + (("run.stepper", "implicit_axial"),
                                                                          ("run.cfl", cfl)),
-                    heavy, s.heavy_replicas)
-            for n in nested_meshes(s, n_ref) for cfl in s.long_step_cfl]
+                    heavy, s.mechanism_replicas)
+            for n in nested_meshes(s, n_ref) if n < s.heavy_particles or n == n_ref for cfl in s.long_step_cfl]
 
 
 def code_digest() -> str:
@@ -573,7 +576,7 @@ def long_step_rows(study: Study) -> list[list]:
     best schedule's paired difference to case C, and the wall time per ensemble of heavy_replicas draws."""
     s = study.settings
     case, n_ref = s.cases[-1], study.scene.booms.particles
-    reps = s.heavy_replicas
+    reps = s.mechanism_replicas
     by_mesh: dict[int, list[Variant]] = {}
     for v in study.variants:
         if v.parameter == LONG_STEP:
@@ -695,8 +698,8 @@ def convergence_report(out: Path, s: Settings = Settings(), progress: bool = Tru
         mesh=markdown(rich[0], rich[1:]), mech_replicas=s.mechanism_replicas, draws=s.energy_draws, z=Z_ACCEPT,
         long_step=markdown(["particles", "stepper", "dt [s]", f"{s.cases[-1]} per-step means [rad/s]",
                             "paired difference to the explicit stepper, per step [rad/s] (95 % CI)",
-                            "best - case C [rad/s] (95 % CI)", f"wall s per {s.heavy_replicas}-draw ensemble"],
-                           long_step_rows(study)), heavy=s.heavy_replicas)
+                            "best - case C [rad/s] (95 % CI)", f"wall s per {s.mechanism_replicas}-draw ensemble"],
+                           long_step_rows(study)), heavy_p=s.heavy_particles, heavy_cfl=s.heavy_cfl)
     write_atomic(out / "convergence.md", text)
     return out / "convergence.md"
 
@@ -758,12 +761,17 @@ penalty; rigid contact does not bound it).
 ## Error against run time: the long step at each mesh
 
 `implicit_axial` (the axial springs implicit per boom, rigid contact: its step bounded by the bending alone) beside
-the explicit stepper at the reference mesh and each nested finer one, case C and the best schedule on the first
-{heavy} draws of each mesh's explicit rows. The bending bound scales as l0^2 and the axial one as l0, so the long
-step gains on the explicit one as the mesh refines while a step of it costs a few explicit steps (the projection);
-its bias is docs/long_step.md's subject at the reference mesh:
+the explicit stepper at the reference mesh and the nested finer one, case C and the best schedule on the first
+{mech_replicas} draws of each mesh's explicit rows. The bending bound scales as l0^2 and the axial one as l0, so
+the long step gains on the explicit one as the mesh refines while a step of it costs a few explicit steps (the
+projection); its bias is docs/long_step.md's subject at the reference mesh:
 
 {long_step}
+
+From {heavy_p} particles on, the explicit mesh rows run at cfl {heavy_cfl:g}: at the reference's cfl 0.9 the energy
+guard stops the explicit stepper with rigid contact there (the balance off by 25 % after about 2 s, on 16 of 16 draws
+of the best schedule; at cfl {heavy_cfl:g} it runs), where the penalty's own bound had kept the former reference's step
+at about half of it. The long step at cfl 0.9 is stopped there too, so it has no row at that mesh.
 
 ## Mechanisms
 
