@@ -209,6 +209,13 @@ def mechanism_variants(scene: Scene, s: Settings) -> list[Variant]:
     return out
 
 
+def step_of(scene: Scene) -> float:
+    """The step a scene runs with, s: its stepper's (cfl x that stepper's stable bound, or run.dt)."""
+    from ..simulator import Simulator
+
+    return Simulator(scene).dt
+
+
 def nested_meshes(s: Settings, n_ref: int) -> tuple[int, ...]:
     """The reference mesh and the finer meshes of s nested in it (the same releases)."""
     return (n_ref,) + tuple(n for n in s.particles if n > n_ref and (n - 1) % (n_ref - 1) == 0)
@@ -589,7 +596,7 @@ def long_step_rows(study: Study) -> list[list]:
         for v in (explicit, *longs):
             got = study.runs[(v.label, case)].peaks[:reps]
             sc = study.scene.replace(**v.overrides) if v.fields else study.scene
-            dt = build_model(sc).stable_dt * sc.run.cfl
+            dt = step_of(sc)
             means = " / ".join(f"{np.nanmean(got[:, k]):.2f}" for k in range(got.shape[1]))
             diffs = "-" if v is explicit else "; ".join(
                 _fmt_diff(_paired(got[:, k], base[:, k]), float(np.nanmean(base[:, k]))) for k in range(got.shape[1]))
@@ -654,7 +661,7 @@ def convergence_report(out: Path, s: Settings = Settings(), progress: bool = Tru
     for v in study.variants:
         per_ens, per_rep = study.cost(v)
         sc = study.scene.replace(**v.overrides) if v.fields else study.scene
-        dt = build_model(sc).stable_dt * sc.run.cfl
+        dt = step_of(sc)
         cost.append([v.parameter, v.label, f"{dt:.2e}", f"{per_ens:.1f}", f"{per_rep:.2f}",
                      f"{per_rep / ref_wall:.2f}x", v.replicas or s.replicas, len(study.schedules(v))])
     spec = spectra(particles=s.spectra_particles)
@@ -753,8 +760,8 @@ C: the paper's ranking of its three schedules (Sec. 5.3 finds C the best).
 ## What each refinement costs
 
 Wall time of the variant's ensembles on this machine (both cores), per replica relative to the reference's; dt is
-the explicit step (cfl x the stable bound, which counts the hinge dashpots and, on the penalty rows, the contact
-penalty; rigid contact does not bound it).
+the step (cfl x the stepper's stable bound, which counts the hinge dashpots and, on the penalty rows, the contact
+penalty; rigid contact does not bound it, and the long step's bound is the bending's alone).
 
 {cost}
 

@@ -18,7 +18,6 @@ import numpy as np
 
 from ..kernels import layout as L
 from ..model.assemble import build_model
-from ..simulator import Simulator
 from ..stats import estimate, paired_difference
 from ..tables import markdown, write_atomic, write_csv
 from .convergence import (
@@ -34,6 +33,7 @@ from .convergence import (
     reference_scene,
     run_variant,
 )
+from .convergence import step_of as convergence_step
 
 NO_CONTACT_BASE = "verlet_lanes cfl 0.45, no hub contact"
 AS_RUN = "verlet_lanes cfl 0.9 (the reference as run)"
@@ -82,7 +82,7 @@ def run(s: LongStepSettings, cache: Path | None, progress: bool = True) -> Study
 
 
 def step_of(scene, v: Variant) -> float:
-    return Simulator(scene.replace(**v.overrides)).dt
+    return convergence_step(scene.replace(**v.overrides))
 
 
 SWEEP_CASES = ("case_a", "case_b")  # the steps that move with the contact (case C's first step barely does)

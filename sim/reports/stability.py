@@ -153,8 +153,10 @@ def stability(out_dir: Path = Path("docs"), steppers=STEPPERS, cases=CASES) -> l
         "not apply to the case (SceneError). No case returned a non-finite number (checked on every output). "
         "RATTLE and `implicit_axial` at their long steps on the paper model (no hinge dashpots) are stopped by the "
         "energy-balance guard: the grid-scale bending the paper model leaves undamped goes wrong at those steps; "
-        "on the reference (hinge dashpots, `the reference` rows) `implicit_axial` is stable in every case, with "
-        "penalty or rigid contact, at twice its estimated limit, EI x100 and a light hub; "
+        "on the reference (hinge dashpots and rigid hub contact, `the reference` rows) `implicit_axial` is stable "
+        "with EI x100, a light hub and the stiff penalty in place of rigid contact; at twice its estimated limit "
+        "(the bending's, with rigid contact) the energy guard stops it, as the strain guard stops the explicit "
+        "steppers at twice theirs; "
         "at 256 particles per boom the paper law's softening localizes at the grid scale and the explicit "
         "steppers' energy balance drifts beyond 25 % within milliseconds, which the balance guard stops.",
         "",

@@ -16,7 +16,9 @@ T_ALARM = t_quantile(0.997, DRAWS["replicas"] - 1)  # 0.3 % two-sided false-alar
 @pytest.mark.slow
 def test_implicit_axial_is_unbiased_on_the_reference():
     """Case C on the reference, 8 common draws: every per-step mean of implicit_axial (cfl 0.9, its step bounded by
-    the bending alone, 18x the explicit one) within max(2 %, 4.44 SE of the paired difference) of verlet_lanes'."""
+    the bending alone, 18x the explicit one) within max(2 %, 4.44 SE of the paired difference) of verlet_lanes'.
+    On 32 draws the report measures +0.1, -1.0, -0.3 % on case C against the half-step reference; case A's steps
+    move by 3.5 % (docs/long_step.md), which is why the long step is not what auto picks."""
     scene = reference_scene("booms_rotatable_hub")
     sched = on_reference_grid(scene, "case_c")
     base = ensemble(scene, sched, **DRAWS).peaks()
