@@ -164,6 +164,8 @@ def test_ensemble_statistics_equal_the_reference():
 LANES = steppers.get("verlet_lanes")
 BY_LAW = {"boom_axial": "EA", "boom_bending": "EI", "boom_root_clamp": "EI"}  # springs isolated by their law
 IN_THE_HUB_KICK = {"bearing_friction"}  # not a force: the hub's half-kick (kernels/verlet.hub_kick), shared
+IN_THE_STEP = {"hub_contact_constraint"}  # not a force: impulses of the step (lanes_chords.hold_free, reflect_held),
+# checked by test_constraints' holding and angular-momentum test
 TERMS_ON = {"loads.gravity": (0.7, -0.4, -9.81), "loads.tip_force": (0.3, -0.2),  # the paper scene has the rest
             "booms.bending_damping_time": 4e-5}
 
@@ -180,7 +182,7 @@ def _both_layouts(m, pos, vel, free_start, flags, params, theta, omega):
 
 
 @pytest.mark.parametrize("seed", range(3))
-@pytest.mark.parametrize("term", sorted(LANES.terms - IN_THE_HUB_KICK))
+@pytest.mark.parametrize("term", sorted(LANES.terms - IN_THE_HUB_KICK - IN_THE_STEP))
 def test_each_term_agrees_between_the_layouts(term, seed):
     """Every term the lane stepper declares, alone (every other flag off, EA or the EI law zeroed unless the term
     is that spring; the hub's rotation with the axial spring, whose clamp reaction it adds to the torque): its
