@@ -485,6 +485,7 @@ def verlet_lanes_run(bm, state, scratch, run, out):
     for s in range(n_steps):
         omega_old = omega
         theta_old = theta
+        n_held = 0.0
         if chords or rigid_contact:
             save_positions(C, X, Y, lo, nl)
         for k in range(kf, ke):
@@ -509,8 +510,9 @@ def verlet_lanes_run(bm, state, scratch, run, out):
                 diag[D_FAIL_ITEM] = 0
                 break
             omega = omega_c if hub_free else omega
+            n_held = held_particles(C, lo, nl) if rigid_contact else 0.0
         elif rigid_contact:
-            hold_free(C, X, Y, VX, VY, FX, FY, free_, K[K_R_STOW], lo, nl, dt)
+            n_held = hold_free(C, X, Y, VX, VY, FX, FY, free_, K[K_R_STOW], lo, nl, dt)
         if hub_free:
             ct = math.cos(theta)
             st = math.sin(theta)
@@ -523,7 +525,7 @@ def verlet_lanes_run(bm, state, scratch, run, out):
             VY[k] += hk[k] * FY[k]
         if hub_free:
             omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
-        if rigid_contact and held_particles(C, lo, nl) > 0.0:
+        if n_held > 0.0:
             if chords:
                 omega = rattle_held(C, X, Y, VX, VY, clamp, lo, omega, inertia, hub_free, bvec)
             else:
