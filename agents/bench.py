@@ -3,8 +3,9 @@
 ``python -m agents.bench sweep``: sweep throughput on Ray with 1 and 2 CPUs (evaluations and schedules per minute)
 and its overhead against the same evaluations in one process; writes docs/sweep.md.
 ``python -m agents.bench vec``: decisions per second of the vector environments PPO can train on (DummyVecEnv,
-SubprocVecEnv, ThreadedVecEnv, BatchedVecEnv), measured side by side on the same seeds and actions, and the share of a
-decision spent in the simulator's kernels; writes docs/vec_env.md."""
+SubprocVecEnv, ThreadedVecEnv, BatchedVecEnv), measured side by side on the same seeds and actions, the share of a
+decision spent in the simulator's kernels, and one environment on one core (the evaluation and the closed-loop
+environments, explicit and long step); writes docs/vec_env.md."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from deploy_env.bench import GOAL_DECISIONS_PER_S
 from sim.cliutil import Parser
 from sim.config.scene import load_scene
 from sim.reports.machine import machine
@@ -104,6 +106,39 @@ def bench_vec(kw: dict, n_envs: int, steps: int, rounds: int, seed: int = 0) -> 
              else cores), "vs_subproc": r / best["SubprocVecEnv"]} for name, r in best.items()]
 
 
+def env_variants() -> list[tuple[str, str, dict]]:
+    """(environment, stepping, arguments) of the single-environment rows: agents.config.EVAL_ENV and the 12-decision
+    closed-loop environment, each on its scene as shipped (stepper auto) and on the converged reference (rigid hub
+    contact, hinge dashpots) with the explicit step and with the long step."""
+    from sim.reports.convergence import reference_scene
+
+    envs = (("EVAL_ENV (3 decisions)", env_kwargs()),
+            ("closed loop (12 decisions, +-20 %)", env_kwargs(None, True, max_releases=12, delay_max=0.25)))
+    out = []
+    for name, kw in envs:
+        ref = reference_scene(kw["scene"])
+        out += [(name, "scene as shipped, auto", {**kw, "stepper": "auto"}),
+                (name, "reference, verlet_lanes", {**kw, "scene": ref, "stepper": "verlet_lanes"}),
+                (name, "reference, implicit_axial", {**kw, "scene": ref, "stepper": "implicit_axial"})]
+    return out
+
+
+def bench_single(episodes: int, seed: int = 0) -> list[dict]:
+    """Decisions per second of one environment in one thread (one core) over ``episodes`` whole episodes of random
+    actions, for each of env_variants(), one after another."""
+    from tqdm import tqdm
+
+    from deploy_env.bench import bench
+
+    rows = []
+    for name, stepping, kw in tqdm(env_variants(), desc="environments", leave=False):
+        kw = dict(kw)
+        got = bench(kw.pop("scene"), episodes, kw.pop("stepper"), seed, **kw)
+        rows.append({"env": name, "stepping": stepping, "stepper": got["stepper"], "decisions": got["decisions"],
+                     "decisions_per_s": got["decisions_per_s"], "sim_s_per_wall_s": got["sim_s_per_wall_s"]})
+    return rows
+
+
 def build_parser() -> Parser:
     p = Parser(prog="python -m agents.bench", description="Benchmarks of the agents layer.")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -119,13 +154,14 @@ def build_parser() -> Parser:
     v.add_argument("--rounds", type=int, default=2, help="interleaved rounds (best kept)")
     v.add_argument("--max-releases", type=int, default=12, help="decisions per episode")
     v.add_argument("--delay-max", type=float, default=0.25, help="longest delay before a release, s")
+    v.add_argument("--episodes", type=int, default=4, help="episodes per single-environment row")
     v.add_argument("--out", type=Path, default=Path("out/bench/vec_env.md"),
                    help="report written (docs/vec_env.md: the committed one)")
     return p
 
 
 def main_vec(args, parser: Parser) -> int:
-    for name in ("envs", "steps", "rounds", "max_releases"):
+    for name in ("envs", "steps", "rounds", "max_releases", "episodes"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} = {getattr(args, name)}: an integer >= 1")
     if not 0.0 < args.delay_max < 1e3:
@@ -133,6 +169,7 @@ def main_vec(args, parser: Parser) -> int:
     kw = env_kwargs(None, True, max_releases=args.max_releases, delay_max=args.delay_max)
     share = kernel_share(kw, 2 * args.max_releases, 0)
     rows = bench_vec(kw, args.envs, args.steps, args.rounds)
+    single = bench_single(args.episodes)
     lines = ["# Vector environments", "", f"Measured on {machine()}.", "",
              f"`python -m agents.bench vec`: {args.envs} environments of `{kw['scene']}` (full six-boom model, "
              f"imperfections and +-20 % randomization, {args.max_releases} decisions per episode, delays up to "
@@ -151,7 +188,19 @@ def main_vec(args, parser: Parser) -> int:
              "DummyVecEnv's bit for bit), so no vector environment can beat SubprocVecEnv per core by more than "
              f"1 / kernel share = {1 / share:.2f}x. Stepping many environments inside one SIMD kernel (lanes across "
              "environments as well as booms) adds nothing measurable: the lane kernel already fills the vector "
-             "units across booms and particles (docs/speed.md)."]
+             "units across booms and particles (docs/speed.md).", "",
+             "## One environment on one core", "",
+             f"`StepwiseDeploymentEnv` alone in one thread, {args.episodes} whole episodes of random actions per row, "
+             "rows one after another: `agents.config.EVAL_ENV` (the evaluation environment: three decisions, delays "
+             "up to 2 s, 2 s to settle) and the closed-loop environment above, each on its scene as shipped and on "
+             "the converged reference (docs/convergence.md: rigid hub contact, hinge dashpots) with the explicit "
+             f"step and with the long step (docs/long_step.md). The goal is {GOAL_DECISIONS_PER_S:g} decisions per "
+             "second per core.", "",
+             markdown(["environment", "stepping", "stepper", "decisions", "decisions / s (one core)",
+                       "simulated s / wall s", f"goal {GOAL_DECISIONS_PER_S:g} / s"],
+                      [[r["env"], r["stepping"], r["stepper"], r["decisions"], f"{r['decisions_per_s']:.2f}",
+                        f"{r['sim_s_per_wall_s']:.2f}", "met" if r["decisions_per_s"] >= GOAL_DECISIONS_PER_S
+                        else "not met"] for r in single])]
     text = "\n".join(lines) + "\n"
     print(text)
     write_atomic(args.out, text)

@@ -10,7 +10,7 @@ import numpy as np
 from tqdm import tqdm
 
 from sim.cliutil import Parser
-from sim.config.scene import load_scene
+from sim.config.scene import Scene, load_scene
 from sim.errors import SceneError
 from sim.steppers import NAMES as STEPPERS
 from sim.tables import markdown
@@ -20,9 +20,10 @@ from .env import StepwiseDeploymentEnv
 GOAL_DECISIONS_PER_S = 10.0  # target on the full model, rotatable-hub boom scene, one core
 
 
-def bench(scene: str, episodes: int, stepper: str, seed: int = 0) -> dict:
-    """Random actions over whole episodes (kernels compiled before the timing)."""
-    env = StepwiseDeploymentEnv(scene=scene, stepper=stepper)
+def bench(scene: str | Scene, episodes: int, stepper: str, seed: int = 0, **env_kw) -> dict:
+    """Random actions over whole episodes (kernels compiled before the timing); env_kw: the environment's other
+    arguments."""
+    env = StepwiseDeploymentEnv(scene=scene, stepper=stepper, **env_kw)
     env.reset(seed=seed)
     env.step(env.action_space.sample())
     rng = np.random.default_rng(seed)

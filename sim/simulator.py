@@ -210,6 +210,12 @@ class Simulator:
         """Hub angular acceleration over the last step, rad/s^2."""
         return float(self.hub[L.H_ACCEL])
 
+    @property
+    def sub_stepped(self) -> int:
+        """How many steps so far met the hub with implicit chords and were taken again as explicit sub-steps
+        (``implicit_axial`` with rigid contact; zero for every other stepper)."""
+        return int(self._diag[L.D_SUB_STEPPED])
+
     def _expand(self, a: np.ndarray, boom_axis: int) -> np.ndarray:
         """Booms simulated by cyclic symmetry copied to all of them (rotations by 2 pi k / n)."""
         c = self.model.copies

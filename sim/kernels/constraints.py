@@ -39,10 +39,9 @@ W_DIAG, W_UP, W_LO, W_RHS, W_A = 5, 6, 7, 8, 9  # system rows; W_A: rank-one col
 W_Y, W_Z, W_CP = 10, 11, 12  # solutions of T y = rhs and T z = a; Thomas coefficients
 W_NX, W_NY, W_VN = 13, 14, 15  # radial unit vector at the start of the step; radial approach velocity m/s
 W_ACT = 16  # 1 while the particle is held on its stowed radius (rigid hub contact)
-W_G0 = 17  # chord rate before an impact (compliant chords keep it through the impact), m^2/s
-W_VK = 18  # the radial part of this step's first kick, m/s
-W_LS = 19  # old chord length |s|, m (compliant chords)
-N_W = 20
+W_VK = 17  # the radial part of this step's first kick, m/s
+W_LS = 18  # old chord length |s|, m (compliant chords)
+N_W = 19
 
 
 @kernel(inline=True)
@@ -344,25 +343,18 @@ def _chord_rate(W, vel, b, j, c, omega, xc, yc):
 
 
 @kernel(strict=True)
-def rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, b_vec, contact, keep_rates):
-    """Remove the chord-wise relative velocities (v_{j+1} - v_j) . d_j = 0, the clamp moving with the hub
-    rate; with ``contact``, a particle SHAKE held on its stowed radius leaves with the reflection of its radial
-    approach velocity (the chord impulses act on it tangentially only). keep_rates (compliant chords): the chord
-    impulses restore the rates the chords had before the reflection instead, so an impact meets the chain as it
-    is at that instant, not the held particle alone (and without a held particle nothing changes). Returns the
-    corrected hub rate."""
+def rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, b_vec, contact):
+    """Remove the chord-wise relative velocities (v_{j+1} - v_j) . d_j = 0 of rigid chords, the clamp moving with
+    the hub rate; with ``contact``, a particle SHAKE held on its stowed radius leaves with the reflection of its
+    radial approach velocity (the chord impulses act on it tangentially only). Returns the corrected hub rate."""
     nb, n = pos.shape[0], pos.shape[1]
     for b in range(nb):
         c = free_start[b] - 1
         for j in range(max(c, 0), n - 1):
             W[b, j, W_SX] = pos[b, j + 1, 0] - pos[b, j, 0]
             W[b, j, W_SY] = pos[b, j + 1, 1] - pos[b, j, 1]
-            if keep_rates and j >= c:
-                W[b, j, W_G0] = _chord_rate(W, vel, b, j, c, omega, pos[b, c, 0], pos[b, c, 1])
     if contact:
-        held = reflect_held(pos, vel, free_start, W)
-        if keep_rates and held == 0:
-            return omega
+        reflect_held(pos, vel, free_start, W)
     for b in range(nb):
         c = free_start[b] - 1
         if c >= n - 1:
@@ -377,7 +369,7 @@ def rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, 
             g = _chord_rate(W, vel, b, j, c, omega, xc, yc)
             wj = inv_m[j] if j > c else 0.0
             wk = inv_m[j + 1]
-            W[b, j, W_RHS] = W[b, j, W_G0] - g if keep_rates else -g
+            W[b, j, W_RHS] = -g
             diag = wk * _pdot(W, pos, b, j + 1, dx, dy, dx, dy)
             if j > c:
                 diag += wj * _pdot(W, pos, b, j, dx, dy, dx, dy)

@@ -10,7 +10,10 @@ leak a NaN. The state is copied to the ``(n_booms, n_particles, 2)`` arrays of t
 the energies and the guard of ``verlet_run`` are reused. Boom-only scenes: no membrane, no boom-boom contact (the
 steppers' specs refuse those); the constrained flag means implicit axial chords (kernels/lanes_chords.py), never the
 rigid chords of RATTLE, which run on the scalar loop. Rigid hub contact (the penalty's stiff limit) runs with either
-chord law: with explicit chords each impact is the held particle's alone (lanes_chords.hold_free, reflect_held).
+chord law, and each impact is the held particle's alone (lanes_chords.hold_free, reflect_held), as in the penalty's
+stiff limit where the contact is faster than the chords: with explicit chords in the step itself (``explicit_step``);
+with implicit chords a step whose projection holds a particle on the hub is taken again from its start as explicit
+sub-steps with the axial springs back among the forces, the sub-step run.cfl of their bound (model P_SUB_DT).
 """
 
 from __future__ import annotations
@@ -33,9 +36,10 @@ from .lanes_chords import (
     hold_free,
     old_chords,
     project_chords,
-    rattle_held,
     reflect_held,
+    restore_state,
     save_positions,
+    save_state,
     store_multipliers,
 )
 from .layout import (
@@ -46,6 +50,7 @@ from .layout import (
     D_FAIL_BOOM,
     D_FAIL_ITEM,
     D_POWER,
+    D_SUB_STEPPED,
     DIVERGED_CONSTRAINT,
     DIVERGED_STRAIN,
     F_AXIAL_DAMPING,
@@ -78,6 +83,7 @@ from .layout import (
     P_K_CONTACT,
     P_L0,
     P_STRAIN_LIMIT,
+    P_SUB_DT,
     P_TAU_FRICTION,
 )
 from .ledger import close_sample, nonfinite_status
@@ -119,7 +125,7 @@ N_S = 16
 
 
 @kernel(inline=True)
-def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_t, omega, out):
+def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_t, omega, solved, out):
     """Forces on the free particles of every lane into FX, FY (exactly zero elsewhere); returns the hub torque,
     N m. out receives [chords beyond the strain limit (NaN counts), damper power W, power of
     gravity and tip forces W]. Arrays are flat,
@@ -131,14 +137,14 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
 
     Same terms as kernels/boom.boom_forces: axial spring and dashpot, hinges with the root half-hinge against
     the hub-fixed clamp direction, lateral damping relative to the hub frame, hub contact, in-plane gravity,
-    tip force. Each pass is one flat loop of selects, which LLVM vectorizes.
+    tip force. Each pass is one flat loop of selects, which LLVM vectorizes. solved: the chords' axial law is in
+    the constraint solver (implicit chords), so the axial spring and dashpot are left out.
     """
     params, flags, tip_force = bm.params, bm.flags, bm.tip_force
     nb_lanes = cdx.shape[0]
     n = X.shape[0] // nb_lanes
     # unsigned flat indices: numba wraps negative signed indices with a select, which LLVM cannot vectorize
     nl = np.uint64(nb_lanes)
-    solved = flags[F_CONSTRAINED] != 0  # the chords' axial law is in the constraint solver
     ea = 0.0 if solved else params[P_EA]
     l0 = params[P_L0]
     inv_l0 = 1.0 / l0
@@ -377,7 +383,8 @@ def lane_boom_forces(bm, pos, vel, free_start, cos_t, sin_t, omega, F):
     X, Y, VX, VY, FX, FY = lane_state(pos, vel, np.zeros_like(pos))
     S = _scratch(n, nl)
     out = np.zeros(3)
-    tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, clamp.min(), cos_t, sin_t, omega, out)
+    tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, clamp.min(), cos_t, sin_t, omega,
+                      bm.flags[F_CONSTRAINED] != 0, out)
     from_lanes(FX, FY, nl, F)
     return tau
 
@@ -426,13 +433,74 @@ def _place_lanes(X, Y, VX, VY, K, k_lo, k_hi, cos_t, sin_t, omega):
 
 
 @kernel(inline=True)
+def first_half(X, Y, VX, VY, FX, FY, rows, hk, dt, theta, omega, tau, hub_c):
+    """Velocity Verlet's first half kick and drift of the free particles and the hub (hk: the half kicks dt / 2m,
+    s/kg; tau: the hub torque at the start, N m). rows: the flat rows (first free, end, first and end of the placed
+    ones); hub_c: (inertia kg m^2, friction torque N m, hub free, friction on). Returns (hub angle rad, rate rad/s,
+    the friction's work J)."""
+    kf, ke = rows[0], rows[1]
+    inertia, tau_f, hub_free, friction = hub_c
+    for k in range(kf, ke):
+        VX[k] += hk[k] * FX[k]
+        VY[k] += hk[k] * FY[k]
+        X[k] += dt * VX[k]
+        Y[k] += dt * VY[k]
+    w_f = 0.0
+    if hub_free:
+        omega = hub_kick(omega, tau, 0.5 * dt, inertia, tau_f, friction)
+        theta += dt * omega
+        w_f = dt * tau_f * abs(omega) if friction else 0.0
+    return theta, omega, w_f
+
+
+@kernel(inline=True)
+def second_half(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, rows, hk, dt, theta, omega, ct, st, hub_c,
+                solved, fout):
+    """The riding particles placed at the hub angle theta (rad), the forces at the end of the step into FX, FY
+    (solved: the axial springs left to the constraint solver), and the second half kick of particles and hub; fout
+    as lane_forces. Returns (hub rate rad/s, cos and sin of theta, torque N m, dissipated and external work J)."""
+    kf, ke, k_place, k_place_end = rows
+    inertia, tau_f, hub_free, friction = hub_c
+    if hub_free:
+        ct = math.cos(theta)
+        st = math.sin(theta)
+        _place_lanes(X, Y, VX, VY, K, k_place, k_place_end, ct, st, omega)
+    tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, solved, fout)
+    for k in range(kf, ke):
+        VX[k] += hk[k] * FX[k]
+        VY[k] += hk[k] * FY[k]
+    if hub_free:
+        omega = hub_kick(omega, tau, 0.5 * dt, inertia, tau_f, friction)
+    return omega, ct, st, tau, dt * fout[1], dt * fout[2]
+
+
+@kernel(inline=True)
+def explicit_step(X, Y, VX, VY, FX, FY, K, S, C, bm, clamp, cdx, cdy, lo, rows, hk, dt, theta, omega, ct, st, tau,
+                  hub_c, rigid_contact, fout):
+    """One explicit velocity-Verlet step of dt s on the lanes with the axial springs and dashpots among the forces,
+    rigid hub contact as the held particles' own impulses (hold_free, reflect_held); arguments as first_half and
+    second_half. FX, FY and tau (N m) hold the forces at the start and receive those at the end. Returns (hub angle
+    rad, rate rad/s, its cos and sin, torque N m, dissipated and external work J)."""
+    nl = cdx.shape[0]
+    if rigid_contact:
+        save_positions(C, X, Y, lo, nl)
+    theta, omega, w_f = first_half(X, Y, VX, VY, FX, FY, rows, hk, dt, theta, omega, tau, hub_c)
+    n_held = hold_free(C, X, Y, VX, VY, FX, FY, K[K_FREE], K[K_R_STOW], lo, nl, dt) if rigid_contact else 0.0
+    omega, ct, st, tau, w_d, w_e = second_half(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, rows, hk, dt,
+                                               theta, omega, ct, st, hub_c, False, fout)
+    if n_held > 0.0:
+        reflect_held(C, X, Y, VX, VY, lo, nl)
+    return theta, omega, ct, st, tau, w_f + w_d, w_e
+
+
+@kernel(inline=True)
 def verlet_lanes_run(bm, state, scratch, run, out):
     """``verlet_run`` for boom-only scenes with the booms as SIMD lanes: the same model arrays, state, scratch,
     stretch and samples (no membrane or boom contact), the same guard. With implicit axial chords (the
-    constrained flag) the drift is followed by the chords' projection (lanes_chords.project_chords) and, on a step
-    that holds a particle on the hub (rigid contact), the second kick by the velocity half of the impact
-    (lanes_chords.rattle_held); with explicit chords and rigid contact, by the held particles' own (hold_free,
-    reflect_held). Returns (status, steps done, samples written)."""
+    constrained flag) the drift is followed by the chords' projection (lanes_chords.project_chords); a step whose
+    projection holds a particle on the hub (rigid contact) is taken again from its start as explicit sub-steps
+    (``explicit_step`` with the axial springs, counted in diag[D_SUB_STEPPED]). Returns (status, steps done,
+    samples written)."""
     pos, vel, free_start, hub, F, diag = state
     W, bvec = scratch.W, scratch.bvec
     dt, n_steps, stride, k0, e_ref, fresh = run
@@ -471,7 +539,7 @@ def verlet_lanes_run(bm, state, scratch, run, out):
     diag[D_BAD_BOOM] = -1
     diag[D_BAD_PARTICLE] = -1
     if fresh:
-        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, fout)
+        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, chords, fout)
     else:
         tau = hub[H_TORQUE]
     n_samples = 0
@@ -482,54 +550,58 @@ def verlet_lanes_run(bm, state, scratch, run, out):
     ke = np.uint64(size)
     k_place = np.uint64(lo * nl)
     k_place_end = np.uint64((clamp.max() + 1) * nl)  # rows up to the highest clamp
+    rows = (kf, ke, k_place, k_place_end)
+    hub_c = (inertia, tau_f, hub_free, friction)
+    n_sub = 1
+    if chords and rigid_contact and params[P_SUB_DT] > 0.0:
+        n_sub = max(1, int(math.ceil(dt / params[P_SUB_DT] - 1e-9)))
+    dt_sub = dt / n_sub
+    hk_sub = hk * (1.0 / n_sub)
     for s in range(n_steps):
         omega_old = omega
         theta_old = theta
-        n_held = 0.0
-        if chords or rigid_contact:
-            save_positions(C, X, Y, lo, nl)
-        for k in range(kf, ke):
-            VX[k] += hk[k] * FX[k]
-            VY[k] += hk[k] * FY[k]
-            X[k] += dt * VX[k]
-            Y[k] += dt * VY[k]
-        if hub_free:
-            omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
-            theta += dt * omega
-            w_diss += dt * tau_f * abs(omega) if friction else 0.0
-        if chords:
+        if not chords:
+            theta, omega, ct, st, tau, dw, de = explicit_step(X, Y, VX, VY, FX, FY, K, S, C, bm, clamp, cdx, cdy, lo,
+                                                              rows, hk, dt, theta, omega, ct, st, tau, hub_c,
+                                                              rigid_contact, fout)
+            w_diss += dw
+            w_ext += de
+        else:
+            save_state(C, X, Y, VX, VY, lo, nl)
+            theta, omega, w_f = first_half(X, Y, VX, VY, FX, FY, rows, hk, dt, theta, omega, tau, hub_c)
             old_chords(C, VX, VY, FX, FY, lo, nl, dt, rigid_contact)
             theta, omega_c, iters, w_chord = project_chords(C, X, Y, VX, VY, free_, K[K_R_STOW], K[K_STOW_X],
                                                             K[K_STOW_Y], clamp, lo, theta_old, theta, inertia,
                                                             hub_free, dt, bvec, CONSTRAINT_TOL, CONSTRAINT_MAX_ITER,
                                                             params[P_L0], rigid_contact, k_chord, c_chord)
-            w_diss += w_chord
             if iters < 0:
                 status = DIVERGED_CONSTRAINT
                 diag[D_FAIL_BOOM] = 0
                 diag[D_FAIL_ITEM] = 0
                 break
-            omega = omega_c if hub_free else omega
-            n_held = held_particles(C, lo, nl) if rigid_contact else 0.0
-        elif rigid_contact:
-            n_held = hold_free(C, X, Y, VX, VY, FX, FY, free_, K[K_R_STOW], lo, nl, dt)
-        if hub_free:
-            ct = math.cos(theta)
-            st = math.sin(theta)
-            _place_lanes(X, Y, VX, VY, K, k_place, k_place_end, ct, st, omega)
-        tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, fout)
-        w_diss += dt * fout[1]
-        w_ext += dt * fout[2]
-        for k in range(kf, ke):
-            VX[k] += hk[k] * FX[k]
-            VY[k] += hk[k] * FY[k]
-        if hub_free:
-            omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
-        if n_held > 0.0:
-            if chords:
-                omega = rattle_held(C, X, Y, VX, VY, clamp, lo, omega, inertia, hub_free, bvec)
+            if rigid_contact and held_particles(C, lo, nl) > 0.0:
+                # the step meets the hub: taken again as explicit sub-steps with the axial springs, so each impact
+                # is the held particle's alone, faster than the chords, as with explicit chords
+                restore_state(C, X, Y, VX, VY, lo, nl)
+                theta = theta_old
+                omega = omega_old
+                if hub_free:  # the riding particles as this call's steps place them (a call starts from place_fixed)
+                    _place_lanes(X, Y, VX, VY, K, k_place, k_place_end, ct, st, omega)
+                tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, False, fout)
+                for _ in range(n_sub):
+                    theta, omega, ct, st, tau, dw, de = explicit_step(X, Y, VX, VY, FX, FY, K, S, C, bm, clamp, cdx,
+                                                                      cdy, lo, rows, hk_sub, dt_sub, theta, omega,
+                                                                      ct, st, tau, hub_c, True, fout)
+                    w_diss += dw
+                    w_ext += de
+                tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, True, fout)
+                diag[D_SUB_STEPPED] += 1.0
             else:
-                reflect_held(C, X, Y, VX, VY, lo, nl)
+                omega = omega_c if hub_free else omega
+                omega, ct, st, tau, w_d, w_e = second_half(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, rows,
+                                                           hk, dt, theta, omega, ct, st, hub_c, True, fout)
+                w_diss += w_f + w_chord + w_d
+                w_ext += w_e
         if hub_free:
             accel = (omega - omega_old) / dt
         done = s + 1

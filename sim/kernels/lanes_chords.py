@@ -6,10 +6,10 @@ Particle rows are flat, k = i * lanes + b; chord rows are shifted by one lane ro
 (j + 1) * lanes + b), so the chord before the root chord and the chord after the tip exist and stay zero, and
 every pass runs over all lanes with selects instead of branches. Each boom's tridiagonal system is solved by
 Thomas with the lanes innermost (the rows below a lane's clamp are the identity), and the hub couples the booms by
-the same rank-one term as ``constraints._solve`` (Sherman-Morrison). ``rattle_held``, the velocity half of an impact
-(``constraints.rattle_velocities`` with compliant chords), runs on the same layout on the steps that hold a
-particle. The chord and contact laws (hold_on_radius, impact_velocity, compliant_residual, chord_work) are
-constraints.py's.
+the same rank-one term as ``constraints._solve`` (Sherman-Morrison). A projection that holds a particle on the hub
+tells kernels/lanes.py to take the step again as explicit sub-steps, whose impacts are the held particles' own
+(hold_free, reflect_held). The chord and contact laws (hold_on_radius, impact_velocity, compliant_residual,
+chord_work) are constraints.py's.
 Helpers called per element take numbers, not the scratch: the loops stay vectorizable.
 """
 
@@ -31,9 +31,10 @@ Chords = namedtuple("Chords", [
     "diag", "up", "low", "rhs", "a",  # the system's rows; a: the hub's column (root chords)
     "y", "z", "cp", "ib",  # solutions for rhs and a; Thomas coefficients and inverse pivots
     "act",  # 1 on the chords the solver holds (from the clamp to the tip)
-    "err",  # the residual's size per chord, m^2 (the chord rates before an impact in the velocity half)
+    "err",  # the residual's size per chord, m^2
     "xo", "yo",  # particle rows: positions before the drift, m
-    "nx", "ny",  # radial unit at the start of the step (at the end, in the velocity half)
+    "vxo", "vyo",  # velocities at the start of the step, m/s (a long step taken again as explicit sub-steps)
+    "nx", "ny",  # radial unit at the start of the step (at the end, in reflect_held)
     "vn", "vk",  # radial approach velocity and the radial part of this step's first kick, m/s
     "held",  # 1 while the particle is held on its stowed radius
     "hx", "hy",  # a held particle's radial at the start of the step (zero unless held)
@@ -53,7 +54,7 @@ def chord_scratch(mass, free, W, clamp):
                np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
                np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
                np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size),
-               np.zeros(size), np.zeros(size), np.zeros(size))
+               np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(size))
     act, mu, inv_m = C.act, C.mu, C.inv_m
     for b in range(nl):
         for j in range(clamp[b], n - 1):
@@ -82,6 +83,28 @@ def save_positions(C, X, Y, lo, nl):
     for k in range(np.uint64(lo * nl), np.uint64(X.shape[0])):
         xo[k] = X[k]
         yo[k] = Y[k]
+
+
+@kernel(inline=True)
+def _copy_rows(x, y, vx, vy, to_x, to_y, to_vx, to_vy, lo, nl):
+    """Four flat rows into four others, from the lowest clamp's row on."""
+    for k in range(np.uint64(lo * nl), np.uint64(x.shape[0])):
+        to_x[k] = x[k]
+        to_y[k] = y[k]
+        to_vx[k] = vx[k]
+        to_vy[k] = vy[k]
+
+
+@kernel(inline=True)
+def save_state(C, X, Y, VX, VY, lo, nl):
+    """The positions and velocities at the start of the step, rows from the lowest clamp on."""
+    _copy_rows(X, Y, VX, VY, C.xo, C.yo, C.vxo, C.vyo, lo, nl)
+
+
+@kernel(inline=True)
+def restore_state(C, X, Y, VX, VY, lo, nl):
+    """Back to the state save_state kept."""
+    _copy_rows(C.xo, C.yo, C.vxo, C.vyo, X, Y, VX, VY, lo, nl)
 
 
 @kernel(inline=True)
@@ -124,6 +147,15 @@ def radial_start(C, VX, VY, FX, FY, lo, nl, dt):
 
 
 @kernel(inline=True)
+def inside_count(X, Y, free_, rs_, lo, nl):
+    """How many free particles are inside their stowed radius (rs_, m)."""
+    hits = 0.0
+    for k in range(np.uint64(lo * nl), np.uint64(X.shape[0])):
+        hits += 1.0 if (free_[k] != 0.0 and X[k] * X[k] + Y[k] * Y[k] < rs_[k] * rs_[k]) else 0.0
+    return hits
+
+
+@kernel(inline=True)
 def hold_free(C, X, Y, VX, VY, FX, FY, free_, rs_, lo, nl, dt):
     """Rigid hub contact with explicit chords, the position half (after the drift; FX, FY: the step's first forces):
     a free particle whose drift ends inside its stowed radius (rs_, m) is put back on it along the step's initial
@@ -134,10 +166,7 @@ def hold_free(C, X, Y, VX, VY, FX, FY, free_, rs_, lo, nl, dt):
     nx_, ny_, held_ = C.nx, C.ny, C.held
     k_lo = np.uint64(lo * nl)
     k_end = np.uint64(X.shape[0])
-    hits = 0.0  # a cheap pass first: contact is rare
-    for k in range(k_lo, k_end):
-        hits += 1.0 if (free_[k] != 0.0 and X[k] * X[k] + Y[k] * Y[k] < rs_[k] * rs_[k]) else 0.0
-    if hits == 0.0:
+    if inside_count(X, Y, free_, rs_, lo, nl) == 0.0:  # a cheap pass first: contact is rare
         for k in range(k_lo, k_end):
             held_[k] = 0.0
         return 0.0
@@ -354,72 +383,3 @@ def held_particles(C, lo, nl):
     for k in range(np.uint64(lo * nl), np.uint64(held_.shape[0])):
         count += held_[k]
     return count
-
-
-@kernel(inline=True)
-def _rate(sx, sy, vkx, vky, vjx, vjy, xj, yj, root, omega):
-    """A chord's s . (v_k - v_j), m^2/s, its first particle (at xj, yj, m) moving with the hub rate omega when it is
-    the clamp (root)."""
-    wx = -omega * yj if root else vjx
-    wy = omega * xj if root else vjy
-    return sx * (vkx - wx) + sy * (vky - wy)
-
-
-@kernel(inline=True)
-def _tangential(dx, dy, sx, sy, mx, my):
-    """d . P s with P = I - m m^T: m the radial of a held particle (its radial velocity is set by the impact),
-    zero for a free one."""
-    return dx * sx + dy * sy - (dx * mx + dy * my) * (sx * mx + sy * my)
-
-
-@kernel(inline=True)
-def rattle_held(C, X, Y, VX, VY, clamp, lo, omega, inertia, hub_free, bvec):
-    """``constraints.rattle_velocities`` with rigid hub contact and compliant chords on the lanes, for a step that
-    holds particles on the hub: a held particle leaves with the reflection of its radial approach velocity (zero
-    when it rests, see constraints.reflect_held), and chord impulses, tangential on held particles, give every
-    chord back the rate it had before, so an impact meets the chain as it is at that instant. Returns the hub
-    rate, rad/s."""
-    nl, n, u, k_lo, k_ch, k_end = _bounds(clamp, lo, X)
-    act, im_ = C.act, C.inv_m
-    sx_, sy_, g0_, mx_, my_ = C.sx, C.sy, C.err, C.nx, C.ny
-    nu = C.y
-    for k in range(k_lo, k_ch):  # the current chords and their rates before the impacts
-        a = act[k + u] != 0.0
-        sx_[k + u] = X[k + u] - X[k] if a else 0.0
-        sy_[k + u] = Y[k + u] - Y[k] if a else 0.0
-        g = _rate(sx_[k + u], sy_[k + u], VX[k + u], VY[k + u], VX[k], VY[k], X[k], Y[k], im_[k] == 0.0, omega)
-        g0_[k + u] = g if a else 0.0
-    reflect_held(C, X, Y, VX, VY, lo, nl)  # each held particle's radial, and its reflected radial velocity
-    for b in range(nl):
-        kc = clamp[b] * nl + b
-        bvec[b] = X[kc] * sy_[kc + nl] - Y[kc] * sx_[kc + nl]  # q_b
-    diag, up, low, rhs, a_ = C.diag, C.up, C.low, C.rhs, C.a
-    for k in range(k_lo, k_ch):
-        r = k + u
-        a = act[r] != 0.0
-        dx, dy = sx_[r], sy_[r]
-        wj = im_[k]
-        wk = im_[k + u]
-        dg = wk * _tangential(dx, dy, dx, dy, mx_[k + u], my_[k + u]) + wj * _tangential(dx, dy, dx, dy, mx_[k], my_[k])
-        g = _rate(dx, dy, VX[k + u], VY[k + u], VX[k], VY[k], X[k], Y[k], wj == 0.0, omega)
-        rhs[r] = g0_[r] - g if a else 0.0
-        diag[r] = -dg if a else 1.0
-        up[r] = wk * _tangential(dx, dy, sx_[r + u], sy_[r + u], mx_[k + u], my_[k + u]) if a else 0.0
-        low[r] = wj * _tangential(dx, dy, sx_[r - u], sy_[r - u], mx_[k], my_[k]) if a else 0.0
-        a_[r] = 0.0
-    if hub_free:
-        for b in range(nl):
-            a_[(clamp[b] + 1) * nl + b] = -bvec[b] / inertia
-    _solve(C, clamp, lo, n, bvec, hub_free)
-    for k in range(k_lo + u, k_end):  # particle i: + nu_i d_i / m from chord i, - nu_{i-1} d_{i-1} / m from i - 1
-        dvx = im_[k] * (nu[k + u] * sx_[k + u] - nu[k] * sx_[k])
-        dvy = im_[k] * (nu[k + u] * sy_[k + u] - nu[k] * sy_[k])
-        dn = dvx * mx_[k] + dvy * my_[k]  # zero but on held particles
-        VX[k] += dvx - dn * mx_[k]
-        VY[k] += dvy - dn * my_[k]
-    if not hub_free:
-        return omega
-    dw = 0.0
-    for b in range(nl):
-        dw += nu[(clamp[b] + 1) * nl + b] * bvec[b]
-    return omega + dw / inertia

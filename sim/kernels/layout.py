@@ -30,7 +30,8 @@ P_K_MEMBRANE_BOOMS = 21  # membrane-boom contact penalty stiffness per node mass
 P_MB_RADIUS = 22  # in-plane half thickness of a boom ribbon seen by a membrane node, m
 P_MB_HALF_WIDTH = 23  # half width of a boom ribbon along the hub axis, m
 P_C_BENDING = 24  # hinge dashpot beta EI0 (beta: stiffness-proportional damping time, zeta = beta omega / 2), N m^2 s
-N_PARAMS = 25
+P_SUB_DT = 25  # explicit sub-step with the axial springs (run.cfl of their bound), s: implicit chords meeting the hub
+N_PARAMS = 26
 
 # integer flags (0/1): a term whose flag is 0 is never evaluated
 F_HUB_FREE = 0
@@ -95,6 +96,7 @@ D_BAD_PARTICLE = 2  # its particle (-1: none)
 D_POWER = 3  # power of the boom dampers, W
 D_FAIL_BOOM = 4  # boom of a failure the stepping kernel stopped at (-1: the membrane)
 D_FAIL_ITEM = 5  # particle, or membrane node / spring
+D_SUB_STEPPED = 6  # steps taken again as explicit sub-steps (implicit chords meeting the hub), a running count
 N_DIAG = 8
 
 # diagnostics of the membrane force kernel

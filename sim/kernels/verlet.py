@@ -264,9 +264,8 @@ def verlet_run(bm, state, scratch, mem, mdiag, con, run, out):
                 vel[b, i, 1] += h * F[b, i, 1] * inv_m[i]
         if hub_free:
             omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
-        if constrained and (rigid_contact or not compliant):
-            omega = rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, bvec, rigid_contact,
-                                      compliant)
+        if constrained and not compliant:
+            omega = rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, bvec, rigid_contact)
         if hub_free:
             accel = (omega - omega_old) / dt
         done = s + 1

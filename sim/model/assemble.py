@@ -73,8 +73,14 @@ class Model:
     @property
     def stable_dt(self) -> float:
         """Largest stable explicit step (s): 2/omega_max reduced for damping, (sqrt(1+z^2)-z)."""
-        z = self.damping_rate_max / (2.0 * self.omega_max)
-        return 2.0 / self.omega_max * (math.sqrt(1.0 + z * z) - z)
+        return stable_step(self.omega_max, self.damping_rate_max)
+
+
+def stable_step(omega_max: float, damping_rate: float) -> float:
+    """Largest stable explicit step (s) of a system with top frequency omega_max (rad/s) damped at damping_rate
+    (1/s): 2/omega_max reduced for damping, (sqrt(1+z^2)-z) with z = damping_rate / (2 omega_max)."""
+    z = damping_rate / (2.0 * omega_max)
+    return 2.0 / omega_max * (math.sqrt(1.0 + z * z) - z)
 
 
 
@@ -277,6 +283,9 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False,
     omega_max = math.sqrt(max(interior, tip_row))
     # the hinge dashpots damp the top bending mode at rate beta omega^2 (bounded with the stencil's EI_max)
     damping_rate = (0.0 if solved else 4.0 * c_ax / m_e) + alpha + beta_b * 24.0 * k_b / m_e
+    if implicit_axial:  # a long step that meets the hub runs as explicit sub-steps, the axial rows back in
+        w_sub = math.sqrt(max(interior + 4.0 * k_ax / m_e, tip_row + 4.0 * k_ax / m_e))
+        params[L.P_SUB_DT] = scene.run.cfl * stable_step(w_sub, damping_rate + 4.0 * c_ax / m_e)
     if membrane is not None:  # the ties add to the rows of the tied boom particles (the tip has half mass)
         m_omega = membrane.omega_max * math.sqrt(1.0 + flags[L.F_MEMBRANE_HUB] / 16.0
                                                  + flags[L.F_MEMBRANE_BOOMS] / MEMBRANE_BOOM_FRACTION)

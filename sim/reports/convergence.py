@@ -106,12 +106,13 @@ def reference_scene(scene: Scene | str, particles: int | None = None) -> Scene:
     """The reference of a boom scene: hinge dashpots (``booms.bending_damping_time`` = BETA, the grid-scale
     bending damped by a mesh-independent material constant, which takes the axial stiffness out of the answer)
     and rigid hub contact (``hub.contact_model = "rigid"``, the stiff limit of the penalty, which leaves no
-    contact stiffness to converge), at ``particles`` per boom (default: the scene's).
-    The same as ``--set booms.bending_damping_time=BETA --set hub.contact_model=rigid``."""
+    contact stiffness to converge), at ``particles`` per boom (default: the scene's), run by the explicit stepper
+    (``verlet_lanes``: on this model ``auto`` would take the long step, which the reports measure against it).
+    The same as ``--set booms.bending_damping_time=BETA --set hub.contact_model=rigid --stepper verlet_lanes``."""
     base = load_scene(scene)
     if particles is not None:
         base = base.replace(**{"booms.particles": particles})
-    return base.replace(**reference_fields_of(base))
+    return base.replace(**reference_fields_of(base), **{"run.stepper": "verlet_lanes"})
 
 
 def reference_fields_of(scene: Scene) -> dict:

@@ -18,20 +18,26 @@ import numpy as np
 
 from ..kernels import layout as L
 from ..model.assemble import build_model
+from ..model.imperfections import replica_seed
+from ..simulator import run_with_progress
 from ..stats import estimate, paired_difference
 from ..tables import markdown, write_atomic, write_csv
 from .convergence import (
+    BEST,
+    CASES,
     STIFF_CONTACT,
     Settings,
     Study,
     Variant,
     _fmt_diff,
     _mean_cell,
+    _paired,
     default_contact,
     on_reference_grid,
     penalty_fields,
     reference_scene,
     run_variant,
+    worst,
 )
 from .convergence import step_of as convergence_step
 
@@ -165,6 +171,28 @@ def compare_rows(study: Study, base: str, labels: list[str]) -> tuple[list[list]
     return rows, csv_rows
 
 
+def gain_of(study: Study, label: str) -> np.ndarray:
+    """Per draw, the best schedule's worst-step peak less case C's (rad/s) under one variant (NaN where either
+    diverged)."""
+    s = study.settings
+    return worst(study.runs[(label, s.best)].peaks) - worst(study.runs[(label, s.cases[-1])].peaks)
+
+
+def sub_stepped_share(s: LongStepSettings) -> list[list]:
+    """The share of implicit_axial's long steps that met the hub and ran again as explicit sub-steps, per cfl and
+    schedule, on the ensembles' first draw: what rigid contact costs the long step. Rows: cfl, schedule, steps,
+    sub-stepped steps, sub-steps per step."""
+    scene = reference_scene(s.scene).with_seed(replica_seed(s.seed, 0))
+    rows = []
+    for cfl in s.cfl:
+        run_scene = scene.replace(**{"run.stepper": "implicit_axial", "run.cfl": cfl})
+        for name in (*CASES, BEST):
+            sim, _ = run_with_progress(run_scene, on_reference_grid(scene, name), s.t_end, progress=False)
+            rows.append([cfl, name, sim.steps, sim.sub_stepped,
+                         math.ceil(sim.dt / sim.model.params[L.P_SUB_DT] - 1e-9)])
+    return rows
+
+
 def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool = True) -> Path:
     out = Path(out)
     cache = out / "long_step_runs"
@@ -172,20 +200,25 @@ def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool =
     sweep = contact_sweep(s, cache, progress)
     routes = limit_routes(s, cache, progress)
     ref_wall = study.cost(study.variants[1])[0]
+    share_rows = [[f"{cfl:g}", name, str(n), str(k), f"{100 * k / n:.1f} %", str(sub)]
+                  for cfl, name, n, k, sub in sub_stepped_share(s)]
     head = ["variant", "dt [s]", "case", "step", "mean peak [rad/s] (95 % CI)",
             "paired difference [rad/s] (95 % CI)", "within 2 SE", "detectable bias (2.8 SE)"]
     with_contact = [v.label for v in study.variants if v.parameter != "no contact"]
     rows, csv_rows = compare_rows(study, "reference", with_contact)
     rows3, csv3 = compare_rows(study, NO_CONTACT_BASE, [v.label for v in study.variants if v.parameter == "no contact"])
     best_head = ["variant", "best schedule worst-step peak [rad/s]", "case C worst-step peak",
-                 "paired difference best - case C [rad/s] (95 % CI)", "wall s per ensemble (both cores)",
-                 "vs verlet_lanes cfl 0.9"]
+                 "paired difference best - case C [rad/s] (95 % CI)", "that difference against the reference's",
+                 "wall s per ensemble (both cores)", "vs verlet_lanes cfl 0.9"]
     best = []
+    gains = {v.label: gain_of(study, v.label) for v in study.variants if (v.label, study.settings.best) in study.runs}
     for b in study.best_rows():
         v = b["variant"]
         wall = study.cost(v)[0]
+        base = NO_CONTACT_BASE if v.parameter == "no contact" else "reference"
+        vs_ref = "-" if v.label == base else _fmt_diff(_paired(gains[v.label], gains[base]), abs(b["diff"].mean))
         best.append([v.label, _mean_cell(b["best"]), _mean_cell(b["case"]), _fmt_diff(b["diff"], b["case_mean"]),
-                     f"{wall:.1f}", f"{ref_wall / wall:.2f}x"])
+                     vs_ref, f"{wall:.1f}", f"{ref_wall / wall:.2f}x"])
     best_sched = study.settings.best
     per_step = []
     for v in study.variants:
@@ -227,7 +260,9 @@ hinge dashpots, rigid hub contact, 32 particles) with its imperfections, cases A
 the best schedule on the reference's grid, {s.replicas} common draws (seed {s.seed}), {s.t_end:g} s, per-step peak
 |hub rate|. The comparison's reference is the explicit stepper (`verlet_lanes`) at half its step (cfl 0.45).
 `implicit_axial` solves the axial springs and dashpots implicitly per boom (E A kept); with rigid hub contact its
-step is bounded by the bending alone. The penalty row is the explicit stepper with the contact penalty on its
+step is bounded by the bending alone, and a step whose projection holds a particle on the hub is taken again from
+its start as explicit sub-steps with the axial springs (each `run.cfl` of their bound), so every impact is the
+explicit stepper's, the particle's alone. The penalty row is the explicit stepper with the contact penalty on its
 stiff plateau ({STIFF_CONTACT:g}x its default), what rigid contact is the limit of, with its step bounded by the
 contact.
 Wall times are this machine's, both cores, one ensemble per schedule, run one after another. A row is within
@@ -250,6 +285,11 @@ The best schedule's per-step means (its eleven releases) and on how many draws e
 that holds the paper's three large releases can still move one small release's peak.
 
 {markdown(["variant", "per-step mean peak [rad/s]", "draws on which the step is the worst"], per_step)}
+
+What the sub-steps cost: the share of `implicit_axial`'s steps that met the hub, on the first draw
+(`Simulator.sub_stepped`), and the explicit sub-steps each of them takes:
+
+{markdown(["cfl", "schedule", "steps", "sub-stepped", "share", "sub-steps per step"], share_rows)}
 ## The contact penalty and its rigid limit
 
 The first release step of cases A and B (the steps that move with the contact) against the hub contact penalty,

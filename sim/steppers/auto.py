@@ -2,7 +2,12 @@
 
 Without ``run.tolerance``: the explicit velocity Verlet on every boom, as ``verlet_lanes`` (the booms as SIMD lanes,
 2.6x faster on the paper scene in docs/speed.md) where it applies (booms and hub alone, with either hub contact
-model), else ``verlet``, the reference.
+model), else ``verlet``, the reference. The long step (``implicit_axial``) where it was shown unbiased and stable:
+booms and hub with rigid hub contact and hinge dashpots (the converged reference's model: on 32 draws its per-step
+means of cases A-C and the best schedule's gain over case C lie within 2 SE of the explicit stepper at half its step,
+docs/long_step.md; without the dashpots the guard stops it, docs/stability.md), and only while its step is at least
+LONG_STEP_MIN_RATIO times the explicit one (a stiffer bending law shortens it, and each of its steps costs about four
+explicit ones).
 The two explicit ones are one scheme with the same forces; they differ in the order of floating-point sums only, and
 their ensembles agree within the sampling error (docs/ensemble_bias.md). Never the cyclic reduction: it is exact
 only on the six-fold symmetric solution, which is unstable after the first release, and on ensembles its later-step
@@ -27,6 +32,7 @@ from collections.abc import Callable
 
 from ..config.scene import Scene
 from ..errors import SceneError, SimulationDiverged
+from ..model.assemble import build_model
 from . import REGISTRY
 
 Run = Callable[[Scene], object]  # runs a scene to its t_end and returns its Results (sim.simulate)
@@ -38,8 +44,20 @@ HORIZON = 1.0  # s: calibration ends at the second release or here
 REFERENCE = "verlet"  # with rigid hub contact, which verlet does not carry: the same scheme on the lanes
 REFERENCE_RIGID = "verlet_lanes"
 DEFAULT = ("verlet_lanes", "verlet", "implicit_axial")  # without run.tolerance: the first that applies
+LONG_STEP = "implicit_axial"
+LONG_STEP_MIN_RATIO = 4.0  # its step over the explicit one, below which it is not faster (docs/stability.md, EI x100)
 # never a cyclic stepper: its ensembles are biased
 FASTEST_FIRST = ("rattle", "implicit_axial", "verlet_lanes", "verlet")
+
+
+def long_step_applies(scene: Scene) -> bool:
+    """Whether ``auto`` takes the long step for the scene (module docstring)."""
+    if scene.hub.contact_model != "rigid" or scene.booms.bending_damping_time <= 0.0:
+        return False
+    if REGISTRY[LONG_STEP].refuses(scene) is not None or REGISTRY["verlet_lanes"].refuses(scene) is not None:
+        return False
+    long_dt = build_model(scene, implicit_axial=True).stable_dt
+    return long_dt >= LONG_STEP_MIN_RATIO * build_model(scene).stable_dt
 
 
 def candidates(scene: Scene) -> list[str]:
@@ -98,6 +116,8 @@ def resolve_stepper(scene: Scene, run: Run | None = None) -> str:
     if scene.run.stepper != "auto":
         return scene.run.stepper
     if scene.run.tolerance is None:
+        if long_step_applies(scene):
+            return LONG_STEP
         name = next((name for name in DEFAULT if REGISTRY[name].refuses(scene) is None), None)
         if name is None:
             raise SceneError("run.stepper", "auto", REGISTRY[REFERENCE].refuses(scene))

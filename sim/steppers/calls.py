@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import batch
+from ..errors import SceneError
 from ..kernels import layout as L
 from ..kernels.lanes import verlet_lanes_run
 from ..kernels.membrane import place_membrane
@@ -34,7 +35,13 @@ class StepState:
 
 
 def call_verlet(m: Model, s: StepState, run: Stretch, out: Samples) -> Outcome:
-    """kernels/verlet.verlet_run: every term, scalar layout (RATTLE when the model is inextensible)."""
+    """kernels/verlet.verlet_run: every term, scalar layout (RATTLE when the model is inextensible). Implicit axial
+    chords with rigid hub contact run on the lanes only (kernels/lanes.verlet_lanes_run takes a step that meets
+    the hub as explicit sub-steps)."""
+    flags = m.arrays.flags
+    if flags[L.F_AXIAL_IMPLICIT] and flags[L.F_CONTACT_CONSTRAINT]:
+        raise SceneError("run.stepper", "implicit_axial", "implicit axial chords with rigid hub contact run on the "
+                         "lane kernel (kernels/lanes.py), not on the scalar loop")
     return verlet_run(m.arrays, s.boom, s.scratch, s.mem, s.mdiag, s.con, run, out)
 
 

@@ -66,32 +66,6 @@ def test_compliant_chords_carry_the_implicit_tension_of_spring_and_dashpot():
     assert np.all(d > L0)  # stretched, not held at l0
 
 
-def test_with_compliant_chords_an_impact_keeps_the_chord_rates():
-    """keep_rates: the chords' elongation rates before the impact survive it (the chain is met as it is), only the
-    held particle's radial velocity is reversed, and a step without a held particle changes nothing."""
-    pos, _, _, fs, inv_m, _ = chain(0.0)
-    pos[0, 2] = [np.sqrt(R_STOW**2 - 0.19**2), 0.19]
-    pos[0, 3] = pos[0, 2] + [0.0, L0]
-    pos[0, 1] = _point_at(pos[0, 0], pos[0, 2])
-    rng = np.random.default_rng(3)
-    vel = rng.normal(size=pos.shape)
-    vel[0, 0] = 0.0
-    n = pos[0, 2] / np.linalg.norm(pos[0, 2])
-    vel[0, 2] -= (n @ vel[0, 2] + 1.0) * n  # approaching at 1 m/s
-    W = np.zeros((1, 4, N_W))
-    same = vel.copy()
-    rattle_velocities(pos, same, fs, inv_m, 0.0, 1.0, False, W, np.zeros(1), True, True)
-    assert np.array_equal(same, vel)  # nothing held
-    W[0, 2, W_ACT] = 1.0
-    W[0, 2, W_VN] = -1.0
-    d = np.diff(pos[0], axis=0)
-    before = np.einsum("ij,ij->i", d, np.diff(vel[0], axis=0))
-    rattle_velocities(pos, vel, fs, inv_m, 0.0, 1.0, False, W, np.zeros(1), True, True)
-    after = np.einsum("ij,ij->i", d, np.diff(vel[0], axis=0))
-    assert np.allclose(after, before, rtol=0, atol=1e-12)
-    assert float(n @ vel[0, 2]) == pytest.approx(1.0, rel=1e-12)
-
-
 def test_a_particle_resting_on_the_hub_does_not_bounce():
     """Held, with its whole approach velocity from this step's own kick (it ended the last step at rest on the hub,
     pressed by a steady force): it leaves with zero radial velocity. Approaching faster than one kick: reflected."""
@@ -117,12 +91,10 @@ def test_contact_changes_nothing_when_no_particle_reaches_the_hub():
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
 
 
-@pytest.mark.parametrize("keep_rates", [False, True])
-def test_an_impact_reflects_the_radial_velocity_and_keeps_the_kinetic_energy(keep_rates):
-    """Velocity half with the middle particle on the hub (its radial approach velocity v_n < 0): the chord rates
-    vanish (rigid chords) or keep their value before the impact (compliant chords: zero here too) and the particle
-    leaves at -v_n; every impulse is a constraint impulse G^T mu with G v' = -G v, so the kinetic energy is
-    unchanged (to round-off)."""
+def test_an_impact_reflects_the_radial_velocity_and_keeps_the_kinetic_energy():
+    """Velocity half with the middle particle on the hub (its radial approach velocity v_n < 0): the rigid chords'
+    rates vanish and the particle leaves at -v_n; every impulse is a constraint impulse G^T mu with G v' = -G v, so
+    the kinetic energy is unchanged (to round-off)."""
     pos, _, _, fs, inv_m, _ = chain(0.0)
     pos[0, 2] = [np.sqrt(R_STOW**2 - 0.19**2), 0.19]  # on the circle, 0.19 m round from the clamp
     pos[0, 3] = pos[0, 2] + [0.0, L0]
@@ -139,7 +111,7 @@ def test_an_impact_reflects_the_radial_velocity_and_keeps_the_kinetic_energy(kee
     W[0, 2, W_VN] = vn
     m = 1.0 / inv_m
     ke0 = 0.5 * np.sum(m[1:, None] * vel[0, 1:] ** 2)
-    rattle_velocities(pos, vel, fs, inv_m, 0.0, 1.0, False, W, np.zeros(1), True, keep_rates)
+    rattle_velocities(pos, vel, fs, inv_m, 0.0, 1.0, False, W, np.zeros(1), True)
     d = np.diff(pos[0], axis=0)
     rates = np.einsum("ij,ij->i", d, np.diff(vel[0], axis=0))
     assert np.max(np.abs(rates)) < 1e-12

@@ -23,7 +23,8 @@ if sys.argv[1] == "callee-first":
     K, clamp, cdx, cdy = lanes.lane_constants(m.arrays, free_start, 0.0)
     X, Y, VX, VY, FX, FY = lanes.lane_state(pos, np.zeros_like(pos), np.zeros_like(pos))
     S = lanes._scratch(m.n_particles, m.n_booms)
-    lanes.lane_forces(X, Y, VX, VY, FX, FY, K, S, m.arrays, clamp, cdx, cdy, clamp.min(), 1.0, 0.0, 0.0, np.zeros(3))
+    lanes.lane_forces(X, Y, VX, VY, FX, FY, K, S, m.arrays, clamp, cdx, cdy, clamp.min(), 1.0, 0.0, 0.0,
+                      False, np.zeros(3))
 r = sim.simulate(scene, stepper="verlet_lanes", t_end=0.6)
 print(hashlib.sha256(r.hub_rate.tobytes() + r.tip.tobytes()).hexdigest())
 """

@@ -112,13 +112,13 @@ def _held(s: sim.Simulator) -> int:
                for b, fs in enumerate(s.free_start))
 
 
-@pytest.mark.parametrize("contact", ["rigid", "penalty"])
+@pytest.mark.parametrize("contact", ["penalty"])
 def test_implicit_chords_on_lanes_are_the_scalar_solver(contact):
     """implicit_axial's lane kernel (kernels/lanes_chords.py) against the scalar projection of
     kernels/constraints.py on the same scene, step by step for 150 steps from a release that wraps the booms onto
-    the hub (rigid contact: impacts, resting particles and the velocity half all exercised): both solve the same
-    Newton system with the same iterates, so the free particles agree to round-off growth (measured: 9e-15 m with
-    rigid contact, identical with the penalty); dropping the resting rule alone moves them by 1.5e-10 m."""
+    the hub: both solve the same Newton system with the same iterates, so the free particles agree to round-off
+    growth (measured: identical). With rigid contact the lanes take a step that meets the hub as explicit
+    sub-steps (the next test), which the scalar loop does not carry."""
     from sim.reports.convergence import reference_scene
     from sim.steppers.calls import call_verlet
 
@@ -138,6 +138,41 @@ def test_implicit_chords_on_lanes_are_the_scalar_solver(contact):
     assert np.where(free, np.abs(lanes.vel - scalar.vel), 0.0).max() <= 1e-6 * np.abs(scalar.vel).max()
     assert abs(lanes.hub_rate - scalar.hub_rate) <= 1e-9 * abs(scalar.hub_rate)
     assert held > 0 or contact == "penalty"
+
+
+def test_a_long_step_that_meets_the_hub_is_the_explicit_kernel_in_sub_steps():
+    """implicit_axial with rigid contact: a step whose implicit projection holds a particle on the hub is taken
+    again from its start as n explicit sub-steps with verlet_lanes' own law (axial springs explicit, each impact
+    the particle's alone), so on those steps it is verlet_lanes at dt / n from the same state, to round-off (its
+    half kicks are scaled, not recomputed: measured identical); the 20 ms from 30 ms after a release that wraps the
+    booms onto the hub meet it on some steps and not on others, where the implicit chords move the particles by far
+    more."""
+    from sim.reports.convergence import reference_scene
+
+    scene = reference_scene("booms_rotatable_hub").replace(
+        **{"run.stepper": "implicit_axial", "run.cfl": 0.9, "imperfections.release_jitter": 0.0})
+    a = sim.Simulator(scene)
+    n = math.ceil(a.dt / a.model.params[L.P_SUB_DT] - 1e-9)
+    b = sim.Simulator(scene.replace(**{"run.stepper": "verlet_lanes", "run.dt": a.dt / n}))
+    assert n > 4 and b.dt == pytest.approx(a.dt / n, rel=1e-12)
+    for s in (a, b):
+        s.release(0.6)
+    a.advance(0.03)  # the coil has left the hub and strikes it again
+    b.advance(b.dt)
+    assert np.array_equal(a.free_start, b.free_start)
+    free = (np.arange(a.pos.shape[1])[None, :] >= a.free_start[:, None])[..., None]
+    met, apart = [], []
+    for _ in range(180):
+        b.hub[:] = a.hub
+        b.set_state(a.pos, a.vel)
+        before = a.sub_stepped
+        for s in (a, b):
+            s.advance(s.t + a.dt)
+        gap = np.where(free, np.abs(a.pos - b.pos), 0.0).max()
+        (met if a.sub_stepped > before else apart).append(gap)
+    assert met and apart
+    assert max(met) <= 1e-12
+    assert min(apart) > 1e3 * max(met)
 
 
 def test_refused_where_it_has_no_kernel():

@@ -11,22 +11,29 @@ from sim.stats import paired_difference, t_quantile
 
 DRAWS = {"replicas": 8, "seed": 3, "t_end": 2.5}
 T_ALARM = t_quantile(0.997, DRAWS["replicas"] - 1)  # 0.3 % two-sided false-alarm rate per step (4.44 SE at 8)
+FIRST = {"replicas": 16, "seed": 3, "t_end": 1.0}  # case A's first step, where the impacts decide the peak
+T_FIRST = t_quantile(0.997, FIRST["replicas"] - 1)  # 3.54 SE at 16
+
+
+def _within(got: np.ndarray, base: np.ndarray, t: float) -> None:
+    assert np.isfinite(got).all()
+    for k in range(base.shape[1]):
+        d = paired_difference(got[:, k], base[:, k])
+        assert abs(d.mean) <= max(0.02 * base[:, k].mean(), t * d.se), (k, d)
 
 
 @pytest.mark.slow
 def test_implicit_axial_is_unbiased_on_the_reference():
-    """Case C on the reference, 8 common draws: every per-step mean of implicit_axial (cfl 0.9, its step bounded by
-    the bending alone, 18x the explicit one) within max(2 %, 4.44 SE of the paired difference) of verlet_lanes'.
-    On 32 draws the report measures +0.1, -1.0, -0.3 % on case C against the half-step reference; case A's steps
-    move by 3.5 % (docs/long_step.md), which is why the long step is not what auto picks."""
+    """On the reference, common draws: every per-step mean of implicit_axial (cfl 0.9, its step bounded by the
+    bending alone, 18x the explicit one) within max(2 %, the Student quantile of a 0.3 % false alarm times the SE of
+    the paired difference) of verlet_lanes': case C on 8 draws, and case A's first step on 16, where the impacts
+    decide the peak (a long step that took the impacts inside its implicit chords put it 3.5 % high, 0.28 rad/s,
+    about 4.5 SE at 16 draws)."""
     scene = reference_scene("booms_rotatable_hub")
-    sched = on_reference_grid(scene, "case_c")
-    base = ensemble(scene, sched, **DRAWS).peaks()
-    got = ensemble(scene, sched, **DRAWS, **{"run.stepper": "implicit_axial"}).peaks()
-    assert np.isfinite(got).all()
-    for k in range(base.shape[1]):
-        d = paired_difference(got[:, k], base[:, k])
-        assert abs(d.mean) <= max(0.02 * base[:, k].mean(), T_ALARM * d.se), (k, d)
+    for sched, draws, t in ((on_reference_grid(scene, "case_c"), DRAWS, T_ALARM),
+                            (on_reference_grid(scene, "case_a"), FIRST, T_FIRST)):
+        base = ensemble(scene, sched, **draws).peaks()
+        _within(ensemble(scene, sched, **draws, **{"run.stepper": "implicit_axial"}).peaks(), base, t)
 
 
 def test_report_writes_every_row(tmp_path):

@@ -47,6 +47,20 @@ def test_auto_is_the_full_model_even_for_symmetric_scenes():
     assert candidates(sim.load_scene("membrane_fixed_hub")) == ["verlet"]
 
 
+def test_auto_takes_the_long_step_only_where_it_was_shown_unbiased_and_faster():
+    """The reference's model (rigid hub contact and hinge dashpots): implicit_axial, its step 18x the explicit one;
+    without the dashpots (the guard stops the long step there), with the penalty, or with a bending law 100x stiffer
+    (the long step shortens to under 4x the explicit one, where it is slower): the explicit lane kernel."""
+    from sim.reports.convergence import reference_fields
+
+    ref = sim.load_scene("booms_rotatable_hub").replace(**reference_fields())
+    assert resolve_stepper(ref) == "implicit_axial"
+    assert resolve_stepper(ref.replace(**{"booms.bending_damping_time": 0.0})) == "verlet_lanes"
+    assert resolve_stepper(ref.replace(**{"hub.contact_model": "penalty"})) == "verlet_lanes"
+    assert resolve_stepper(ref.replace(**{"booms.ei_scale": 100.0})) == "verlet_lanes"
+    assert sim.Simulator(ref).dt > 10 * sim.Simulator(ref, stepper="verlet_lanes").dt
+
+
 def test_auto_with_tolerance_picks_the_fastest_stepper_that_meets_it():
     """Constant EI, ideal geometry: RATTLE's first-step peak is within 1 % of the quarter-step reference, so a 5 %
     tolerance takes it. With the scene's imperfections the booms move out of phase and RATTLE's chord projection
