@@ -11,7 +11,7 @@ the energies and the guard of ``verlet_run`` are reused. Boom-only scenes: no me
 steppers' specs refuse those); the constrained flag means implicit axial chords (kernels/lanes_chords.py), never the
 rigid chords of RATTLE, which run on the scalar loop. Rigid hub contact (the penalty's stiff limit) runs with either
 chord law, and each impact is the held particle's alone (lanes_chords.hold_free, reflect_held), as in the penalty's
-stiff limit where the contact is faster than the chords: with explicit chords in the step itself (``explicit_step``);
+stiff limit where the contact is faster than the chords: with explicit chords in the step itself;
 with implicit chords a step whose projection holds a particle on the hub is taken again from its start as explicit
 sub-steps with the axial springs back among the forces, the sub-step run.cfl of their bound (model P_SUB_DT).
 """
@@ -122,6 +122,7 @@ S_EY = 13
 S_LEN = 14  # chord length (1 for the clamp direction), shifted, m
 S_CROSS = 15  # chord x its velocity difference, l^2 times its angular rate (the hub rate for the clamp), shifted
 N_S = 16
+EXPLICIT, LONG_END, SUB_START, SUB_END = 0, 1, 2, 3  # phases of verlet_lanes_run's step
 
 
 @kernel(inline=True)
@@ -454,52 +455,12 @@ def first_half(X, Y, VX, VY, FX, FY, rows, hk, dt, theta, omega, tau, hub_c):
 
 
 @kernel(inline=True)
-def second_half(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, rows, hk, dt, theta, omega, ct, st, hub_c,
-                solved, fout):
-    """The riding particles placed at the hub angle theta (rad), the forces at the end of the step into FX, FY
-    (solved: the axial springs left to the constraint solver), and the second half kick of particles and hub; fout
-    as lane_forces. Returns (hub rate rad/s, cos and sin of theta, torque N m, dissipated and external work J)."""
-    kf, ke, k_place, k_place_end = rows
-    inertia, tau_f, hub_free, friction = hub_c
-    if hub_free:
-        ct = math.cos(theta)
-        st = math.sin(theta)
-        _place_lanes(X, Y, VX, VY, K, k_place, k_place_end, ct, st, omega)
-    tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, solved, fout)
-    for k in range(kf, ke):
-        VX[k] += hk[k] * FX[k]
-        VY[k] += hk[k] * FY[k]
-    if hub_free:
-        omega = hub_kick(omega, tau, 0.5 * dt, inertia, tau_f, friction)
-    return omega, ct, st, tau, dt * fout[1], dt * fout[2]
-
-
-@kernel(inline=True)
-def explicit_step(X, Y, VX, VY, FX, FY, K, S, C, bm, clamp, cdx, cdy, lo, rows, hk, dt, theta, omega, ct, st, tau,
-                  hub_c, rigid_contact, fout):
-    """One explicit velocity-Verlet step of dt s on the lanes with the axial springs and dashpots among the forces,
-    rigid hub contact as the held particles' own impulses (hold_free, reflect_held); arguments as first_half and
-    second_half. FX, FY and tau (N m) hold the forces at the start and receive those at the end. Returns (hub angle
-    rad, rate rad/s, its cos and sin, torque N m, dissipated and external work J)."""
-    nl = cdx.shape[0]
-    if rigid_contact:
-        save_positions(C, X, Y, lo, nl)
-    theta, omega, w_f = first_half(X, Y, VX, VY, FX, FY, rows, hk, dt, theta, omega, tau, hub_c)
-    n_held = hold_free(C, X, Y, VX, VY, FX, FY, K[K_FREE], K[K_R_STOW], lo, nl, dt) if rigid_contact else 0.0
-    omega, ct, st, tau, w_d, w_e = second_half(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, rows, hk, dt,
-                                               theta, omega, ct, st, hub_c, False, fout)
-    if n_held > 0.0:
-        reflect_held(C, X, Y, VX, VY, lo, nl)
-    return theta, omega, ct, st, tau, w_f + w_d, w_e
-
-
-@kernel(inline=True)
 def verlet_lanes_run(bm, state, scratch, run, out):
     """``verlet_run`` for boom-only scenes with the booms as SIMD lanes: the same model arrays, state, scratch,
     stretch and samples (no membrane or boom contact), the same guard. With implicit axial chords (the
     constrained flag) the drift is followed by the chords' projection (lanes_chords.project_chords); a step whose
     projection holds a particle on the hub (rigid contact) is taken again from its start as explicit sub-steps
-    (``explicit_step`` with the axial springs, counted in diag[D_SUB_STEPPED]). Returns (status, steps done,
+    (the explicit step with the axial springs, counted in diag[D_SUB_STEPPED]). Returns (status, steps done,
     samples written)."""
     pos, vel, free_start, hub, F, diag = state
     W, bvec = scratch.W, scratch.bvec
@@ -555,18 +516,18 @@ def verlet_lanes_run(bm, state, scratch, run, out):
     n_sub = 1
     if chords and rigid_contact and params[P_SUB_DT] > 0.0:
         n_sub = max(1, int(math.ceil(dt / params[P_SUB_DT] - 1e-9)))
-    dt_sub = dt / n_sub
-    hk_sub = hk * (1.0 / n_sub)
+    dt_e = dt / n_sub if chords else dt  # the explicit (sub-)step
+    hk_e = hk * (1.0 / n_sub) if chords else hk
     for s in range(n_steps):
         omega_old = omega
         theta_old = theta
-        if not chords:
-            theta, omega, ct, st, tau, dw, de = explicit_step(X, Y, VX, VY, FX, FY, K, S, C, bm, clamp, cdx, cdy, lo,
-                                                              rows, hk, dt, theta, omega, ct, st, tau, hub_c,
-                                                              rigid_contact, fout)
-            w_diss += dw
-            w_ext += de
-        else:
+        # one pass of the phase loop below per force evaluation, so the force kernel is inlined once:
+        # explicit steps (EXPLICIT, n of them), or the long step's end (LONG_END), or a long step that met the hub
+        # taken again: the start's forces with the axial springs (SUB_START), n explicit sub-steps, the end's
+        # forces without them (SUB_END)
+        phase = EXPLICIT
+        left = 1
+        if chords:
             save_state(C, X, Y, VX, VY, lo, nl)
             theta, omega, w_f = first_half(X, Y, VX, VY, FX, FY, rows, hk, dt, theta, omega, tau, hub_c)
             old_chords(C, VX, VY, FX, FY, lo, nl, dt, rigid_contact)
@@ -585,23 +546,47 @@ def verlet_lanes_run(bm, state, scratch, run, out):
                 restore_state(C, X, Y, VX, VY, lo, nl)
                 theta = theta_old
                 omega = omega_old
-                if hub_free:  # the riding particles as this call's steps place them (a call starts from place_fixed)
-                    _place_lanes(X, Y, VX, VY, K, k_place, k_place_end, ct, st, omega)
-                tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, False, fout)
-                for _ in range(n_sub):
-                    theta, omega, ct, st, tau, dw, de = explicit_step(X, Y, VX, VY, FX, FY, K, S, C, bm, clamp, cdx,
-                                                                      cdy, lo, rows, hk_sub, dt_sub, theta, omega,
-                                                                      ct, st, tau, hub_c, True, fout)
-                    w_diss += dw
-                    w_ext += de
-                tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, True, fout)
+                phase = SUB_START
+                left = n_sub
                 diag[D_SUB_STEPPED] += 1.0
             else:
                 omega = omega_c if hub_free else omega
-                omega, ct, st, tau, w_d, w_e = second_half(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, rows,
-                                                           hk, dt, theta, omega, ct, st, hub_c, True, fout)
-                w_diss += w_f + w_chord + w_d
-                w_ext += w_e
+                w_diss += w_f + w_chord
+                phase = LONG_END
+        while True:
+            n_held = 0.0
+            if phase == EXPLICIT:
+                if rigid_contact:
+                    save_positions(C, X, Y, lo, nl)
+                theta, omega, w_f = first_half(X, Y, VX, VY, FX, FY, rows, hk_e, dt_e, theta, omega, tau, hub_c)
+                w_diss += w_f
+                n_held = hold_free(C, X, Y, VX, VY, FX, FY, free_, K[K_R_STOW], lo, nl, dt_e) if rigid_contact else 0.0
+            if hub_free:
+                ct = math.cos(theta)
+                st = math.sin(theta)
+                _place_lanes(X, Y, VX, VY, K, k_place, k_place_end, ct, st, omega)
+            solved = phase == LONG_END or phase == SUB_END
+            tau = lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, ct, st, omega, solved, fout)
+            if phase == EXPLICIT or phase == LONG_END:
+                d = dt_e if phase == EXPLICIT else dt
+                kick = hk_e if phase == EXPLICIT else hk
+                w_diss += d * fout[1]
+                w_ext += d * fout[2]
+                for k in range(kf, ke):
+                    VX[k] += kick[k] * FX[k]
+                    VY[k] += kick[k] * FY[k]
+                if hub_free:
+                    omega = hub_kick(omega, tau, 0.5 * d, inertia, tau_f, friction)
+                if n_held > 0.0:
+                    reflect_held(C, X, Y, VX, VY, lo, nl)
+            if phase == SUB_START:
+                phase = EXPLICIT
+            elif phase == EXPLICIT and left > 1:
+                left -= 1
+            elif phase == EXPLICIT and chords:
+                phase = SUB_END
+            else:
+                break
         if hub_free:
             accel = (omega - omega_old) / dt
         done = s + 1
