@@ -6,6 +6,7 @@ Speed targets are reported here as numbers and ratios, never asserted in timed t
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import time
@@ -101,7 +102,8 @@ def _time_cases(cases: Sequence[tuple], repeats: int = 3, progress: str | None =
     rows = []
     for k, (scene_name, stepper, _, t_end, _) in enumerate(cases):
         wall, sim = best[k]
-        rows.append({"case": scene_name, "stepper": stepper, "sim_s": t_end, "steps": sim.steps, "dt": sim.dt,
+        rows.append({"case": scene_name, "stepper": stepper, "ran": sim.stepper, "sim_s": t_end, "steps": sim.steps,
+                     "dt": sim.dt,
                      "wall_s": wall, "wall_per_sim_s": wall / t_end, "us_per_step": 1e6 * sim.wall_time / sim.steps,
                      "particles": sim.model.n_booms * sim.model.n_particles * sim.model.copies
                      + (0 if sim.model.membrane is None else len(sim.model.membrane.mass))})
@@ -133,11 +135,13 @@ QUICK_NOTE = (" A quick run (`--quick`): three steppers on 0.2 s of the paper sc
               "tables from short runs; the ratios are rough, and the tables' notes describe the full run.")
 
 
-def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
+def speed(out: Path | None = None, quick: bool = False, baseline: Path | None = None) -> list[dict]:
     """Time every speed case (best of three rounds, kernels compiled beforehand), where a membrane step goes, the
     ensembles over workers and the booms per kernel call; print and optionally write the tables. ``quick``: the
-    same tables from short runs (a check of the command and a first look at a machine, seconds). Returns the
+    same tables from short runs (a check of the command and a first look at a machine, seconds). ``baseline``: an
+    older checkout whose paper-scene `verlet` the reference's long step is timed against (speed_goal). Returns the
     rows of the first table."""
+    goal = "" if baseline is None else speed_goal(baseline, 1 if quick else 3)[1]
     rows = _time_cases(QUICK_CASES if quick else speed_cases(), progress="speed")
     reference = {r["case"]: r["wall_s"] for r in rows if r["stepper"] == "verlet"}
 
@@ -172,15 +176,26 @@ def speed(out: Path | None = None, quick: bool = False) -> list[dict]:
          ["the membrane's springs alone", f"{mp['omega_membrane']:.3g}", f"{mp['dt_membrane']:.3g}", ""],
          ["two rates: membrane every second step (at most)", "", f"{mp['dt_two_rate']:.3g}",
           f"{mp['two_rate_gain']:.2f}x"]])
-    print(text + "\n\n" + mem_text + "\n\n" + ens_text + "\n\n" + lane_text)
+    print(text + "\n\n" + mem_text + "\n\n" + ens_text + "\n\n" + lane_text + ("\n\n" + goal if goal else ""))
     if out is not None:
         head = "# Speed\n\nMeasured on " + machine() + "." + (QUICK_NOTE if quick else "") + "\n\n"
         write_atomic(out, head + text + "\n\n" + SPEED_NOTE
                      + "\n## Where a membrane step goes\n\n" + mem_text + "\n\n" + MEMBRANE_NOTE
                      + "\n## Ensembles over worker processes and batched\n\n" + ens_text + "\n\n" + ENSEMBLE_NOTE
-                     + "\n## Booms per kernel call\n\n" + lane_text + "\n\n" + LANE_NOTE)
+                     + "\n## Booms per kernel call\n\n" + lane_text + "\n\n" + LANE_NOTE
+                     + ("" if not goal else f"\n## Against {baseline.name}\n\n{goal}\n\n{GOAL_NOTE}"))
     return rows
 
+
+GOAL_NOTE = """\
+The speed goal's pair, timed in turn in fresh interpreters (best of three rounds per side, kernels compiled
+beforehand): the paper scene (`booms_rotatable_hub`, penalty hub contact) to 4 s with the paper's releases on the
+`verlet` stepper of an older checkout, through the public API (`python -m sim.bench speed --baseline PATH`, PATH a
+worktree of that commit), and here the same scene on `verlet` and the converged reference
+(`sim.reports.convergence.reference_scene`: hinge dashpots, rigid hub contact) on `auto`, which takes the long
+step there (`implicit_axial`: the axial chords implicit, the step bounded by the bending, a step that meets the hub
+taken again as explicit sub-steps; docs/long_step.md has its bias). The reference is the model the reports
+answer with; the paper scene's penalty contact is the one it converged from (docs/convergence.md)."""
 
 LANE_COUNTS = (6, 12, 24)  # booms per kernel call of the lane-count table
 
@@ -198,6 +213,55 @@ def _round_in(tree: Path, cases: Sequence[tuple]) -> list[dict]:
     if done.returncode != 0:
         raise RuntimeError(f"the speed round in {tree} failed: {done.stderr.strip().splitlines()[-1:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+# The speed goal's baseline in an older checkout: the paper scene with the paper's releases to 4 s on its `verlet`,
+# through the public API every checkout has (Simulator, the scene's schedule, advance, release)
+_BASELINE_ROUND = """import json, time
+from sim.simulator import Simulator
+def run():
+    sim = Simulator("booms_rotatable_hub", stepper="verlet")
+    t0 = time.perf_counter()
+    for t, s in sim.scene.schedule.releases:
+        sim.advance(t)
+        sim.release(s)
+    sim.advance(4.0)
+    return time.perf_counter() - t0
+run()
+print(json.dumps(run()))
+"""
+
+
+def goal_cases() -> tuple:
+    """The cases timed here against the baseline: the paper scene's `verlet` and the reference as `auto` runs it
+    (the long step), both with the paper's releases to 4 s."""
+    return (("booms_rotatable_hub", "verlet", "paper", 4.0, {}),
+            ("booms_rotatable_hub (reference)", "auto", "paper", 4.0, reference_fields()))
+
+
+def speed_goal(baseline: Path, rounds: int = 3) -> tuple[list[dict], str]:
+    """The paper scene's `verlet` in the checkout at ``baseline`` (an older commit) and goal_cases() here, one round
+    each in turn (the order alternating), best of ``rounds`` per side; returns the rows and their table."""
+    here = Path(__file__).resolve().parent.parent
+    there, mine = math.inf, None
+    for r in tqdm(range(rounds), desc="goal rounds", leave=False):
+        for side in (("there", "here") if r % 2 == 0 else ("here", "there")):
+            if side == "there":
+                done = subprocess.run([sys.executable, "-c", _BASELINE_ROUND], cwd=baseline, capture_output=True,
+                                      text=True, check=False)
+                if done.returncode != 0:
+                    raise RuntimeError(f"the baseline round in {baseline} failed: "
+                                       f"{done.stderr.strip().splitlines()[-1:]}")
+                there = min(there, float(done.stdout.strip().splitlines()[-1]))
+            else:
+                rows = _round_in(here, goal_cases())
+                mine = rows if mine is None else [a if a["wall_s"] <= b["wall_s"] else b
+                                                  for a, b in zip(mine, rows, strict=True)]
+    table = [[f"booms_rotatable_hub, verlet, in {baseline.name}", f"{there:.3f}", "1.00x"]]
+    table += [[f"{r['case']}, {r['stepper']}{'' if r['ran'] == r['stepper'] else ' (' + r['ran'] + ')'}, here "
+               f"({r['steps']} steps of {r['dt']:.3g} s)", f"{r['wall_s']:.3f}",
+               f"{there / r['wall_s']:.2f}x"] for r in mine]
+    return mine, markdown(["run (paper releases, 4 s)", "wall [s]", f"vs {baseline.name}'s verlet"], table)
 
 
 def speed_against(other: Path, out: Path | None = None, rounds: int = 3, quick: bool = False) -> list[dict]:
@@ -362,6 +426,9 @@ def build_parser() -> Parser:
     sp.add_argument("--against", type=Path, help="another checkout (a worktree of an earlier commit): time its "
                     "speed cases and this one's in turn and write speed_against.md with the ratios")
     sp.add_argument("--rounds", type=int, default=3, help="rounds per side with --against")
+    sp.add_argument("--baseline", type=Path, help="an older checkout (a worktree of the commit the speed goal is "
+                    "set against): time its paper-scene verlet and the reference's long step here in turn, a "
+                    "section of speed.md")
     wp = sub.add_parser("work-precision", help="error against run time of every stepper (docs/work_precision.md)")
     wp.add_argument("--scene", default="booms_rotatable_hub",
                     help="scene; a membrane scene runs the membrane report's section")
@@ -418,9 +485,10 @@ def _check_args(args, parser: Parser) -> None:
         parser.error(f"--replicas = {replicas}: an integer >= 2 (a spread needs two draws)")
     if pairs is not None and pairs < 1:
         parser.error(f"--pairs = {pairs}: an integer >= 1")
-    against = getattr(args, "against", None)
-    if against is not None and not (against / "sim" / "bench.py").is_file():
-        parser.error(f"--against = {str(against)!r}: a checkout of this project (a folder with sim/bench.py)")
+    for name in ("against", "baseline"):
+        tree = getattr(args, name, None)
+        if tree is not None and not (tree / "sim" / "simulator.py").is_file():
+            parser.error(f"--{name} = {str(tree)!r}: a checkout of this project (a folder with sim/simulator.py)")
     if getattr(args, "rounds", 1) < 1:
         parser.error(f"--rounds = {args.rounds}: an integer >= 1")
     seed = getattr(args, "seed", None)
@@ -496,7 +564,7 @@ def main(argv: list[str] | None = None) -> int:
         speed_against(args.against, args.out / "speed_against.md", args.rounds, args.quick)
         print(f"wrote {args.out / 'speed_against.md'}")
     elif args.cmd == "speed":
-        speed(args.out / "speed.md", quick=args.quick)
+        speed(args.out / "speed.md", quick=args.quick, baseline=args.baseline)
         print(f"wrote {args.out / 'speed.md'}")
     elif args.cmd == "work-precision" and load_scene(args.scene).membrane is not None:
         from .reports.membrane import membrane_report

@@ -181,7 +181,8 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
         ex_[k + nl] = ex
         ey_[k + nl] = ey
         len_[k + nl] = l
-        bad_[k] = 0.0 if (abs(axial_strain(l, l0)) < limit or act_[k] == 0.0) else 1.0
+        idle = act_[k] == 0.0  # loaded whatever the strain: a load behind `or` stops LLVM from vectorizing
+        bad_[k] = 0.0 if (abs(axial_strain(l, l0)) < limit) | idle else 1.0
     for b in range(nb_lanes):  # the direction before the root chord: the clamp's (unit), turning with the hub
         kc = clamp[b] * nb_lanes + b
         ex_[kc] = cos_t * cdx[b] - sin_t * cdy[b]
@@ -283,7 +284,7 @@ def lane_forces(X, Y, VX, VY, FX, FY, K, S, bm, clamp, cdx, cdy, lo, cos_t, sin_
         for k in range(k0, k2):
             r2 = X[k] * X[k] + Y[k] * Y[k]
             rsi = rs_[k]
-            hits += 1.0 if (free_[k] != 0.0 and r2 < rsi * rsi and r2 > 0.0) else 0.0
+            hits += 1.0 if (free_[k] != 0.0) & (r2 < rsi * rsi) & (r2 > 0.0) else 0.0
         if hits > 0.0:
             for k in range(k0, k2):
                 cfx, cfy = hub_contact(X[k], Y[k], rs_[k], k_c, delta)
@@ -530,8 +531,8 @@ def verlet_lanes_run(bm, state, scratch, run, out):
         if chords:
             save_state(C, X, Y, VX, VY, lo, nl)
             theta, omega, w_f = first_half(X, Y, VX, VY, FX, FY, rows, hk, dt, theta, omega, tau, hub_c)
-            old_chords(C, VX, VY, FX, FY, lo, nl, dt, rigid_contact)
-            theta, omega_c, iters, w_chord = project_chords(C, X, Y, VX, VY, free_, K[K_R_STOW], K[K_STOW_X],
+            old_chords(C, lo, nl)
+            theta, omega_c, iters, w_chord = project_chords(C, X, Y, VX, VY, FX, FY, free_, K[K_R_STOW], K[K_STOW_X],
                                                             K[K_STOW_Y], clamp, lo, theta_old, theta, inertia,
                                                             hub_free, dt, bvec, CONSTRAINT_TOL, CONSTRAINT_MAX_ITER,
                                                             params[P_L0], rigid_contact, k_chord, c_chord)

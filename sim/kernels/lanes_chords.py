@@ -108,15 +108,13 @@ def restore_state(C, X, Y, VX, VY, lo, nl):
 
 
 @kernel(inline=True)
-def old_chords(C, VX, VY, FX, FY, lo, nl, dt, contact):
-    """The chords before the drift and their lengths; with ``contact`` each particle's radial at the start of the
-    step, its radial velocity after the first kick and the radial part of that kick (which tell a resting particle
-    from an impact). Call after the first kick."""
+def old_chords(C, lo, nl):
+    """The chords before the drift (from the saved positions) and their lengths."""
     xo, yo, act = C.xo, C.yo, C.act
     sx_, sy_, ls_ = C.sx, C.sy, C.ls
     u = np.uint64(nl)
     k_lo = np.uint64(lo * nl)
-    k_end = np.uint64(VX.shape[0])
+    k_end = np.uint64(xo.shape[0] - nl)
     for k in range(k_lo, k_end - u):
         a = act[k + u] != 0.0
         sx = xo[k + u] - xo[k]
@@ -124,8 +122,6 @@ def old_chords(C, VX, VY, FX, FY, lo, nl, dt, contact):
         sx_[k + u] = sx if a else 0.0
         sy_[k + u] = sy if a else 0.0
         ls_[k + u] = math.sqrt(sx * sx + sy * sy) if a else 0.0
-    if contact:
-        radial_start(C, VX, VY, FX, FY, lo, nl, dt)
 
 
 @kernel(inline=True)
@@ -151,7 +147,7 @@ def inside_count(X, Y, free_, rs_, lo, nl):
     """How many free particles are inside their stowed radius (rs_, m)."""
     hits = 0.0
     for k in range(np.uint64(lo * nl), np.uint64(X.shape[0])):
-        hits += 1.0 if (free_[k] != 0.0 and X[k] * X[k] + Y[k] * Y[k] < rs_[k] * rs_[k]) else 0.0
+        hits += 1.0 if (free_[k] != 0.0) & (X[k] * X[k] + Y[k] * Y[k] < rs_[k] * rs_[k]) else 0.0
     return hits
 
 
@@ -176,7 +172,7 @@ def hold_free(C, X, Y, VX, VY, FX, FY, free_, rs_, lo, nl, dt):
         ux = X[k]
         uy = Y[k]
         x, y, held = hold_on_radius(ux, uy, nx_[k], ny_[k], rs_[k])
-        h = held != 0.0 and free_[k] != 0.0
+        h = (held != 0.0) & (free_[k] != 0.0)
         held_[k] = 1.0 if h else 0.0
         count += 1.0 if h else 0.0
         VX[k] += (x - ux) / dt if h else 0.0
@@ -289,18 +285,84 @@ def _row(pjx, pjy, pkx, pky, sx, sy, s_next_x, s_next_y, s_prev_x, s_prev_y, ls,
 
 
 @kernel(inline=True)
-def project_chords(C, X, Y, VX, VY, free_, rs_, stx, sty, clamp, lo, theta_old, theta, inertia, hub_free, dt, bvec,
-                   tol, max_iter, l0, contact, k_ax, c_ax):
+def _rows(C, X, Y, lo, l0, c_dt, big_k, hub_free, inertia, clamp, holding):
+    """The Newton system's rows (C.rhs, diag, up, low and the hub's column C.a) and each chord's residual size
+    (C.err, m^2) at the positions X, Y (_row per chord); ``holding``: some particle is held (its (h, q) pairs in C),
+    else they are all zero (a literal at each call, so the loop without them is compiled on its own)."""
+    nl, n, u, k_lo, k_ch, k_end = _bounds(clamp, lo, X)
+    act, im_, sx_, sy_, ls_, mu = C.act, C.inv_m, C.sx, C.sy, C.ls, C.mu
+    err, rhs, diag, up, low, acol = C.err, C.rhs, C.diag, C.up, C.low, C.a
+    hx_, hy_, qx_, qy_ = C.hx, C.hy, C.qx, C.qy
+    for k in range(k_lo, k_ch):
+        r = k + u
+        hjx, hjy, qjx, qjy = (hx_[k], hy_[k], qx_[k], qy_[k]) if holding else (0.0, 0.0, 0.0, 0.0)
+        hkx, hky, qkx, qky = (hx_[r], hy_[r], qx_[r], qy_[r]) if holding else (0.0, 0.0, 0.0, 0.0)
+        e, g, dia, upp, lwr, inv = _row(X[k], Y[k], X[r], Y[r], sx_[r], sy_[r], sx_[r + u], sy_[r + u], sx_[k],
+                                        sy_[k], ls_[r], mu[r], im_[k], im_[r], hjx, hjy, qjx, qjy, hkx, hky, qkx, qky,
+                                        l0, c_dt, big_k)
+        a = act[r] != 0.0
+        err[r] = e if a else 0.0
+        rhs[r] = g if a else 0.0
+        diag[r] = dia if a else 1.0
+        up[r] = upp if a else 0.0
+        low[r] = lwr if a else 0.0
+        acol[r] = 0.0
+    if hub_free:  # the root chords: the hub turns with their multipliers (a lane loop of its own, so the one above
+        # has no per-element condition)
+        for b in range(nl):
+            if clamp[b] < n - 1:
+                k = clamp[b] * nl + b
+                r = k + nl
+                dx = X[r] - X[k]
+                dy = Y[r] - Y[k]
+                acol[r] = -(X[k] * dy - Y[k] * dx) / (math.sqrt(dx * dx + dy * dy) * inertia)
+
+
+@kernel(inline=True)
+def _update_bound(C, X, Y, clamp, lo, bvec, inertia, hub_free):
+    """A bound (m^2) on every chord's residual size (_row's |g| (|d| + l0)) after the Newton update C.y, with no
+    particle held: the free positions are linear in the multipliers and the Newton step is exact for them, so a
+    chord's new residual is the curvature of its length alone, between 0 and |delta|^2 / (2 (|d| - |delta|)) for
+    the update's change delta of the chord vector; its size is then |delta|^2 to first order in |delta| / l0 and
+    the strain. delta is bounded by |dx| + |dy| of the free ends' moves plus the largest clamp radius times the
+    hub's turn."""
+    nl, n, u, k_lo, k_ch, k_end = _bounds(clamp, lo, X)
+    y, sx_, sy_, im_, act, bound = C.y, C.sx, C.sy, C.inv_m, C.act, C.err
+    turn = 0.0
+    if hub_free:
+        dth = 0.0
+        rc = 0.0
+        for b in range(nl):
+            kc = clamp[b] * nl + b
+            dth += y[kc + nl] * bvec[b]
+            rc = max(rc, math.sqrt(X[kc] * X[kc] + Y[kc] * Y[kc]))
+        turn = rc * abs(dth) / inertia
+    for k in range(k_lo, k_ch):
+        r = k + u
+        ex = im_[k + u] * (y[r + u] * sx_[r + u] - y[r] * sx_[r]) - im_[k] * (y[r] * sx_[r] - y[k] * sx_[k])
+        ey = im_[k + u] * (y[r + u] * sy_[r + u] - y[r] * sy_[r]) - im_[k] * (y[r] * sy_[r] - y[k] * sy_[k])
+        e = abs(ex) + abs(ey) + turn
+        bound[r] = e * e if act[r] != 0.0 else 0.0
+    worst = 0.0
+    for r in range(k_lo + u, k_ch + u):
+        worst = max(worst, bound[r])
+    return worst
+
+
+@kernel(inline=True)
+def project_chords(C, X, Y, VX, VY, FX, FY, free_, rs_, stx, sty, clamp, lo, theta_old, theta, inertia, hub_free, dt,
+                   bvec, tol, max_iter, l0, contact, k_ax, c_ax):
     """``constraints.shake_positions`` with compliant chords on the lanes: project the drifted free positions (and
     the hub angle) onto the chords' implicit law (springs k_ax N/m, dashpots c_ax N s/m), with rigid hub contact
-    when ``contact``; set the half-step velocities to the projected displacement / dt. Flat lane rows: free_
-    (0/1), the stowed radii rs_ (m) and the stowed positions stx, sty in the hub frame (m). bvec (one per lane)
+    when ``contact``; set the half-step velocities to the projected displacement / dt. Flat lane rows: FX, FY the
+    step's first forces (N, for radial_start), free_ (0/1), the stowed radii rs_ (m) and the stowed positions stx,
+    sty in the hub frame (m). bvec (one per lane)
     receives each boom's hub coupling. Returns (hub angle rad, hub rate rad/s, iterations, work the chords
     dissipated J); iterations < 0 means no convergence."""
     nl, n, u, k_lo, k_ch, k_end = _bounds(clamp, lo, X)
     xo, yo, act, im_ = C.xo, C.yo, C.act, C.inv_m
     sx_, sy_, ls_, mu = C.sx, C.sy, C.ls, C.mu
-    y, err, rhs, diag, up, low, acol = C.y, C.err, C.rhs, C.diag, C.up, C.low, C.a
+    y, err = C.y, C.err
     nx_, ny_, held_, hx_, hy_, qx_, qy_ = C.nx, C.ny, C.held, C.hx, C.hy, C.qx, C.qy
     for b in range(nl):  # q_b: the old clamp x the old root chord (zero for a boom with no free chord)
         kc = clamp[b] * nl + b
@@ -309,6 +371,9 @@ def project_chords(C, X, Y, VX, VY, free_, rs_, stx, sty, clamp, lo, theta_old, 
     big_k = k_ax * dt * dt + c_dt
     th = theta
     it = 0
+    radials = False  # the radials of radial_start are computed
+    stale = contact  # the held rows may hold the last step's values
+    accept = False  # the last update is known to meet the tolerance
     for it in range(1, max_iter + 1):
         dth = 0.0
         if hub_free:
@@ -322,35 +387,45 @@ def project_chords(C, X, Y, VX, VY, free_, rs_, stx, sty, clamp, lo, theta_old, 
             X[kc] = ct * stx[kc] - st * sty[kc]
             Y[kc] = st * stx[kc] + ct * sty[kc]
         # the drifted positions (xo + dt v) plus the multipliers' corrections along the old chords
+        inside = 0.0
         for k in range(k_lo + u, k_end):
             free = free_[k] != 0.0
             ux = xo[k] + dt * VX[k] + im_[k] * (mu[k + u] * sx_[k + u] - mu[k] * sx_[k])
             uy = yo[k] + dt * VY[k] + im_[k] * (mu[k + u] * sy_[k + u] - mu[k] * sy_[k])
-            if contact:
-                ux, uy, held = hold_on_radius(ux, uy, nx_[k], ny_[k], rs_[k])
-                h = held != 0.0 and free
+            X[k] = ux if free else X[k]
+            Y[k] = uy if free else Y[k]
+            inside += 1.0 if free & (ux * ux + uy * uy < rs_[k] * rs_[k]) else 0.0
+        holding = contact and inside > 0.0
+        if holding:  # contact is rare: the radials and the holds only on an iteration with a particle inside
+            if not radials:
+                radial_start(C, VX, VY, FX, FY, lo, nl, dt)
+                radials = True
+            for k in range(k_lo + u, k_end):
+                ux, uy, held = hold_on_radius(X[k], Y[k], nx_[k], ny_[k], rs_[k])
+                h = (held != 0.0) & (free_[k] != 0.0)
                 held_[k] = 1.0 if h else 0.0
                 inv_np = 1.0 / (nx_[k] * ux + ny_[k] * uy)
                 hx_[k] = nx_[k] if h else 0.0
                 hy_[k] = ny_[k] if h else 0.0
                 qx_[k] = ux * inv_np if h else 0.0
                 qy_[k] = uy * inv_np if h else 0.0
-            X[k] = ux if free else X[k]
-            Y[k] = uy if free else Y[k]
-        for k in range(k_lo, k_ch):
-            r = k + u
-            e, g, dia, upp, lwr, inv = _row(X[k], Y[k], X[k + u], Y[k + u], sx_[r], sy_[r], sx_[r + u], sy_[r + u],
-                                            sx_[k], sy_[k], ls_[r], mu[r], im_[k], im_[k + u], hx_[k], hy_[k],
-                                            qx_[k], qy_[k], hx_[k + u], hy_[k + u], qx_[k + u], qy_[k + u], l0, c_dt,
-                                            big_k)  # h, q: zero unless held (always without contact)
-            a = act[r] != 0.0
-            err[r] = e if a else 0.0
-            rhs[r] = g if a else 0.0
-            diag[r] = dia if a else 1.0
-            up[r] = upp if a else 0.0
-            low[r] = lwr if a else 0.0
-            root = a and hub_free and free_[k] == 0.0  # the root chord: the hub turns with its multiplier
-            acol[r] = -(X[k] * (Y[k + u] - Y[k]) - Y[k] * (X[k + u] - X[k])) * inv / inertia if root else 0.0
+                X[k] = ux if h else X[k]
+                Y[k] = uy if h else Y[k]
+            stale = True
+        elif stale:  # no particle held: the (h, q) pairs of _moved are zero
+            for k in range(k_lo + u, k_end):
+                held_[k] = 0.0
+                hx_[k] = 0.0
+                hy_[k] = 0.0
+                qx_[k] = 0.0
+                qy_[k] = 0.0
+            stale = False
+        if accept and not holding:  # the last update's remainder (_update_bound) is within the tolerance
+            break
+        if holding:
+            _rows(C, X, Y, lo, l0, c_dt, big_k, hub_free, inertia, clamp, True)
+        else:
+            _rows(C, X, Y, lo, l0, c_dt, big_k, hub_free, inertia, clamp, False)
         worst = 0.0
         for r in range(k_lo + u, k_ch + u):
             worst = max(worst, err[r])
@@ -361,6 +436,7 @@ def project_chords(C, X, Y, VX, VY, free_, rs_, stx, sty, clamp, lo, theta_old, 
         _solve(C, clamp, lo, n, bvec, hub_free)
         for r in range(k_lo + u, k_ch + u):
             mu[r] += y[r]
+        accept = not holding and _update_bound(C, X, Y, clamp, lo, bvec, inertia, hub_free) < 0.5 * tol * l0 * l0
     for k in range(k_lo + u, k_end):
         free = free_[k] != 0.0
         VX[k] = (X[k] - xo[k]) / dt if free else VX[k]

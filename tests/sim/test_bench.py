@@ -52,10 +52,11 @@ def test_out_of_range_counts_stop_before_any_work(case):
 
 
 @pytest.mark.parametrize("args", [["--against", "/nonexistent/checkout"], ["--against", "sim"],
-                                  ["--against", ".", "--rounds", "0"]])
+                                  ["--against", ".", "--rounds", "0"], ["--baseline", "/nonexistent/checkout"],
+                                  ["--baseline", "sim"]])
 def test_speed_against_refuses_what_is_not_a_checkout(args):
-    """--against names a checkout of this project (a folder with sim/bench.py) and --rounds is >= 1: else one
-    line and exit code 2 before any timing."""
+    """--against and --baseline name a checkout of this project (a folder with sim/simulator.py) and --rounds is
+    >= 1: else one line and exit code 2 before any timing."""
     with pytest.raises(SystemExit) as stop:
         main(["speed", *args, "--out", "/nonexistent/never-written"])
     assert stop.value.code == 2
