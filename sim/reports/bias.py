@@ -5,7 +5,9 @@ mesh is accurate when the statistics of its ensemble agree with the reference en
 error. Reference: full six-boom explicit Verlet at half the default step (cfl 0.45), 32 particles per boom.
 Every configuration runs the same imperfection draws (common random numbers) and is compared by the paired
 difference of its per-step mean peaks |hub rate|; the cyclic stepper cannot carry per-boom imperfections, so its
-ensemble perturbs the EI of all booms alike (same relative sd) and is compared unpaired (Welch).
+ensemble perturbs the EI of all booms alike (same relative sd) and is compared unpaired (Welch). Rows on the
+converged reference model (hinge dashpots, rigid hub contact: reports.convergence.reference_scene), where ``auto``
+takes the long step, are compared with that model's explicit stepper at half the default step.
 ``python -m sim.bench bias`` writes ensemble_bias.md, ensemble_bias.csv and ensemble_bias.png.
 """
 
@@ -24,9 +26,10 @@ from ..ensembles import default_workers, ensemble, parallel_map, run_replica
 from ..model.imperfections import symmetric_ei_scales
 from ..stats import Estimate, estimate, paired_difference, welch_difference
 from ..tables import markdown, save_figure, write_atomic, write_csv
-from .convergence import code_digest
+from .convergence import code_digest, reference_scene
 
 TOLERANCE = 0.02  # relative bias accepted when the sampling error is smaller than this
+POWER_SE = 0.84  # a bias this many SE beyond the test's threshold fails it with 80 % power (normal quantile)
 
 
 @dataclass(frozen=True)
@@ -38,9 +41,14 @@ class Config:
     cases: tuple[str, ...] = ("case_a", "case_b", "case_c")
     replicas: int | None = None  # None: the study's
     youngs_scale: float = 1.0  # booms.youngs_modulus x this: axial stiffness scaling (longer stable steps)
+    reference_model: bool = False  # on reports.convergence.reference_scene, against REFERENCE_MODEL
 
 
 REFERENCE = Config("reference: verlet cfl 0.45", cfl=0.45)
+REFERENCE_MODEL = Config("reference model: verlet_lanes cfl 0.45", stepper="verlet_lanes", cfl=0.45, replicas=32,
+                         reference_model=True)
+
+
 CONFIGS = (
     Config("verlet cfl 0.9"),
     Config("auto (verlet_lanes cfl 0.9)", stepper="verlet_lanes"),
@@ -49,8 +57,16 @@ CONFIGS = (
     Config("verlet cfl 0.9, 64 particles", particles=64),
     Config("verlet cfl 0.9, 128 particles", particles=128, cases=("case_c",), replicas=8),
     Config("verlet_lanes cfl 0.9, E x0.1 (3.1x step)", stepper="verlet_lanes", youngs_scale=0.1),
+    Config("reference model: verlet_lanes cfl 0.9", stepper="verlet_lanes", replicas=32, reference_model=True),
+    Config("reference model: implicit_axial cfl 0.9 (auto)", stepper="implicit_axial", replicas=32,
+           reference_model=True),
 )
 QUICK = (CONFIGS[1], CONFIGS[2])
+
+
+def reference_of(cfg: Config) -> Config:
+    """The configuration a row is compared with: the explicit stepper at half the step on the row's model."""
+    return REFERENCE_MODEL if cfg.reference_model else REFERENCE
 
 
 def _peaks_full(cfg: Config, case: str, replicas: int, seed: int, t_end: float, scene: str,
@@ -58,7 +74,8 @@ def _peaks_full(cfg: Config, case: str, replicas: int, seed: int, t_end: float, 
     fields = {"run.stepper": cfg.stepper, "run.cfl": cfg.cfl, "booms.particles": cfg.particles}
     if cfg.youngs_scale != 1.0:
         fields["booms.youngs_modulus"] = cfg.youngs_scale * load_scene(scene).booms.youngs_modulus
-    ens = ensemble(scene, case, replicas=replicas, seed=seed, t_end=t_end, progress=progress, **fields)
+    model = reference_scene(scene) if cfg.reference_model else load_scene(scene)
+    ens = ensemble(model, case, replicas=replicas, seed=seed, t_end=t_end, progress=progress, **fields)
     rows = [r.step_peaks if r.status == "ok" else np.full(3, np.nan) for r in ens.runs]
     return np.array(rows)
 
@@ -119,19 +136,23 @@ def bias_report(out: Path, replicas: int = 16, seed: int = 0, t_end: float = 3.0
     out = Path(out)
     cases = sorted({c for cfg in configs for c in cfg.cases})
     cache = out / "ensemble_bias_runs"
-    refs = {case: peaks(REFERENCE, case, replicas, seed, t_end, scene, progress, cache) for case in cases}
+    bases = list(dict.fromkeys(reference_of(cfg) for cfg in configs))
     rows, csv_rows, plot = [], [], {}
     for case in cases:
-        ref = refs[case]
-        plot.setdefault(case, []).append((REFERENCE.label, [estimate(ref[:, k]) for k in range(ref.shape[1])]))
-        for k in range(ref.shape[1]):
-            e = estimate(ref[:, k])
-            rows.append([case, k + 1, REFERENCE.label, f"{e.mean:.2f} [{e.lo:.2f}, {e.hi:.2f}]", "", "",
-                         f"{len(ref)}"])
-            csv_rows.append([case, k + 1, REFERENCE.label, e.mean, e.lo, e.hi, 0.0, 0.0, 0.0, len(ref), 0, "ref"])
+        refs = {}
+        for base in bases:
+            ref = refs[base] = peaks(base, case, replicas, seed, t_end, scene, progress, cache)
+            plot.setdefault(case, []).append((base.label, [estimate(ref[:, k]) for k in range(ref.shape[1])]))
+            for k in range(ref.shape[1]):
+                e = estimate(ref[:, k])
+                rows.append([case, k + 1, base.label, f"{e.mean:.2f} [{e.lo:.2f}, {e.hi:.2f}]", "", "",
+                             f"{len(ref)}"])
+                csv_rows.append([case, k + 1, base.label, e.mean, e.lo, e.hi, 0.0, 0.0, 0.0, len(ref), 0, "ref",
+                                 0.0])
         for cfg in configs:
             if case not in cfg.cases:
                 continue
+            ref = refs[reference_of(cfg)]
             got = peaks(cfg, case, replicas, seed, t_end, scene, progress, cache)
             n_div = int(np.sum(~np.isfinite(got).all(axis=1)))
             res = compare(cfg, got, ref)
@@ -143,12 +164,12 @@ def bias_report(out: Path, replicas: int = 16, seed: int = 0, t_end: float = 3.0
                              f"{d.mean:+.2f} [{d.lo:+.2f}, {d.hi:+.2f}] ({100 * rel:+.1f} %)", verdict,
                              f"{m.n}" + (f" ({n_div} diverged)" if n_div else "")])
                 csv_rows.append([case, k + 1, cfg.label, m.mean, m.lo, m.hi, d.mean, d.lo, d.hi, m.n, n_div,
-                                 verdict])
+                                 verdict, d.se])
     header = ["case", "step", "configuration", "mean peak [rad/s] (95 % CI)",
               "difference to reference [rad/s] (95 % CI)", f"within max({100 * TOLERANCE:g} %, 2 SE)",
               "replicas"]
     write_csv(out / "ensemble_bias.csv", ["case", "step", "configuration", "mean", "lo", "hi", "diff", "diff_lo",
-                                          "diff_hi", "replicas", "diverged", "verdict"], csv_rows)
+                                          "diff_hi", "replicas", "diverged", "verdict", "diff_se"], csv_rows)
     _figure(plot, out / "ensemble_bias.png")
     text = _text(markdown(header, rows), replicas, seed, t_end, scene) + "\n" + reading(csv_rows, plot)
     write_atomic(out / "ensemble_bias.md", text)
@@ -165,6 +186,10 @@ def reading(csv_rows: list[list], plot: dict) -> str:
         div = max((r[10] for r in mine), default=0)
         rel = [100 * r[6] / (r[3] - r[6]) for r in mine if np.isfinite(r[6]) and r[3] != r[6]]
         span = f"; differences {min(rel):+.1f} to {max(rel):+.1f} %" if rel else ""
+        sens = [100 * (max(TOLERANCE * (r[3] - r[6]), 2.0 * r[12]) + POWER_SE * r[12]) / (r[3] - r[6])
+                for r in mine if np.isfinite(r[12]) and r[3] != r[6]]
+        span += (f"; it detects a bias of {float(np.median(sens)):.1f} % with 80 % power (median over the "
+                 "case-steps)" if sens else "")
         lines.append(f"- {label}: unbiased on {ok} of {len(mine)} case-steps{span}"
                      + (f"; {div} of its replicas diverged (the guard stopped them)" if div else "") + ".")
     for case, series in plot.items():
@@ -246,7 +271,11 @@ discretization's effect on the statistics, not a stepper's error. `verlet_lanes`
 hub) is the reference's scheme and forces on the lane kernel: its trajectories leave the reference's within ~40 ms
 by the growth of round-off alone, so this comparison is the only one that can say it is the same model. The `E x0.1`
 row scales the booms' axial stiffness down tenfold, a common way to lengthen an explicit step (here 3.1x): it is
-a different model, and this table is where it shows whether the answer changes.
+a different model, and this table is where it shows whether the answer changes. The "reference model" rows run
+the converged reference (hinge dashpots and rigid hub contact, docs/convergence.md) on 32 draws, where `auto`
+takes the long step (`implicit_axial`, whose steps that meet the hub are taken as explicit sub-steps): they are
+compared with that model's explicit stepper at half the default step, `verlet_lanes` cfl 0.45 (the scalar
+`verlet` has no rigid contact).
 
 ![bias](ensemble_bias.png)
 
