@@ -123,8 +123,8 @@ the paper's. The reference rows run `sim.reports.convergence.reference_scene` (h
 with the paper's releases. `verlet` does not carry rigid contact, so those rows are divided by `verlet` on the
 penalty's stiff plateau ("penalty x4096", 4096x its default), which rigid contact is the limit of; `verlet_lanes`
 on the reference is the reference as the reports run it (its step the axial chords'), and `implicit_axial` there
-has its step bounded by the bending alone, a step in which a particle strikes the hub taken again as explicit
-sub-steps (docs/long_step.md has the bias at each cfl and the share of those steps). The "penalty x64" rows are
+has its step bounded by the bending alone, a step that meets the hub taken again as explicit sub-steps
+(docs/long_step.md has the bias at each cfl and the share of those steps). The "penalty x64" rows are
 the former reference, whose penalty bounds `implicit_axial`'s step. `implicit_axial` runs on the lane kernel
 (kernels/lanes_chords.py), about 2x its scalar solver measured side by side. The membrane scenes
 skip springs whose two ends still ride on the hub, so a step costs less early in the deployment than at the end
@@ -193,10 +193,9 @@ beforehand): the paper scene (`booms_rotatable_hub`, penalty hub contact) to 4 s
 `verlet` stepper of an older checkout, through the public API (`python -m sim.bench speed --baseline PATH`, PATH a
 worktree of that commit), and here the same scene on `verlet` and the converged reference
 (`sim.reports.convergence.reference_scene`: hinge dashpots, rigid hub contact) on `auto`, which takes the long
-step there (`implicit_axial`: the axial chords implicit, the step bounded by the bending, a step in which a
-particle strikes the hub taken again as explicit sub-steps; docs/long_step.md has its bias). The reference is
-the model the reports answer with; the paper scene's penalty contact is the one it converged from
-(docs/convergence.md)."""
+step there (`implicit_axial`: the axial chords implicit, the step bounded by the bending, a step that meets the hub
+taken again as explicit sub-steps; docs/long_step.md has its bias). The reference is the model the reports
+answer with; the paper scene's penalty contact is the one it converged from (docs/convergence.md)."""
 
 LANE_COUNTS = (6, 12, 24)  # booms per kernel call of the lane-count table
 
@@ -407,9 +406,8 @@ of two interleaved runs each. `batched` runs the replicas in one process on thre
 together by `sim.batch.KernelBatch` in shared kernel calls, one core each (`sim.ensemble(..., batched=True)`,
 `python -m sim run ... --replicas K --batched`): the same results, bit for bit, with no worker processes. The
 last row is the long step: the reference (hinge dashpots and rigid hub contact, sim.reports.convergence) with
-`implicit_axial` at cfl 0.9, its step bounded by the bending alone and a step in which a particle strikes the hub
-taken as explicit sub-steps (docs/long_step.md has its bias), batched the same way; "vs 1 worker" divides the
-first row's wall time.
+`implicit_axial` at cfl 0.9, its step bounded by the bending alone and a step that meets the hub taken as explicit
+sub-steps (docs/long_step.md has its bias), batched the same way; "vs 1 worker" divides the first row's wall time.
 """
 
 

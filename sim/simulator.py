@@ -212,8 +212,8 @@ class Simulator:
 
     @property
     def sub_stepped(self) -> int:
-        """How many steps so far had a particle strike the hub with implicit chords and were taken again as explicit
-        sub-steps (``implicit_axial`` with rigid contact; zero for every other stepper)."""
+        """How many steps so far met the hub with implicit chords and were taken again as explicit sub-steps
+        (``implicit_axial`` with rigid contact; zero for every other stepper)."""
         return int(self._diag[L.D_SUB_STEPPED])
 
     def _expand(self, a: np.ndarray, boom_axis: int) -> np.ndarray:

@@ -12,10 +12,8 @@ steppers' specs refuse those); the constrained flag means implicit axial chords 
 rigid chords of RATTLE, which run on the scalar loop. Rigid hub contact (the penalty's stiff limit) runs with either
 chord law, and each impact is the held particle's alone (lanes_chords.hold_free, reflect_held), as in the penalty's
 stiff limit where the contact is faster than the chords: with explicit chords in the step itself;
-with implicit chords a step whose projection holds a particle that strikes the hub is taken again from its start as
-explicit sub-steps with the axial springs back among the forces, the sub-step run.cfl of their bound (model
-P_SUB_DT); a particle that rests on the hub (pressed on it no faster than the step's kick, constraints.
-impact_velocity zero) stays held in the long step, its radial velocity zeroed after the second kick (reflect_held).
+with implicit chords a step whose projection holds a particle on the hub is taken again from its start as explicit
+sub-steps with the axial springs back among the forces, the sub-step run.cfl of their bound (model P_SUB_DT).
 """
 
 from __future__ import annotations
@@ -36,7 +34,6 @@ from .lanes_chords import (
     chord_scratch,
     held_particles,
     hold_free,
-    impacting_particles,
     old_chords,
     project_chords,
     reflect_held,
@@ -463,10 +460,9 @@ def verlet_lanes_run(bm, state, scratch, run, out):
     """``verlet_run`` for boom-only scenes with the booms as SIMD lanes: the same model arrays, state, scratch,
     stretch and samples (no membrane or boom contact), the same guard. With implicit axial chords (the
     constrained flag) the drift is followed by the chords' projection (lanes_chords.project_chords); a step whose
-    projection holds a particle that strikes the hub (rigid contact) is taken again from its start as explicit
-    sub-steps (the explicit step with the axial springs, counted in diag[D_SUB_STEPPED]), one that holds only
-    resting particles ends as a long step with their radial velocity zeroed. Returns (status, steps done, samples
-    written)."""
+    projection holds a particle on the hub (rigid contact) is taken again from its start as explicit sub-steps
+    (the explicit step with the axial springs, counted in diag[D_SUB_STEPPED]). Returns (status, steps done,
+    samples written)."""
     pos, vel, free_start, hub, F, diag = state
     W, bvec = scratch.W, scratch.bvec
     dt, n_steps, stride, k0, e_ref, fresh = run
@@ -527,12 +523,11 @@ def verlet_lanes_run(bm, state, scratch, run, out):
         omega_old = omega
         theta_old = theta
         # one pass of the phase loop below per force evaluation, so the force kernel is inlined once:
-        # explicit steps (EXPLICIT, n of them), or the long step's end (LONG_END), or a long step in which a
-        # particle struck the hub taken again: the start's forces with the axial springs (SUB_START), n explicit
-        # sub-steps, the end's forces without them (SUB_END)
+        # explicit steps (EXPLICIT, n of them), or the long step's end (LONG_END), or a long step that met the hub
+        # taken again: the start's forces with the axial springs (SUB_START), n explicit sub-steps, the end's
+        # forces without them (SUB_END)
         phase = EXPLICIT
         left = 1
-        held_long = 0.0
         if chords:
             save_state(C, X, Y, VX, VY, lo, nl)
             theta, omega, w_f = first_half(X, Y, VX, VY, FX, FY, rows, hk, dt, theta, omega, tau, hub_c)
@@ -546,10 +541,9 @@ def verlet_lanes_run(bm, state, scratch, run, out):
                 diag[D_FAIL_BOOM] = 0
                 diag[D_FAIL_ITEM] = 0
                 break
-            held_long = held_particles(C, lo, nl) if rigid_contact else 0.0
-            if held_long > 0.0 and impacting_particles(C, lo, nl) > 0.0:
-                # a particle strikes the hub: the step is taken again as explicit sub-steps with the axial springs,
-                # so each impact is the held particle's alone, faster than the chords, as with explicit chords
+            if rigid_contact and held_particles(C, lo, nl) > 0.0:
+                # the step meets the hub: taken again as explicit sub-steps with the axial springs, so each impact
+                # is the held particle's alone, faster than the chords, as with explicit chords
                 restore_state(C, X, Y, VX, VY, lo, nl)
                 theta = theta_old
                 omega = omega_old
@@ -561,7 +555,7 @@ def verlet_lanes_run(bm, state, scratch, run, out):
                 w_diss += w_f + w_chord
                 phase = LONG_END
         while True:
-            n_held = held_long if phase == LONG_END else 0.0
+            n_held = 0.0
             if phase == EXPLICIT:
                 if rigid_contact:
                     save_positions(C, X, Y, lo, nl)

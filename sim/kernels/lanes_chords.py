@@ -6,10 +6,10 @@ Particle rows are flat, k = i * lanes + b; chord rows are shifted by one lane ro
 (j + 1) * lanes + b), so the chord before the root chord and the chord after the tip exist and stay zero, and
 every pass runs over all lanes with selects instead of branches. Each boom's tridiagonal system is solved by
 Thomas with the lanes innermost (the rows below a lane's clamp are the identity), and the hub couples the booms by
-the same rank-one term as ``constraints._solve`` (Sherman-Morrison). A projection that holds a particle striking
-the hub (impacting_particles) tells kernels/lanes.py to take the step again as explicit sub-steps, whose impacts are
-the held particles' own (hold_free, reflect_held); particles resting on it stay held in the long step. The chord
-and contact laws (hold_on_radius, impact_velocity, compliant_residual, chord_work) are constraints.py's.
+the same rank-one term as ``constraints._solve`` (Sherman-Morrison). A projection that holds a particle on the hub
+tells kernels/lanes.py to take the step again as explicit sub-steps, whose impacts are the held particles' own
+(hold_free, reflect_held). The chord and contact laws (hold_on_radius, impact_velocity, compliant_residual,
+chord_work) are constraints.py's.
 Helpers called per element take numbers, not the scratch: the loops stay vectorizable.
 """
 
@@ -458,15 +458,4 @@ def held_particles(C, lo, nl):
     count = 0.0
     for k in range(np.uint64(lo * nl), np.uint64(held_.shape[0])):
         count += held_[k]
-    return count
-
-
-@kernel(inline=True)
-def impacting_particles(C, lo, nl):
-    """How many particles the last projection holds on the hub with an impact (constraints.impact_velocity
-    nonzero: approaching faster than this step's kick pushes them in); the others rest on it."""
-    held_, vn_, vk_ = C.held, C.vn, C.vk
-    count = 0.0
-    for k in range(np.uint64(lo * nl), np.uint64(held_.shape[0])):
-        count += 1.0 if (held_[k] != 0.0) & (impact_velocity(vn_[k], vk_[k]) != 0.0) else 0.0
     return count

@@ -96,7 +96,7 @@ D_BAD_PARTICLE = 2  # its particle (-1: none)
 D_POWER = 3  # power of the boom dampers, W
 D_FAIL_BOOM = 4  # boom of a failure the stepping kernel stopped at (-1: the membrane)
 D_FAIL_ITEM = 5  # particle, or membrane node / spring
-D_SUB_STEPPED = 6  # steps taken again as explicit sub-steps (a particle striking the hub, implicit chords): a count
+D_SUB_STEPPED = 6  # steps taken again as explicit sub-steps (implicit chords meeting the hub), a running count
 N_DIAG = 8
 
 # diagnostics of the membrane force kernel

@@ -283,7 +283,7 @@ def build_model(scene: Scene, cyclic: bool = False, inextensible: bool = False,
     omega_max = math.sqrt(max(interior, tip_row))
     # the hinge dashpots damp the top bending mode at rate beta omega^2 (bounded with the stencil's EI_max)
     damping_rate = (0.0 if solved else 4.0 * c_ax / m_e) + alpha + beta_b * 24.0 * k_b / m_e
-    if implicit_axial:  # a long step in which a particle strikes the hub runs as explicit sub-steps, axial rows back
+    if implicit_axial:  # a long step that meets the hub runs as explicit sub-steps, the axial rows back in
         w_sub = math.sqrt(max(interior, tip_row) + 4.0 * k_ax / m_e)  # the axial rows back on both
         params[L.P_SUB_DT] = scene.run.cfl * stable_step(w_sub, damping_rate + 4.0 * c_ax / m_e)
     if membrane is not None:  # the ties add to the rows of the tied boom particles (the tip has half mass)

@@ -179,9 +179,9 @@ def gain_of(study: Study, label: str) -> np.ndarray:
 
 
 def sub_stepped_share(s: LongStepSettings) -> list[list]:
-    """The share of implicit_axial's long steps in which a particle struck the hub, run again as explicit
-    sub-steps, per cfl and schedule, on the ensembles' first draw: what rigid contact costs the long step. Rows:
-    cfl, schedule, steps, sub-stepped steps, sub-steps per step."""
+    """The share of implicit_axial's long steps that met the hub and ran again as explicit sub-steps, per cfl and
+    schedule, on the ensembles' first draw: what rigid contact costs the long step. Rows: cfl, schedule, steps,
+    sub-stepped steps, sub-steps per step."""
     scene = reference_scene(s.scene).with_seed(replica_seed(s.seed, 0))
     rows = []
     for cfl in s.cfl:
@@ -286,8 +286,7 @@ that holds the paper's three large releases can still move one small release's p
 
 {markdown(["variant", "per-step mean peak [rad/s]", "draws on which the step is the worst"], per_step)}
 
-What the sub-steps cost: the share of `implicit_axial`'s steps in which a particle struck the hub (a particle
-resting on it stays held in the long step), on the first draw
+What the sub-steps cost: the share of `implicit_axial`'s steps that met the hub, on the first draw
 (`Simulator.sub_stepped`), and the explicit sub-steps each of them takes:
 
 {markdown(["cfl", "schedule", "steps", "sub-stepped", "share", "sub-steps per step"], share_rows)}

@@ -73,8 +73,7 @@ SPECS = (
                 call_verlet, BOOM_TERMS, cyclic=True),
     StepperSpec("implicit_axial", "velocity Verlet on every boom with the axial springs and dashpots implicit "
                 "(one tridiagonal solve along each boom, the booms as SIMD lanes): the axial mode leaves the step; "
-                "with rigid hub contact a step in which a particle strikes the hub runs as explicit sub-steps "
-                "(booms and hub only)",
+                "with rigid hub contact a step that meets the hub runs as explicit sub-steps (booms and hub only)",
                 call_lanes, SOLVED_TERMS, implicit_axial=True),
     StepperSpec("rattle", "velocity Verlet with inextensible chords (RATTLE) on every boom", call_verlet,
                 INEXTENSIBLE_TERMS | {"boom_contact"}, inextensible=True),

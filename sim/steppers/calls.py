@@ -36,8 +36,8 @@ class StepState:
 
 def call_verlet(m: Model, s: StepState, run: Stretch, out: Samples) -> Outcome:
     """kernels/verlet.verlet_run: every term, scalar layout (RATTLE when the model is inextensible). Implicit axial
-    chords with rigid hub contact run on the lanes only (kernels/lanes.verlet_lanes_run takes a step in which a
-    particle strikes the hub as explicit sub-steps)."""
+    chords with rigid hub contact run on the lanes only (kernels/lanes.verlet_lanes_run takes a step that meets
+    the hub as explicit sub-steps)."""
     flags = m.arrays.flags
     if flags[L.F_AXIAL_IMPLICIT] and flags[L.F_CONTACT_CONSTRAINT]:
         raise SceneError("run.stepper", "implicit_axial", "implicit axial chords with rigid hub contact run on the "

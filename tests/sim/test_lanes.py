@@ -117,8 +117,8 @@ def test_implicit_chords_on_lanes_are_the_scalar_solver(contact):
     """implicit_axial's lane kernel (kernels/lanes_chords.py) against the scalar projection of
     kernels/constraints.py on the same scene, step by step for 150 steps from a release that wraps the booms onto
     the hub: both solve the same Newton system with the same iterates, so the free particles agree to round-off
-    growth (measured: identical). With rigid contact the lanes take a step in which a particle strikes the hub as
-    explicit sub-steps (the next test), which the scalar loop does not carry."""
+    growth (measured: identical). With rigid contact the lanes take a step that meets the hub as explicit
+    sub-steps (the next test), which the scalar loop does not carry."""
     from sim.reports.convergence import reference_scene
     from sim.steppers.calls import call_verlet
 
@@ -173,37 +173,6 @@ def test_a_long_step_that_meets_the_hub_is_the_explicit_kernel_in_sub_steps():
     assert met and apart
     assert max(met) <= 1e-12
     assert min(apart) > 1e3 * max(met)
-
-
-def test_a_particle_resting_on_the_hub_stays_held_in_the_long_step():
-    """implicit_axial with rigid contact: a long step whose projection holds only particles resting on the hub
-    (pressed on it no faster than the step's kick pushes them) is not taken again as sub-steps; it ends with each
-    of them on its stowed radius and its radial velocity zero (the constraint's velocity half), to round-off
-    (measured 3e-16 of the speed), and no free particle inside the hub. Over 400 steps from 30 ms after a release
-    that wraps the booms onto the hub, both kinds of step occur."""
-    from sim.reports.convergence import reference_scene
-
-    scene = reference_scene("booms_rotatable_hub").replace(
-        **{"run.stepper": "implicit_axial", "run.cfl": 0.9, "imperfections.release_jitter": 0.0})
-    a = sim.Simulator(scene)
-    a.release(0.6)
-    a.advance(0.03)
-    resting, struck = 0, 0
-    for _ in range(400):
-        before = a.sub_stepped
-        a.advance(a.t + a.dt)
-        struck += a.sub_stepped > before
-        for b, fs in enumerate(a.free_start):
-            p, v, rs = a.pos[b, fs:], a.vel[b, fs:], a.model.r_stow[b, fs:]
-            r = np.linalg.norm(p, axis=1)
-            assert (r >= rs * (1 - 1e-9)).all()
-            if a.sub_stepped > before:
-                continue
-            on = r <= rs * (1 + 1e-9)
-            resting += int(on.sum())
-            v_r = np.einsum("ij,ij->i", p[on], v[on]) / r[on]
-            assert (np.abs(v_r) <= 1e-12 * np.linalg.norm(v[on], axis=1)).all()
-    assert resting > 0 and struck > 0
 
 
 def test_refused_where_it_has_no_kernel():
