@@ -53,9 +53,12 @@ class LongStepSettings:
     t_end: float = 3.0
     cfl: tuple[float, ...] = (0.1, 0.25, 0.5, 0.9)  # of the rigid-contact rows
     sweep: tuple[float, ...] = (0.25, 1.0, 4.0, 16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0)  # hub contact x default
+    confirm_replicas: int = 128  # fresh draws of the case with most hub contact, the long step at the last cfl
+    confirm_seed: int = 1000
 
 
-QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0, 1024.0))
+QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0, 1024.0), confirm_replicas=4)
+CONFIRM_CASE = "case_a"  # its small first release keeps the most particles on the hub, where the contact rule acts
 
 
 def variants(s: LongStepSettings) -> list[Variant]:
@@ -150,6 +153,23 @@ def limit_routes(s: LongStepSettings, cache: Path | None, progress: bool) -> lis
     return rows
 
 
+def confirm(s: LongStepSettings, cache: Path | None, progress: bool) -> list[list]:
+    """CONFIRM_CASE on confirm_replicas fresh draws (confirm_seed): the long step at the last cfl against the
+    half-step reference, paired, so a bias below what the study's draws resolve (about 2 %) is decided. Rows:
+    step, reference mean, long-step mean, paired difference, the bias it detects (2.8 SE)."""
+    scene = reference_scene(s.scene)
+    ref_v, long_v = (v for v in variants(s) if v.label in ("reference", f"implicit_axial cfl {s.cfl[-1]:g}"))
+    ref, got = (run_variant(scene, v, CONFIRM_CASE, s.confirm_replicas, s.confirm_seed, s.t_end, cache,
+                            progress).peaks for v in (ref_v, long_v))
+    rows = []
+    for k in range(ref.shape[1]):
+        d = _paired(got[:, k], ref[:, k])
+        m = float(np.nanmean(ref[:, k]))
+        rows.append([k + 1, _mean_cell(estimate(ref[:, k])), _mean_cell(estimate(got[:, k])), _fmt_diff(d, m),
+                     f"{2.8 * d.se:.2f} ({100 * 2.8 * d.se / m:.1f} %)"])
+    return rows
+
+
 def compare_rows(study: Study, base: str, labels: list[str]) -> tuple[list[list], list[list]]:
     """Per variant in labels, case and step: mean, paired difference to the variant ``base``, within 2 SE, the
     bias the test detects (2.8 SE); markdown rows and CSV rows."""
@@ -199,6 +219,7 @@ def report(out: Path, s: LongStepSettings = LongStepSettings(), progress: bool =
     study = run(s, cache, progress)
     sweep = contact_sweep(s, cache, progress)
     routes = limit_routes(s, cache, progress)
+    confirm_rows = confirm(s, cache, progress)
     ref_wall = study.cost(study.variants[1])[0]
     share_rows = [[f"{cfl:g}", name, str(n), str(k), f"{100 * k / n:.1f} %", str(sub)]
                   for cfl, name, n, k, sub in sub_stepped_share(s)]
@@ -272,6 +293,11 @@ sampling error when |difference| < 2 SE; the smallest bias the test detects (5 %
 ## Per-step means against the half-step reference
 
 {markdown(head, rows)}
+{CONFIRM_CASE} on {s.confirm_replicas} fresh draws (seed {s.confirm_seed}), where the study's draws resolve only
+about 4 %: `implicit_axial` cfl {s.cfl[-1]:g} against the same reference, paired:
+
+{markdown(["step", "reference [rad/s] (95 % CI)", f"implicit_axial cfl {s.cfl[-1]:g}",
+           "paired difference [rad/s] (95 % CI)", "detectable bias (2.8 SE)"], confirm_rows)}
 ## Without hub contact
 
 The same model with `hub.contact = false`: what the long step does to everything but the contact (the bending at

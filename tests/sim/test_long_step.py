@@ -6,7 +6,7 @@ import pytest
 
 from sim.ensembles import ensemble
 from sim.reports.convergence import on_reference_grid, reference_scene
-from sim.reports.long_step import QUICK, report, variants
+from sim.reports.long_step import CONFIRM_CASE, QUICK, report, variants
 from sim.stats import paired_difference, t_quantile
 
 DRAWS = {"replicas": 8, "seed": 3, "t_end": 2.5}
@@ -45,3 +45,5 @@ def test_report_writes_every_row(tmp_path):
     for case in ("case_a", "case_b"):
         assert sum(line.startswith(f"| {case} | x") for line in text.splitlines()) == len(QUICK.sweep)
     assert (tmp_path / "long_step.csv").read_text().count("\n") > 1
+    confirm = text.split(f"{CONFIRM_CASE} on {QUICK.confirm_replicas} fresh draws")[1].split("## ")[0]
+    assert sum(line.startswith(("| 1 |", "| 2 |")) for line in confirm.splitlines()) == 2  # case A's steps to 1.2 s
