@@ -103,8 +103,8 @@ def _time_cases(cases: Sequence[tuple], repeats: int = 3, progress: str | None =
     for k, (scene_name, stepper, _, t_end, _) in enumerate(cases):
         wall, sim = best[k]
         rows.append({"case": scene_name, "stepper": stepper, "ran": sim.stepper, "sim_s": t_end, "steps": sim.steps,
-                     "dt": sim.dt,
-                     "wall_s": wall, "wall_per_sim_s": wall / t_end, "us_per_step": 1e6 * sim.wall_time / sim.steps,
+                     "dt": sim.dt, "wall_s": wall, "wall_per_sim_s": wall / t_end,
+                     "us_per_step": 1e6 * sim.wall_time / sim.steps,
                      "particles": sim.model.n_booms * sim.model.n_particles * sim.model.copies
                      + (0 if sim.model.membrane is None else len(sim.model.membrane.mass))})
     return rows

@@ -272,7 +272,7 @@ def _row(pjx, pjy, pkx, pky, sx, sy, s_next_x, s_next_y, s_prev_x, s_prev_y, ls,
     """One chord's residual size (m^2) and its row of the Newton system in length (d|d| = d(sig) / (2 |d|)): the
     chord from particle j at pj to k at pk (m), its old vector s and its neighbours' (zero where none), old length
     ls, multiplier mu, inverse masses wj, wk (zero at the clamp), and for each end the (h, q) pairs of _moved.
-    Returns (size, rhs, diagonal, upper, lower, 1 / |d|)."""
+    Returns (size, rhs, diagonal, upper, lower)."""
     dx = pkx - pjx
     dy = pky - pjy
     ld = math.sqrt(dx * dx + dy * dy)
@@ -281,7 +281,7 @@ def _row(pjx, pjy, pkx, pky, sx, sy, s_next_x, s_next_y, s_prev_x, s_prev_y, ls,
     dg = wk * _moved(dx, dy, sx, sy, hkx, hky, qkx, qky) + wj * _moved(dx, dy, sx, sy, hjx, hjy, qjx, qjy)
     dup = wk * _moved(dx, dy, s_next_x, s_next_y, hkx, hky, qkx, qky)
     dlo = wj * _moved(dx, dy, s_prev_x, s_prev_y, hjx, hjy, qjx, qjy)
-    return abs(g) * (ld + l0), -g, -dg * inv - ls / big_k, dup * inv, dlo * inv, inv
+    return abs(g) * (ld + l0), -g, -dg * inv - ls / big_k, dup * inv, dlo * inv
 
 
 @kernel(inline=True)
@@ -297,9 +297,9 @@ def _rows(C, X, Y, lo, l0, c_dt, big_k, hub_free, inertia, clamp, holding):
         r = k + u
         hjx, hjy, qjx, qjy = (hx_[k], hy_[k], qx_[k], qy_[k]) if holding else (0.0, 0.0, 0.0, 0.0)
         hkx, hky, qkx, qky = (hx_[r], hy_[r], qx_[r], qy_[r]) if holding else (0.0, 0.0, 0.0, 0.0)
-        e, g, dia, upp, lwr, inv = _row(X[k], Y[k], X[r], Y[r], sx_[r], sy_[r], sx_[r + u], sy_[r + u], sx_[k],
-                                        sy_[k], ls_[r], mu[r], im_[k], im_[r], hjx, hjy, qjx, qjy, hkx, hky, qkx, qky,
-                                        l0, c_dt, big_k)
+        e, g, dia, upp, lwr = _row(X[k], Y[k], X[r], Y[r], sx_[r], sy_[r], sx_[r + u], sy_[r + u], sx_[k], sy_[k],
+                                   ls_[r], mu[r], im_[k], im_[r], hjx, hjy, qjx, qjy, hkx, hky, qkx, qky, l0, c_dt,
+                                   big_k)
         a = act[r] != 0.0
         err[r] = e if a else 0.0
         rhs[r] = g if a else 0.0
@@ -356,9 +356,8 @@ def project_chords(C, X, Y, VX, VY, FX, FY, free_, rs_, stx, sty, clamp, lo, the
     the hub angle) onto the chords' implicit law (springs k_ax N/m, dashpots c_ax N s/m), with rigid hub contact
     when ``contact``; set the half-step velocities to the projected displacement / dt. Flat lane rows: FX, FY the
     step's first forces (N, for radial_start), free_ (0/1), the stowed radii rs_ (m) and the stowed positions stx,
-    sty in the hub frame (m). bvec (one per lane)
-    receives each boom's hub coupling. Returns (hub angle rad, hub rate rad/s, iterations, work the chords
-    dissipated J); iterations < 0 means no convergence."""
+    sty in the hub frame (m). bvec (one per lane) receives each boom's hub coupling. Returns (hub angle rad, hub
+    rate rad/s, iterations, work the chords dissipated J); iterations < 0 means no convergence."""
     nl, n, u, k_lo, k_ch, k_end = _bounds(clamp, lo, X)
     xo, yo, act, im_ = C.xo, C.yo, C.act, C.inv_m
     sx_, sy_, ls_, mu = C.sx, C.sy, C.ls, C.mu
