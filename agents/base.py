@@ -29,6 +29,7 @@ class EnvFacts:
     releasable: int  # particles per boom that can be released
     first_mode: float  # first bending frequency of the deployed boom, rad/s (the model's analytic value)
     damping_ratio: float  # of that mode
+    rate_history: int = 0  # lagged hub-rate samples after the observation's named terms
 
     @classmethod
     def of(cls, env) -> EnvFacts:
@@ -36,7 +37,8 @@ class EnvFacts:
         if e.sim is None:
             e.reset()
         return cls(e.delay_min, e.delay_max, e.time_budget, e.max_releases, e.scene.booms.length,
-                   e.sim.model.n_particles - 1, e.sim.model.first_mode, e.scene.booms.damping_ratio)
+                   e.sim.model.n_particles - 1, e.sim.model.first_mode, e.scene.booms.damping_ratio,
+                   e.rate_history)
 
 
 class Agent:

@@ -5,7 +5,8 @@ and its overhead against the same evaluations in one process; writes docs/sweep.
 ``python -m agents.bench vec``: decisions per second of the vector environments PPO can train on (DummyVecEnv,
 SubprocVecEnv, ThreadedVecEnv, BatchedVecEnv), measured side by side on the same seeds and actions, the share of a
 decision spent in the simulator's kernels, and one environment on one core (the evaluation and the closed-loop
-environments, explicit and long step); writes docs/vec_env.md."""
+environments, explicit and long step); writes docs/vec_env.md.
+``python -m agents.bench learning``: the learning benchmark (agents/learning_bench.py); writes docs/learning.md."""
 
 from __future__ import annotations
 
@@ -157,7 +158,59 @@ def build_parser() -> Parser:
     v.add_argument("--episodes", type=int, default=4, help="episodes per single-environment row")
     v.add_argument("--out", type=Path, default=Path("out/bench/vec_env.md"),
                    help="report written (docs/vec_env.md: the committed one)")
+    lb = sub.add_parser("learning", help="learners from scratch and residual, scored at fixed episode budgets on "
+                        "common held-out draws against the best open-loop schedule (docs/learning.md)")
+    from .learning import LEARNERS
+
+    lb.add_argument("--learners", default=",".join(x.name for x in LEARNERS),
+                    help="comma-separated, among the learners of agents/learning.py")
+    lb.add_argument("--seeds", default="0,1,2", help="training seeds, comma-separated")
+    lb.add_argument("--budgets", default="250,500,1000,2000,4000",
+                    help="simulated episodes at which each run is snapshotted and scored, increasing")
+    lb.add_argument("--draws", type=int, default=32, help="held-out draws every snapshot is scored on")
+    lb.add_argument("--confirm", type=int, default=128,
+                    help="fresh draws on which the closed-loop run with the best tail is confirmed (0: none)")
+    lb.add_argument("--scene", default=None,
+                    help="bundled scene name or TOML path instead of the reference scene (for quick checks)")
+    lb.add_argument("--settle-time", type=float, default=2.0, help="simulated time after the last release, s")
+    lb.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    lb.add_argument("--out", type=Path, default=Path("out/bench/learning"),
+                    help="folder of the runs, scores and report (docs/learning.md: the committed one)")
     return p
+
+
+def main_learning(args, parser: Parser) -> int:
+    from .learning import closed_loop_env
+    from .learning_bench import benchmark, learner_names, parse_list
+
+    try:
+        learners = parse_list(args.learners, "learners", learner_names())
+        seeds = parse_list(args.seeds, "seeds")
+        budgets = parse_list(args.budgets, "budgets")
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.draws < 2:
+        parser.error(f"--draws = {args.draws}: an integer >= 2 (paired CIs need two draws)")
+    if args.confirm != 0 and args.confirm < 2:
+        parser.error(f"--confirm = {args.confirm}: 0 (none) or an integer >= 2")
+    if args.workers is not None and args.workers < 1:
+        parser.error(f"--workers = {args.workers}: an integer >= 1")
+    if not 0.0 <= args.settle_time <= 60.0:
+        parser.error(f"--settle-time = {args.settle_time}: a time in [0, 60] s")
+    env_kw = closed_loop_env() | {"settle_time": args.settle_time}
+    if args.scene is not None:
+        from sim.config.scene import load_scene
+        from sim.errors import SceneError
+
+        try:
+            load_scene(args.scene)
+        except (SceneError, OSError) as exc:
+            parser.error(f"--scene {args.scene}: {exc}")
+        env_kw = {k: v for k, v in env_kw.items() if k != "scene_overrides"} | {"scene": args.scene}
+    print(benchmark(args.out, learners, seeds, budgets, args.draws, args.workers, env_kw,
+                    confirm_draws=args.confirm))
+    print(f"wrote {args.out / 'learning.md'}, {args.out / 'learning.csv'}, {args.out / 'learning.png'}")
+    return 0
 
 
 def main_vec(args, parser: Parser) -> int:
@@ -212,6 +265,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.cmd == "vec":
         return main_vec(args, parser)
+    if args.cmd == "learning":
+        return main_learning(args, parser)
     if args.replicas < 1:
         parser.error(f"--replicas = {args.replicas}: an integer >= 1")
     rows, n_sched, n_items = bench_sweep(args.scene, args.schedules, args.replicas)

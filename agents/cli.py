@@ -47,7 +47,8 @@ def build_parser() -> Parser:
     e.add_argument("--delay-max", type=float, default=None,
                    help="longest delay before a release, s (default: a ppo agent's training value, else 2.0)")
     e.add_argument("--agents", default=DEFAULT_AGENTS, help="comma-separated agents; also "
-                   "one_shot, random, ppo (the shipped policy), ppo:DIR, file:SCHEDULE.toml")
+                   "one_shot, random, ppo (the shipped policy), ppo:DIR, sac (the shipped SAC policy), sac:DIR, "
+                   "file:SCHEDULE.toml")
     e.add_argument("--episodes", "--replicas", type=int, default=8, dest="episodes",
                    help="episodes per agent, each one imperfection draw (the same draws for every agent)")
     e.add_argument("--baseline", help="agent the others are compared with, paired (default: case_c when it plays)")
@@ -160,23 +161,28 @@ def _check_out(path: Path, is_file: bool = False) -> None:
         raise SceneError("--out", str(path), f"a path under a writable folder ({parent} is not)")
 
 
-def _environment_of(specs: list[str], scene: str) -> tuple[int, float]:
-    """Decisions per episode and longest delay an evaluation of these agents defaults to: those of the first
-    PPO policy among them, else the most releases of any schedule file (at least 3) and 2 s."""
+POLICY_ENV_KEYS = ("rate_history", "scene_overrides")  # what a policy observes and the model it was trained on
+
+
+def _environment_of(specs: list[str], scene: str) -> tuple[int, float, dict]:
+    """Decisions per episode, longest delay and further environment arguments an evaluation of these agents
+    defaults to: those of the first PPO policy among them (with its rate history and scene overrides), else the
+    most releases of any schedule file (at least 3), 2 s and none."""
     from sim.config.schedule import load_schedule_file
 
-    from .ppo import policy_environment, policy_meta_path, shipped_policy
+    from .ppo import SHIPPED_KINDS, policy_environment, policy_meta_path, shipped_policy
 
     for spec in specs:
         name, _, arg = spec.partition(":")
-        if name == "ppo":
-            path = Path(arg) if arg else shipped_policy(Path(scene).stem)
+        if name in SHIPPED_KINDS:
+            path = Path(arg) if arg else shipped_policy(Path(scene).stem, name)
             if not policy_meta_path(path).exists():
                 raise AgentSpecError(f"{spec}: no policy.json in {path} (a folder `agents train` wrote)")
             kw = policy_environment(path)
-            return int(kw["max_releases"]), float(kw["delay_max"])
+            extra = {k: kw[k] for k in POLICY_ENV_KEYS if kw.get(k)}
+            return int(kw["max_releases"]), float(kw["delay_max"]), extra
     files = [load_schedule_file(Path(a[5:])) for a in specs if a.startswith("file:")]
-    return max([3, *(len(f.releases) for f in files)]), 2.0
+    return max([3, *(len(f.releases) for f in files)]), 2.0, {}
 
 
 def _check_flags(args) -> None:
@@ -202,10 +208,10 @@ def _run(args) -> int:
         if not specs:
             raise SceneError("--agents", args.agents, "at least one agent name (see --help)")
         check_unique("--agents", args.agents, specs, "agent")
-        n_rel, delay_max = _environment_of(specs, args.scene)
+        n_rel, delay_max, extra = _environment_of(specs, args.scene)
         n_rel = args.max_releases if args.max_releases is not None else n_rel
         delay_max = args.delay_max if args.delay_max is not None else delay_max
-        kw = env_kwargs(args.scene, args.randomize, max_releases=n_rel, delay_max=delay_max)
+        kw = env_kwargs(args.scene, args.randomize, max_releases=n_rel, delay_max=delay_max, **extra)
         if args.stepper is not None:
             kw["stepper"] = args.stepper
         if isinstance(args.episodes, int) and args.episodes < 1:

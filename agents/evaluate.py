@@ -79,9 +79,9 @@ def _episode_task(env_kwargs: dict, agent: Agent, seed: int, imperfection_seed: 
 
 
 def report_name(spec: str) -> str:
-    """The name an agent's rows carry in a report (and a baseline is given by): a file: or ppo: spec whole, else
+    """The name an agent's rows carry in a report (and a baseline is given by): a file:, ppo: or sac: spec whole, else
     the agent's name without its argument."""
-    return spec if spec.startswith(("file:", "ppo:")) else spec.split(":")[0]
+    return spec if spec.startswith(("file:", "ppo:", "sac:")) else spec.split(":")[0]
 
 
 def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: Path = Path("out/eval"),

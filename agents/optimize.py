@@ -96,32 +96,41 @@ def schedule_actions(schedule: Schedule, env) -> np.ndarray:
     return np.clip(acts, -1.0, 1.0)
 
 
-def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 1, sigma0: float = 0.5,
-             out: Path | None = None, progress: bool = True, start: Schedule | None = None, kind: str = "mean",
-             rescore: int = 8, workers: int | None = None) -> Optimized:
-    """CMA-ES over action sequences (from zero, or from the actions of ``start``) with ``budget`` episode
-    evaluations in generations of shared draws; the final mean re-scored on ``rescore`` fresh draws."""
+def population(max_releases: int) -> int:
+    """CMA-ES candidates per generation for max_releases x 2 actions (the cma package's default rule, at least 6)."""
+    return max(6, 4 + int(3 * np.log(2 * max_releases)))
+
+
+def check_search(budget: int, sigma0: float, episodes: int, kind: str) -> None:
+    """SceneError naming the option of a CMA-ES search setting out of its range."""
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 2:
         raise SceneError("--budget", budget, "an integer >= 2 (episode evaluations)")
     if not (isinstance(sigma0, int | float) and math.isfinite(sigma0) and 0.0 < sigma0 <= 2.0):
         raise SceneError("--sigma", sigma0, "a step size in (0, 2] action units")
-    for name, v in (("--episodes", episodes), ("--rescore", rescore)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise SceneError(name, v, "an integer >= 1 (imperfection draws)")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise SceneError("--episodes", episodes, "an integer >= 1 (imperfection draws)")
     if kind not in OBJECTIVES:
         raise SceneError("--objective", kind, f"one of {list(OBJECTIVES)}")
+
+
+def cma_search(env_kwargs: dict, budget: int, seed: int = 0, episodes: int = 1, sigma0: float = 0.5,
+               kind: str = "mean", start: Schedule | None = None, workers: int | None = None, progress: bool = True,
+               on_generation=None) -> tuple[np.ndarray, int]:
+    """CMA-ES over action sequences (from zero, or from the actions of ``start``) for whole generations of
+    shared draws until ``budget`` episodes are spent; returns the search distribution's final mean (max_releases
+    x 2 actions) and the generations run. ``on_generation(episodes_so_far, mean_actions)`` after each one."""
+    check_search(budget, sigma0, episodes, kind)
     env = StepwiseDeploymentEnv(**env_kwargs)
     n = env.max_releases
     x0 = np.zeros(2 * n) if start is None else schedule_actions(start, env).ravel()
-    popsize = max(6, 4 + int(3 * np.log(2 * n)))
+    popsize = population(n)
     es = cma.CMAEvolutionStrategy(x0, sigma0, {"seed": seed + 1, "bounds": [-1.0, 1.0], "verbose": -9,
                                                "popsize": popsize})
     workers = workers or default_workers(popsize * episodes)
     generations = max(1, -(-budget // (popsize * episodes)))  # whole generations
     g = 0
-    with tqdm(total=generations * popsize * episodes + (episodes + rescore), unit="episode",
-              desc=f"cma-es ({popsize} x {episodes} draws per generation)", disable=not progress,
-              leave=False) as bar:
+    with tqdm(total=generations * popsize * episodes, unit="episode", disable=not progress, leave=False,
+              desc=f"cma-es ({popsize} x {episodes} draws per generation)") as bar:
         while g < generations and not es.stop():
             xs = es.ask()
             seeds = generation_seeds(seed, g, episodes)
@@ -131,13 +140,32 @@ def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 
             bar.update(len(tasks))
             bar.set_postfix(generation=g + 1, best=f"{-min(objective(-r, kind) for r in rets):.3f}")
             g += 1
-        mean = np.clip(np.asarray(es.result.xfavorite), -1.0, 1.0).reshape(n, 2)
-        last = generation_seeds(seed, g - 1, episodes)
-        fresh = fresh_seeds(seed, rescore)
-        runs = parallel_map(_episode, [(env_kwargs, mean, s) for s in last + fresh], workers)
-        bar.update(len(runs))
+            if on_generation is not None:
+                on_generation(g * popsize * episodes, _mean(es, n))
+    return _mean(es, n), g
+
+
+def _mean(es, n: int) -> np.ndarray:
+    """The search distribution's mean as max_releases x 2 actions inside the action box."""
+    return np.clip(np.asarray(es.result.xfavorite), -1.0, 1.0).reshape(n, 2)
+
+
+def optimize(env_kwargs: dict, budget: int = 60, seed: int = 0, episodes: int = 1, sigma0: float = 0.5,
+             out: Path | None = None, progress: bool = True, start: Schedule | None = None, kind: str = "mean",
+             rescore: int = 8, workers: int | None = None) -> Optimized:
+    """CMA-ES over action sequences (cma_search) with ``budget`` episode evaluations in generations of shared
+    draws; the final mean re-scored on its last generation's draws and on ``rescore`` fresh draws."""
+    check_search(budget, sigma0, episodes, kind)
+    if isinstance(rescore, bool) or not isinstance(rescore, int) or rescore < 1:
+        raise SceneError("--rescore", rescore, "an integer >= 1 (imperfection draws)")
+    mean, g = cma_search(env_kwargs, budget, seed, episodes, sigma0, kind, start, workers, progress)
+    last = generation_seeds(seed, g - 1, episodes)
+    fresh = fresh_seeds(seed, rescore)
+    runs = parallel_map(_episode, [(env_kwargs, mean, s) for s in last + fresh],
+                        workers or default_workers(episodes + rescore), "cma-es rescoring" if progress else None)
     search = np.array([r for r, _ in runs[:episodes]])
     fresh_ret = np.array([r for r, _ in runs[episodes:]])
+    popsize = population(mean.shape[0])
     result = Optimized(runs[episodes][1], kind, objective(-search, kind), objective(-fresh_ret, kind),
                        estimate(fresh_ret), g * popsize * episodes + len(runs), g)
     if out is not None:

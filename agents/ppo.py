@@ -52,29 +52,40 @@ def load_hyperparams(path: Path | None = None) -> dict:
     return hp
 
 
-POSITIVE_INTS = ("n_envs", "n_steps", "batch_size", "n_epochs", "eval_freq", "eval_episodes", "checkpoint_freq")
+POSITIVE_INTS = ("n_envs", "n_steps", "batch_size", "n_epochs", "eval_freq", "eval_episodes", "checkpoint_freq",
+                 "buffer_size", "train_freq", "gradient_steps")
+NON_NEGATIVE_INTS = ("learning_starts",)
 POSITIVE_REALS = ("learning_rate", "clip_range", "max_grad_norm")
-UNIT_REALS = ("gamma", "gae_lambda")  # (0, 1]
-NON_NEGATIVE_REALS = ("ent_coef", "vf_coef")
+UNIT_REALS = ("gamma", "gae_lambda", "tau")  # (0, 1]
+NON_NEGATIVE_REALS = ("vf_coef",)
 
 
-def check_hyperparams(hp: dict, where: str = "hyperparameters") -> None:
-    """Every key known (the trainer's, vec_env, or an argument of stable-baselines3's PPO) and every value of the
-    type and range it needs; a TrainingError naming the key, before any folder is made or model built."""
+def check_hyperparams(hp: dict, where: str = "hyperparameters", algorithm=None) -> None:
+    """Every key known (the trainer's, vec_env, norm_reward, or an argument of the stable-baselines3 algorithm,
+    default PPO) and every value of the type and range it needs; a TrainingError naming the key, before any
+    folder is made or model built."""
     import inspect
 
-    from stable_baselines3 import PPO
+    if algorithm is None:
+        from stable_baselines3 import PPO as algorithm
 
-    known = set(TRAINER_KEYS) | {"vec_env"} | (set(inspect.signature(PPO.__init__).parameters) - {"self", "env"})
+    own = set(TRAINER_KEYS) | {"vec_env", "norm_reward"}
+    known = own | (set(inspect.signature(algorithm.__init__).parameters) - {"self", "env"})
     if unknown := sorted(set(hp) - known):
-        raise TrainingError(f"{where}: unknown keys {unknown} (the trainer's {list(TRAINER_KEYS)}, vec_env, or "
-                            "arguments of stable_baselines3.PPO)")
+        raise TrainingError(f"{where}: unknown keys {unknown} (the trainer's {sorted(own)}, or arguments of "
+                            f"stable_baselines3.{algorithm.__name__})")
+    if "norm_reward" in hp and not isinstance(hp["norm_reward"], bool):
+        raise TrainingError(f"{where}: norm_reward = {hp['norm_reward']!r}: true or false")
 
     for key, ok, need in [*((k, lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1,
                              "an integer >= 1") for k in POSITIVE_INTS),
+                          *((k, lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 0,
+                             "an integer >= 0") for k in NON_NEGATIVE_INTS),
                           *((k, lambda v: is_real(v) and v > 0, "a number > 0") for k in POSITIVE_REALS),
                           *((k, lambda v: is_real(v) and 0 < v <= 1, "a number in (0, 1]") for k in UNIT_REALS),
                           *((k, lambda v: is_real(v) and v >= 0, "a number >= 0") for k in NON_NEGATIVE_REALS),
+                          ("ent_coef", lambda v: (is_real(v) and v >= 0) or (isinstance(v, str) and re.fullmatch(
+                              r"auto(_\d+(\.\d*)?)?", v) is not None), "a number >= 0, or 'auto' / 'auto_X' (SAC)"),
                           ("log_std_init", is_real, "a finite number"),
                           ("net_arch", lambda v: isinstance(v, list) and v and all(
                               isinstance(x, int) and not isinstance(x, bool) and x >= 1 for x in v),
@@ -278,6 +289,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     net_arch = hp.pop("net_arch")
     log_std_init = float(hp.pop("log_std_init"))
     policy = hp.pop("policy")
+    norm_reward = bool(hp.pop("norm_reward", True))
     wrap = {}
     if residual is not None:
         from .residual import ResidualAction, check_scale
@@ -308,7 +320,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         model, venv = load_sb3(out, *ckpt, venv)
         done = model.num_timesteps
     else:
-        venv = VecNormalize(venv, gamma=hp["gamma"], norm_obs=True, norm_reward=True)
+        venv = VecNormalize(venv, gamma=hp["gamma"], norm_obs=True, norm_reward=norm_reward)
         model = PPO(policy, venv, seed=seed, verbose=0, tensorboard_log=tb,
                     policy_kwargs={"net_arch": net_arch, "log_std_init": log_std_init}, **hp)
         done = 0
@@ -442,17 +454,41 @@ def plot_learning_curve(out: Path) -> Path | None:
     return path
 
 
+def relu(x: np.ndarray) -> np.ndarray:
+    return np.maximum(x, 0.0)
+
+
+ACTIVATIONS = {"tanh": np.tanh, "relu": relu}
+OUTPUTS = ("clip", "tanh")  # PPO's Gaussian mean is clipped to the action box; SAC's is squashed by tanh
+
+
+def _actor(model) -> tuple[list, object, str, str]:
+    """The deterministic actor of a stable-baselines3 model: (hidden linear layers, output layer, activation
+    name, output map). PPO: mlp_extractor.policy_net and action_net, clipped; SAC: actor.latent_pi and actor.mu,
+    squashed by tanh."""
+    import torch.nn as nn
+
+    pol = model.policy
+    if hasattr(pol, "actor") and hasattr(pol.actor, "mu"):
+        hidden, head, output = pol.actor.latent_pi, pol.actor.mu, "tanh"
+    else:
+        hidden, head, output = pol.mlp_extractor.policy_net, pol.action_net, "clip"
+    names = {type(m).__name__.lower() for m in hidden if not isinstance(m, nn.Linear)}
+    if len(names) > 1 or not names <= set(ACTIVATIONS):
+        raise TrainingError(f"the actor's activations {sorted(names)}: one of {sorted(ACTIVATIONS)} throughout")
+    return [m for m in hidden if isinstance(m, nn.Linear)], head, names.pop() if names else "tanh", output
+
+
 def export_policy(model, vecnorm, path: Path, env_kwargs: dict, residual: dict | None = None) -> Path:
-    """Plain weights of the deterministic actor and the observation normalization (and, for a residual policy,
-    the schedule it corrects and the scale, Residual.describe())."""
-    sd = {k: v.detach().cpu().numpy() for k, v in model.policy.state_dict().items()}
-    layers = sorted({int(k.split(".")[2]) for k in sd if k.startswith("mlp_extractor.policy_net.")})
+    """Plain weights of the deterministic actor (PPO's or SAC's) and the observation normalization (and, for a
+    residual policy, the schedule it corrects and the scale, Residual.describe())."""
+    hidden, head, activation, output = _actor(model)
     arrays = {}
-    for i, idx in enumerate(layers):
-        arrays[f"w{i}"] = sd[f"mlp_extractor.policy_net.{idx}.weight"]
-        arrays[f"b{i}"] = sd[f"mlp_extractor.policy_net.{idx}.bias"]
-    arrays["w_out"] = sd["action_net.weight"]
-    arrays["b_out"] = sd["action_net.bias"]
+    for i, layer in enumerate(hidden):
+        arrays[f"w{i}"] = layer.weight.detach().cpu().numpy()
+        arrays[f"b{i}"] = layer.bias.detach().cpu().numpy()
+    arrays["w_out"] = head.weight.detach().cpu().numpy()
+    arrays["b_out"] = head.bias.detach().cpu().numpy()
     arrays["obs_mean"] = vecnorm.obs_rms.mean.astype(np.float64)
     arrays["obs_var"] = vecnorm.obs_rms.var.astype(np.float64)
     arrays["clip_obs"] = np.array(vecnorm.clip_obs, dtype=np.float64)
@@ -462,8 +498,9 @@ def export_policy(model, vecnorm, path: Path, env_kwargs: dict, residual: dict |
     tmp = path.with_name(f".{path.stem}.tmp.npz")
     np.savez(tmp, **arrays)
     os.replace(tmp, path)  # an interruption leaves the old policy or the new one
-    meta = {"format": "stepwise-deploy policy v1", "hidden_layers": len(layers), "activation": "tanh",
-            "env_kwargs": env_kwargs, "num_timesteps": int(model.num_timesteps)}
+    meta = {"format": "stepwise-deploy policy v1", "hidden_layers": len(hidden), "activation": activation,
+            "output": output, "algorithm": type(model).__name__, "env_kwargs": env_kwargs,
+            "num_timesteps": int(model.num_timesteps)}
     if residual is not None:
         meta["residual"] = residual
     write_atomic(path.with_suffix(".json"), json.dumps(meta, indent=1))
@@ -471,8 +508,8 @@ def export_policy(model, vecnorm, path: Path, env_kwargs: dict, residual: dict |
 
 
 class PolicyAgent(Agent):
-    """A trained policy from policy.npz: normalized observation -> tanh MLP -> mean action, clipped (for a
-    residual policy: added, scaled, to its schedule's action)."""
+    """A trained policy from policy.npz: normalized observation -> MLP (policy.json's activation) -> mean action,
+    clipped (PPO) or squashed by tanh (SAC); for a residual policy added, scaled, to its schedule's action."""
 
     name = "ppo"
 
@@ -486,6 +523,11 @@ class PolicyAgent(Agent):
                 self.arrays = {k: z[k] for k in z.files}
             self.meta = json.loads(policy_meta_path(path).read_text())
             self.n_hidden = int(self.meta["hidden_layers"])
+            self.activation = self.meta.get("activation", "tanh")
+            ACTIVATIONS[self.activation]  # noqa: B018 (a KeyError for an unknown one)
+            self.output = self.meta.get("output", "clip")
+            if self.output not in OUTPUTS:
+                raise ValueError(f"output {self.output!r} is not one of {OUTPUTS}")
         except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as exc:
             raise AgentSpecError(f"ppo:{path.parent}: no policy this trainer exported there (policy.npz and "
                                  f"policy.json; {exc})") from exc
@@ -526,12 +568,15 @@ class PolicyAgent(Agent):
         vector, or decisions, delay range or time budget other than the ones it was trained on."""
         from deploy_env.observations import OBS_NAMES
 
-        n_obs = self.arrays["obs_mean"].shape[0]
-        if n_obs != len(OBS_NAMES):
-            raise SceneError(f"policy {path}", f"{n_obs} observations",
-                             f"{len(OBS_NAMES)} (the environment's observation changed since it was trained; "
-                             "train it again)")
         kw, f = policy_environment(path), self.facts
+        n_obs, trained_history = self.arrays["obs_mean"].shape[0], int(kw.get("rate_history", 0))
+        if n_obs != len(OBS_NAMES) + trained_history:
+            raise SceneError(f"policy {path}", f"{n_obs} observations",
+                             f"{len(OBS_NAMES) + trained_history} (the environment's observation changed since it "
+                             "was trained; train it again)")
+        if f.rate_history != trained_history:
+            raise SceneError(f"policy {path}", f"rate_history = {f.rate_history}",
+                             f"{trained_history}, the rate history it was trained with")
         trained = (kw["max_releases"], kw["delay_min"], kw["delay_max"], kw["settle_time"])
         budget = kw["max_releases"] * kw["delay_max"] + kw["settle_time"]
         here = (f.max_releases, f.delay_min, f.delay_max)
@@ -544,8 +589,9 @@ class PolicyAgent(Agent):
         a = self.arrays
         x = np.clip((obs - a["obs_mean"]) / np.sqrt(a["obs_var"] + a["epsilon"]), -a["clip_obs"], a["clip_obs"])
         for i in range(self.n_hidden):
-            x = np.tanh(a[f"w{i}"] @ x + a[f"b{i}"])
-        act = np.clip(a["w_out"] @ x + a["b_out"], -1.0, 1.0)
+            x = ACTIVATIONS[self.activation](a[f"w{i}"] @ x + a[f"b{i}"])
+        head = a["w_out"] @ x + a["b_out"]
+        act = np.tanh(head) if self.output == "tanh" else np.clip(head, -1.0, 1.0)
         return act if self.residual is None else self.residual.combine(obs, act).astype(np.float64)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
@@ -573,11 +619,19 @@ def policy_environment(path: Path) -> dict:
     return defaults | meta["env_kwargs"]
 
 
-def shipped_policy(scene: str) -> Path:
-    """The policy shipped in the repository for a scene."""
-    return SHIPPED / scene / "policy.npz"
+SHIPPED_KINDS = ("ppo", "sac")  # the residual PPO policy (the scene's folder) and the SAC one (<scene>_sac)
+
+
+def shipped_policy(scene: str, kind: str = "ppo") -> Path:
+    """The policy of a kind (SHIPPED_KINDS) shipped in the repository for a scene."""
+    return SHIPPED / (scene if kind == "ppo" else f"{scene}_{kind}") / "policy.npz"
 
 
 def make_ppo(ctx, arg):
-    """Agent factory: the shipped policy of the scene, or ppo:DIR."""
+    """Agent factory: the shipped residual PPO policy of the scene, or ppo:DIR."""
     return PolicyAgent(ctx.facts, Path(arg) if arg else shipped_policy(ctx.scene.name))
+
+
+def make_sac(ctx, arg):
+    """Agent factory: the shipped SAC policy of the scene (the learning benchmark's best), or sac:DIR."""
+    return PolicyAgent(ctx.facts, Path(arg) if arg else shipped_policy(ctx.scene.name, "sac"))

@@ -40,6 +40,8 @@ AGENTS = (
     Entry("cmaes", optimize.make_cmaes, "the CMA-ES schedule in the work folder (optimized there first if missing)"),
     Entry("ppo", ppo.make_ppo, "a PPO policy: the shipped one, or ppo:DIR (policy.npz + policy.json)",
           takes_arg=True),
+    Entry("sac", ppo.make_sac, "a SAC policy: the shipped one (closed loop on the reference model), or sac:DIR",
+          takes_arg=True),
 )
 REGISTRY = {e.name: e for e in AGENTS}
 if len(REGISTRY) != len(AGENTS):

@@ -12,7 +12,7 @@ import sim
 from sim.errors import is_real
 from sim.kernels import layout as L
 
-from .observations import OBS_BOUND, OBS_NAMES, Snapshot, observe
+from .observations import HISTORY_SPACING, MAX_RATE_HISTORY, OBS_BOUND, OBS_NAMES, Snapshot, observe, rate_history
 from .rewards import COSTS, reward_terms, vibration_cost
 from .spaces import map_action, particles_for
 
@@ -61,6 +61,10 @@ class StepwiseDeploymentEnv(gym.Env):
     | 13 | step_rms_rate | rms hub rate during the previous step / 10 rad/s (0 at reset) |
     | 14 | episode_peak_rate | largest hub rate magnitude so far in the episode / 10 rad/s |
 
+    With ``rate_history = n`` the observation has n more entries after these: the hub rate / 10 rad/s at 5, 10,
+    ..., 5n ms before the decision (``hub_rate_lag_1`` ... ``_n``; 0 before t = 0), a short waveform of the hub from
+    which a policy can read the phase and period of its oscillation, not only its state at the decision.
+
     The time budget is ``max_releases * delay_max + settle_time``.
 
     ## Rewards
@@ -89,6 +93,8 @@ class StepwiseDeploymentEnv(gym.Env):
     | argument | default | meaning |
     |---|---|---|
     | scene | "booms_rotatable_hub" | bundled scene name, TOML path or sim.Scene |
+    | rate_history | 0 | lagged hub-rate samples appended to the observation (0 to 64, 5 ms apart) |
+    | scene_overrides | None | dict of scene fields ("section.field" -> value) set on the scene, as `sim run --set` |
     | max_releases | 3 | decisions per episode; the last one releases the rest |
     | delay_min, delay_max | 0.1, 2.0 | delay range, s |
     | settle_time | 2.0 | simulated time after the last release, s |
@@ -110,7 +116,8 @@ class StepwiseDeploymentEnv(gym.Env):
                  delay_min: float = 0.1, delay_max: float = 2.0, settle_time: float = 2.0, cost: str = "rms",
                  vibration_weight: float = 1.0, time_penalty: float = 0.0, divergence_penalty: float = 100.0,
                  stepper: str = "auto", randomize: dict[str, tuple[float, float]] | None = None,
-                 render_mode: str | None = None):
+                 render_mode: str | None = None, scene_overrides: dict[str, Any] | None = None,
+                 rate_history: int = 0):
         if isinstance(max_releases, bool | np.bool_) or not isinstance(max_releases, int | np.integer) \
                 or max_releases < 1:
             raise ValueError(f"max_releases = {max_releases!r}: an integer >= 1")
@@ -139,7 +146,15 @@ class StepwiseDeploymentEnv(gym.Env):
             if not isinstance(rng, list | tuple) or len(rng) != 2 or not all(map(is_real, rng)) \
                     or not 0.0 < rng[0] <= rng[1]:
                 raise ValueError(f"randomize[{name!r}] = {rng!r}: (low, high), finite, with 0 < low <= high")
-        self.base_scene = sim.load_scene(scene).replace(**{"run.stepper": stepper})
+        if isinstance(rate_history, bool | np.bool_) or not isinstance(rate_history, int | np.integer) \
+                or not 0 <= rate_history <= MAX_RATE_HISTORY:
+            raise ValueError(f"rate_history = {rate_history!r}: an integer in [0, {MAX_RATE_HISTORY}] (samples "
+                             f"{HISTORY_SPACING * 1e3:g} ms apart)")
+        self.rate_history = int(rate_history)
+        if scene_overrides is not None and not (isinstance(scene_overrides, dict)
+                                                and all(isinstance(k, str) for k in scene_overrides)):
+            raise ValueError(f"scene_overrides = {scene_overrides!r}: a dict of 'section.field' -> value")
+        self.base_scene = sim.load_scene(scene).replace(**{**(scene_overrides or {}), "run.stepper": stepper})
         if self.base_scene.booms.layout != "spiral":
             raise ValueError(f"scene {self.base_scene.name!r}: booms.layout = {self.base_scene.booms.layout!r} has "
                              "nothing stowed to release; the environment needs wound booms (layout 'spiral')")
@@ -154,7 +169,8 @@ class StepwiseDeploymentEnv(gym.Env):
         self.render_mode = render_mode
         self.time_budget = max_releases * self.delay_max + self.settle_time
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(OBS_NAMES),), np.float32)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(OBS_NAMES) + self.rate_history,),
+                                            np.float32)
         self.sim: sim.Simulator | None = None
         self.scene = self.base_scene
         self._window = None
@@ -211,9 +227,18 @@ class StepwiseDeploymentEnv(gym.Env):
                         (self.max_releases - self._decisions) / self.max_releases, self.scene.booms.length,
                         self._e_stowed, self._last_action, *self._step_history, self._peak)
 
+    def _history(self, t: float, times: np.ndarray | None = None, rates: np.ndarray | None = None) -> np.ndarray:
+        """The rate-history entries at time t (from the simulator's recent samples unless given)."""
+        if not self.rate_history:
+            return np.zeros(0, np.float32)
+        if times is None:
+            times, rates, _ = self.sim.samples_since(t - HISTORY_SPACING * (self.rate_history + 1))
+        return rate_history(t, times, rates, self.rate_history)
+
     def _observation(self) -> np.ndarray:
         s = self.sim
-        return observe(self._snapshot(s.hub_angle, s.hub_rate, s.hub_accel, s.t, s.tip_positions, self._elastic()))
+        base = observe(self._snapshot(s.hub_angle, s.hub_rate, s.hub_accel, s.t, s.tip_positions, self._elastic()))
+        return np.concatenate([base, self._history(s.t)]) if self.rate_history else base
 
     def _advance(self, t_target: float) -> tuple[float, float]:
         """Advance and score the interval; returns (vibration cost, peak |rate| in the interval) and adds the
@@ -287,8 +312,11 @@ class StepwiseDeploymentEnv(gym.Env):
         r = self.sim.results()
         e = r.energy[-1]
         elastic = float(e[L.E_AXIAL] + e[L.E_BENDING] + e[L.E_CONTACT])
-        return observe(self._snapshot(float(r.hub_angle[-1]), float(r.hub_rate[-1]), 0.0, float(r.t[-1]),
+        base = observe(self._snapshot(float(r.hub_angle[-1]), float(r.hub_rate[-1]), 0.0, float(r.t[-1]),
                                       r.tip[-1], elastic))
+        if not self.rate_history:
+            return base
+        return np.concatenate([base, self._history(float(r.t[-1]), r.t, r.hub_rate)])
 
     # ----- rendering
     def render(self):

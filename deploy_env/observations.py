@@ -16,6 +16,8 @@ import numpy as np
 RATE_SCALE = 10.0  # rad/s: hub rates of the paper's rotatable scene peak at ~20 rad/s
 ACCEL_SCALE = 1000.0  # rad/s^2
 OBS_BOUND = 100.0  # observations are clipped to [-100, 100]
+HISTORY_SPACING = 0.005  # s between the lagged hub-rate samples of the optional rate history
+MAX_RATE_HISTORY = 64
 
 
 @dataclass(frozen=True)
@@ -76,6 +78,24 @@ def observe(snap: Snapshot) -> np.ndarray:
     """The observation vector of a snapshot: every term in order, float32, clipped to +-OBS_BOUND."""
     obs = np.array([term.value(snap) for term in OBSERVATION], dtype=np.float32)
     return np.clip(obs, -OBS_BOUND, OBS_BOUND)
+
+
+def rate_history(t_now: float, times: np.ndarray, rates: np.ndarray, n: int) -> np.ndarray:
+    """The hub rate at t_now - k * HISTORY_SPACING, k = 1..n (linear between samples; 0 before t = 0 and before
+    the first sample), / RATE_SCALE, float32: a short waveform of the hub before the decision, from which a policy
+    can read the phase and the period of its oscillation."""
+    if n == 0:
+        return np.zeros(0, np.float32)
+    lags = t_now - HISTORY_SPACING * np.arange(1, n + 1)
+    keep = np.isfinite(rates)
+    t, r = np.concatenate([[0.0], times[keep]]), np.concatenate([[0.0], rates[keep]])
+    vals = np.where(lags >= 0.0, np.interp(lags, t, r, left=0.0), 0.0) / RATE_SCALE
+    return np.clip(vals, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+
+def history_names(n: int) -> tuple[str, ...]:
+    """Names of the n rate-history terms, appended after OBS_NAMES."""
+    return tuple(f"hub_rate_lag_{k}" for k in range(1, n + 1))
 
 
 def docstring_table() -> str:

@@ -15,7 +15,7 @@ COMMANDS = [["sim"], ["sim", "run"], ["sim", "compare"], ["sim.bench"], ["sim.be
             ["sim.bench", "peers"], ["sim.bench", "bias"], ["sim.bench", "sensitivity"], ["sim.bench", "speed"],
             ["sim.bench", "contact"], ["sim.bench", "stability"], ["sim.bench", "work-precision"],
             ["deploy_env.bench"], ["agents"], ["agents", "sweep"], ["agents", "tune"], ["agents.bench"],
-            ["agents.bench", "sweep"], ["agents.bench", "vec"]]
+            ["agents.bench", "sweep"], ["agents.bench", "vec"], ["agents.bench", "learning"]]
 PARSERS = ["sim.cli", "sim.bench", "agents.cli", "agents.bench", "deploy_env.bench"]
 
 

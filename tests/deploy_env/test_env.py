@@ -308,6 +308,10 @@ def test_history_of_a_step_without_samples_is_zero():
     ({"randomize": {"damping": (1.0, float("inf"))}}, "randomize"), ({"randomize": {"damping": 2.0}}, "randomize"),
     ({"randomize": [("damping", (0.8, 1.2))]}, "randomize"),
     ({"scene": "cantilever"}, "nothing stowed to release"),
+    ({"rate_history": True}, "rate_history"), ({"rate_history": 2.0}, "rate_history"),
+    ({"rate_history": -1}, "rate_history"), ({"rate_history": 65}, "rate_history"),
+    ({"scene_overrides": ["hub.contact_model"]}, "scene_overrides"),
+    ({"scene_overrides": {"hub.contact_model": "glue"}}, "contact_model"),
 ])
 def test_constructor_refuses_what_it_cannot_honour(kw, match):
     """A bool is not a count, a string not a time, an infinite range not a draw, and a wait of hours per decision
@@ -321,3 +325,35 @@ def test_numpy_integer_counts_and_reset_options_are_checked():
     assert env.max_releases == 2 and type(env.max_releases) is int
     with pytest.raises(ValueError, match="reset options"):
         env.reset(options=[1])
+
+
+def test_rate_history_is_the_hub_rate_before_the_decision():
+    """With rate_history = n the observation ends with the hub rate at 5, 10, ... 5n ms before the decision
+    (/ 10 rad/s), read from the run's own samples; zeros before t = 0; the checkers pass on the longer space;
+    and the named terms before it are those of the environment without it, the same episode."""
+    from deploy_env.observations import HISTORY_SPACING, OBS_NAMES, RATE_SCALE
+
+    kw = {**FAST, "max_releases": 4, "delay_max": 0.25, "delay_min": 0.1}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make("deploy_env:StepwiseDeployment-v0", rate_history=8, **kw).unwrapped)
+    env, plain = StepwiseDeploymentEnv(rate_history=8, **kw), StepwiseDeploymentEnv(**kw)
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == (len(OBS_NAMES) + 8,) and not obs[len(OBS_NAMES):].any()
+    plain.reset(seed=3)
+    action = np.array([-0.6, 0.0], np.float32)
+    for _ in range(2):
+        obs, *_ = env.step(action)
+        ref, *_ = plain.step(action)
+    assert np.array_equal(obs[:len(OBS_NAMES)], ref)
+    r = env.sim.results()
+    lags = env.sim.t - HISTORY_SPACING * np.arange(1, 9)
+    expect = np.interp(lags, r.t, r.hub_rate) / RATE_SCALE
+    assert np.allclose(obs[len(OBS_NAMES):], expect, rtol=1e-5, atol=1e-7) and np.abs(expect).max() > 1e-3
+
+
+def test_scene_overrides_set_scene_fields():
+    env = StepwiseDeploymentEnv(scene_overrides={"hub.contact_model": "rigid", "run.stepper": "verlet"},
+                                stepper="auto", **FAST)
+    env.reset(seed=0)
+    assert env.sim.scene.hub.contact_model == "rigid" and env.scene.run.stepper == "auto"
