@@ -42,10 +42,10 @@ def build_parser() -> Parser:
     e = sub.add_parser("evaluate", help="evaluate agents on one environment; writes report.md/csv and figures")
     e.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
     e.add_argument("--max-releases", type=int, default=None,
-                   help="decisions per episode (default: a ppo agent's training value, else the most releases of "
-                   "any file: agent, at least 3)")
+                   help="decisions per episode (default: a ppo or sac agent's training value, else the most "
+                   "releases of any file: agent, at least 3)")
     e.add_argument("--delay-max", type=float, default=None,
-                   help="longest delay before a release, s (default: a ppo agent's training value, else 2.0)")
+                   help="longest delay before a release, s (default: a ppo or sac agent's training value, else 2.0)")
     e.add_argument("--agents", default=DEFAULT_AGENTS, help="comma-separated agents; also "
                    "one_shot, random, ppo (the shipped policy), ppo:DIR, sac (the shipped SAC policy), sac:DIR, "
                    "file:SCHEDULE.toml")

@@ -113,19 +113,27 @@ def confirm(run: dict, folder: Path, schedule: Path, draws: int, workers: int, o
             progress: bool) -> dict:
     """The run's last snapshot, the schedule and the snapshot's first episode replayed open loop, on ``draws``
     confirmation draws (CONFIRM_SEED, never used to choose anything); cached in out/scores.json."""
-    path = out / "scores.json"
-    cache = json.loads(path.read_text()) if path.exists() else {}
-    key = _digest({"confirm": run, "schedule": str(schedule.name), "draws": draws})
-    if key not in cache:
+    def play() -> dict:
         env_kw = run["env_kwargs"]
         facts = EnvFacts.of(StepwiseDeploymentEnv(**env_kw))
         pol, sched = score_agents(env_kw, [snapshot_agent(run["snapshots"][-1], folder, facts),
                                            ScheduleAgent(facts, load_schedule_file(schedule))], draws, workers,
                                   "confirming" if progress else None, CONFIRM_SEED)
-        cache[key] = {"policy": pol, "schedule": sched["peaks"],
-                      "replay": replayed(env_kw, pol["releases"][0], draws, workers, CONFIRM_SEED)}
+        return {"policy": pol, "schedule": sched["peaks"],
+                "replay": replayed(env_kw, pol["releases"][0], draws, workers, CONFIRM_SEED)}
+
+    return cached(out, {"confirm": run, "schedule": str(schedule.name), "draws": draws}, play)
+
+
+def cached(out: Path, key: dict, make):
+    """make()'s result stored in out/scores.json under the digest of key (computed once)."""
+    path = out / "scores.json"
+    cache = json.loads(path.read_text()) if path.exists() else {}
+    k = _digest(key)
+    if k not in cache:
+        cache[k] = make()
         write_atomic(path, json.dumps(cache))
-    return cache[key]
+    return cache[k]
 
 
 @dataclass(frozen=True)
@@ -250,7 +258,9 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
                    f"{results[i]['snapshots'][-1]['wall_s']:.0f}"]
             if learner.closed_loop:
                 sd_t, sd_l = spread(last["releases"])
-                rep = np.array(replayed(results[i]["env_kwargs"], last["releases"][0], draws, workers))
+                env_i = results[i]["env_kwargs"]
+                rep = np.array(cached(out, {"replay": last["releases"][0], "env": env_i, "draws": draws},
+                                      lambda e=env_i, r=last["releases"][0]: replayed(e, r, draws, workers)))
                 gain, kept = -d.mean, float(np.mean(base - rep))
                 share = kept / gain if gain > 0 else float("nan")
                 row += [f"{sd_t:.1f} ms, {sd_l:.1f} mm", f"{share:.0%}" if np.isfinite(share) else "no gain"]

@@ -17,7 +17,7 @@ from agents.optimize import play_actions
 from deploy_env import StepwiseDeploymentEnv
 from sim.errors import SceneError
 
-BUDGETS = (6, 12)
+BUDGETS = (8, 24)
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,14 @@ def test_the_benchmark_environment_is_the_reference_on_the_long_step():
 
 
 @pytest.mark.parametrize("name", [x.name for x in LEARNERS])
-def test_each_learner_leaves_a_snapshot_per_budget_that_loads_and_plays(name, loop_env, tmp_path):
+def test_each_learner_leaves_a_snapshot_per_budget_that_loads_and_plays(name, loop_env, tmp_path, monkeypatch):
+    """Each learner trains (SAC from its 16th decision on, so it takes gradient steps here), leaves one snapshot
+    per budget, and the last one loads and plays two held-out episodes."""
+    import agents.learning as learning
+
+    own = learning.settings_of
+    monkeypatch.setattr(learning, "settings_of", lambda x: own(x) | ({"learning_starts": 16} if x.name == "sac"
+                                                                     else {}))
     result = run_job(name, loop_env, BUDGETS, 0, tmp_path / name)
     snaps = result["snapshots"]
     assert [s["episodes"] for s in snaps] == list(BUDGETS)
@@ -64,7 +71,7 @@ def test_a_finished_run_is_reused_not_trained_again(loop_env, tmp_path, monkeypa
         "random", refuse, "search.yaml", "", True, False)})
     assert learning.run_job("random", loop_env, BUDGETS, 3, tmp_path) == first
     with pytest.raises(AssertionError, match="trained again"):
-        learning.run_job("random", loop_env, (6, 18), 3, tmp_path)  # other budgets: another run
+        learning.run_job("random", loop_env, (8, 16), 3, tmp_path)  # other budgets: another run
 
 
 def test_identical_agents_tie_exactly_on_the_common_draws(loop_env):
