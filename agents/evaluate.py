@@ -117,9 +117,7 @@ def evaluate(env_kwargs: dict, agent_specs: list[str], episodes: int = 1, out: P
 def write_played(reports: list[AgentReport], folder: Path) -> list[Path]:
     """Each agent's decisions in its first episode as a schedule file (``played/<agent>.toml``): replayed open
     loop (``file:``) on the same draws, it tells what a closed-loop agent gains by reacting."""
-    from sim.config.schedule import Schedule
-
-    from .schedules import write_schedule_file
+    from .schedules import played_schedule, write_schedule_file
 
     paths = []
     for r in reports:
@@ -127,7 +125,7 @@ def write_played(reports: list[AgentReport], folder: Path) -> list[Path]:
         if res is None or not res.releases:
             continue
         slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(r.name.split(":", 1)[-1]).stem if ":" in r.name else r.name)
-        sched = Schedule(tuple((float(x.time), float(x.applied_length)) for x in res.releases), f"played_{slug}")
+        sched = played_schedule(res.releases, f"played_{slug}")
         paths.append(write_schedule_file(folder / f"{slug}.toml", sched,
                                          f"The decisions agent {r.name} made in its first episode, as applied."))
     return paths

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from deploy_env import MAKE_ID, StepwiseDeploymentEnv
 from sim.config.schedule import Schedule, load_schedule_file
@@ -95,17 +94,6 @@ class Snapshots:
             self.take(b, **what)
 
 
-def load_settings(path: Path) -> dict:
-    """A learner's YAML settings as a mapping; ValueError naming the file otherwise."""
-    try:
-        hp = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ValueError(f"{path}: not a readable YAML file ({exc})") from exc
-    if not isinstance(hp, dict):
-        raise ValueError(f"{path}: a mapping of settings, got {type(hp).__name__}")
-    return hp
-
-
 def _sb3_run(algorithm: str, env_kw: dict, snaps: Snapshots, seed: int, settings: dict,
              residual: tuple[Schedule, float] | None = None) -> None:
     """Train a stable-baselines3 algorithm (PPO or SAC) under VecNormalize on DummyVecEnv (one core) until every
@@ -115,29 +103,24 @@ def _sb3_run(algorithm: str, env_kw: dict, snaps: Snapshots, seed: int, settings
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from .ppo import check_hyperparams, export_policy, one_thread_per_worker
+    from .ppo import check_hyperparams, export_policy, one_thread_per_worker, split_hyperparams
 
     one_thread_per_worker()
     algo = getattr(sb3, algorithm)
-    hp = dict(settings)
-    check_hyperparams(hp, f"{algorithm} settings", algo)
-    for key in ("eval_freq", "eval_episodes", "checkpoint_freq", "vec_env"):
-        hp.pop(key, None)
-    n_envs, net_arch, policy = int(hp.pop("n_envs")), hp.pop("net_arch"), hp.pop("policy")
-    norm_reward = bool(hp.pop("norm_reward", True))
-    policy_kwargs = {"net_arch": net_arch}
-    if "log_std_init" in hp:
-        policy_kwargs["log_std_init"] = float(hp.pop("log_std_init"))
+    check_hyperparams(settings, f"{algorithm} settings", algo)
+    own, policy_kwargs, hp = split_hyperparams(settings)
     wrap, described = {}, None
     if residual is not None:
         from .residual import ResidualAction
 
         wrap = {"wrapper_class": ResidualAction, "wrapper_kwargs": {"schedule": residual[0], "scale": residual[1]}}
-    venv = make_vec_env(MAKE_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kw, vec_env_cls=DummyVecEnv, **wrap)
+    venv = make_vec_env(MAKE_ID, n_envs=int(own["n_envs"]), seed=seed, env_kwargs=env_kw, vec_env_cls=DummyVecEnv,
+                        **wrap)
     if residual is not None:
         described = venv.envs[0].residual.describe()
+    norm_reward = bool(own.get("norm_reward", True))
     venv = VecNormalize(venv, gamma=hp.get("gamma", 0.99), norm_obs=True, norm_reward=norm_reward)
-    model = algo(policy, venv, seed=seed, verbose=0, policy_kwargs=policy_kwargs, **hp)
+    model = algo(own["policy"], venv, seed=seed, verbose=0, policy_kwargs=policy_kwargs, **hp)
 
     class Budgets(BaseCallback):
         def _on_training_start(self) -> None:
@@ -183,9 +166,7 @@ def run_cmaes(env_kw: dict, snaps: Snapshots, seed: int, settings: dict) -> None
     def on_generation(spent: int, mean: np.ndarray) -> None:
         for b in snaps.due(spent):
             snaps.take(b, actions=mean.tolist())
-        last[0] = mean
 
-    last = [None]
     mean, _ = cma_search(env_kw, max(snaps.budgets), seed, int(settings["episodes"]), float(settings["sigma0"]),
                          str(settings["objective"]), workers=1, progress=False, on_generation=on_generation)
     snaps.fill(actions=mean.tolist())
@@ -244,7 +225,9 @@ BY_NAME = {x.name: x for x in LEARNERS}
 def settings_of(learner: Learner) -> dict:
     """The learner's settings: the whole YAML file (for the open-loop searches the file's section named after the
     learner) with the learner's options."""
-    hp = load_settings(HERE / learner.settings)
+    from .ppo import read_yaml
+
+    hp = read_yaml(HERE / learner.settings, str(HERE / learner.settings))
     if learner.name in hp and isinstance(hp[learner.name], dict):
         hp = dict(hp[learner.name])
     return hp | dict(learner.options)

@@ -17,14 +17,15 @@ from pathlib import Path
 import numpy as np
 
 from deploy_env import StepwiseDeploymentEnv
-from sim.config.schedule import Schedule, load_schedule_file
+from sim.config.schedule import load_schedule_file
 from sim.ensembles import default_workers, parallel_map
 from sim.stats import Estimate, cvar, estimate, paired_cvar_difference, paired_difference
 from sim.tables import markdown, save_figure, write_atomic, write_csv
 
 from .base import Agent, EnvFacts
+from .evaluate import run_episode
 from .learning import BY_NAME, CONFIRM_SEED, HELD_OUT_SEED, LEARNERS, OPEN_LOOP_BEST, held_out, run_job, snapshot_agent
-from .schedules import ScheduleAgent
+from .schedules import ScheduleAgent, played_schedule
 
 GOAL_WITHIN = 0.05  # goal 1: the upper end of the paired CI below +5 % of the best schedule's mean
 GOAL_TAIL_DRAWS = 128  # goal 2 is judged on at least this many held-out draws
@@ -33,17 +34,8 @@ GOAL_REPLAY_LOSS = 0.5  # goal 3: replaying one episode's decisions open loop ke
 
 def score_episode(env_kw: dict, agent: Agent, seed: int, draw: int) -> tuple[float, list[list[float]]]:
     """Worst-step peak |hub rate| (rad/s) of one held-out episode and its releases as applied (time s, length m)."""
-    env = StepwiseDeploymentEnv(**env_kw)
-    obs, _ = env.reset(seed=seed, options={"imperfection_seed": int(draw)})
-    done = False
-    while not done:
-        action, _ = agent.predict(obs, deterministic=True)
-        obs, _, term, trunc, _ = env.step(action)
-        done = term or trunc
-    res = env.sim.results()
-    peaks = res.step_peaks()
-    return float(peaks.max()) if len(peaks) else 0.0, [[float(r.time), float(r.applied_length)] for r in
-                                                       env.sim.releases]
+    ep = run_episode(StepwiseDeploymentEnv(**env_kw), agent, seed, draw)
+    return ep.peak, [[float(r.time), float(r.applied_length)] for r in ep.results.releases]
 
 
 def score_agents(env_kw: dict | list[dict], agents: list[Agent], draws: int, workers: int,
@@ -69,12 +61,15 @@ def scored_runs(results: list[dict], folders: list[Path], env_kw: dict, draws: i
     stored)."""
     path = out / "scores.json"
     cache = json.loads(path.read_text()) if path.exists() else {}
-    want, agents, envs = [], [], []
+    want, agents, envs, facts = [], [], [], {}
 
     def need(key: str, env: dict, make) -> str:
         if key not in cache and key not in want:
+            e = _digest(env)
+            if e not in facts:
+                facts[e] = EnvFacts.of(StepwiseDeploymentEnv(**env))
             want.append(key)
-            agents.append(make(EnvFacts.of(StepwiseDeploymentEnv(**env))))
+            agents.append(make(facts[e]))
             envs.append(env)
         return key
 
@@ -99,13 +94,7 @@ def replayed(env_kw: dict, releases: list[list[float]], draws: int, workers: int
     """The worst-step peaks of one episode's decisions (its releases as applied) replayed open loop on the
     held-out draws (``base`` as for score_agents): what a closed-loop policy keeps without its feedback."""
     facts = EnvFacts.of(StepwiseDeploymentEnv(**env_kw))
-    merged: list[list[float]] = []
-    for t, s in releases:  # a decision without delay releases at the time of the one before: one release
-        if merged and t <= merged[-1][0] + 1e-9:
-            merged[-1][1] += s
-        else:
-            merged.append([float(t), float(s)])
-    sched = Schedule(tuple((t, s) for t, s in merged), "replayed")
+    sched = played_schedule(releases, "replayed")
     return score_agents(env_kw, [ScheduleAgent(facts, sched)], draws, workers, None, base)[0]["peaks"]
 
 

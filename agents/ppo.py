@@ -35,16 +35,33 @@ TRAINER_KEYS = ("n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "net_
 DEFAULT_VEC_ENV = "batched"  # optional trainer key vec_env: a name of agents/vec_env.VEC_ENVS (same rollouts)
 
 
+def read_yaml(path: Path, where: str) -> dict:
+    """A YAML file holding a mapping; TrainingError starting with ``where`` when it cannot be read or holds
+    something else."""
+    try:
+        hp = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise TrainingError(f"{where}: not a readable YAML file ({exc})") from exc
+    if not isinstance(hp, dict):
+        raise TrainingError(f"{where}: a mapping of hyperparameters, got {type(hp).__name__}")
+    return hp
+
+
+def split_hyperparams(hp: dict) -> tuple[dict, dict, dict]:
+    """(the trainer's own keys, the policy's keyword arguments (net_arch, log_std_init), the algorithm's
+    arguments) of checked hyperparameters."""
+    own = {k: hp[k] for k in (*TRAINER_KEYS, "vec_env", "norm_reward") if k in hp}
+    policy_kwargs = {"net_arch": own["net_arch"]} if "net_arch" in own else {}
+    if "log_std_init" in own:
+        policy_kwargs["log_std_init"] = float(own["log_std_init"])
+    return own, policy_kwargs, {k: v for k, v in hp.items() if k not in own}
+
+
 def load_hyperparams(path: Path | None = None) -> dict:
     """The PPO hyperparameters of a YAML file (default agents/ppo.yaml); TrainingError naming the file when it
     cannot be read or lacks one of the trainer's own keys (TRAINER_KEYS; the rest go to PPO)."""
     path = Path(path or HYPERPARAMS)
-    try:
-        hp = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise TrainingError(f"--hyperparams {path}: not a readable YAML file ({exc})") from exc
-    if not isinstance(hp, dict):
-        raise TrainingError(f"--hyperparams {path}: a mapping of hyperparameters, got {type(hp).__name__}")
+    hp = read_yaml(path, f"--hyperparams {path}")
     missing = [k for k in TRAINER_KEYS if k not in hp]
     if missing:
         raise TrainingError(f"--hyperparams {path}: lacks {', '.join(missing)} (see agents/ppo.yaml)")
@@ -274,22 +291,19 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     check_hyperparams(hp)
     if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
         raise TrainingError(f"--timesteps = {timesteps!r}: an integer >= 1 (decisions to train on)")
-    vec_name = hp.pop("vec_env", DEFAULT_VEC_ENV)
+    own, policy_kwargs, hp = split_hyperparams(hp)
+    vec_name = own.get("vec_env", DEFAULT_VEC_ENV)
     if not isinstance(vec_name, str) or vec_name not in VEC_ENVS:
         raise TrainingError(f"vec_env = {vec_name!r} (hyperparameters): one of {', '.join(VEC_ENVS)}")
     out = Path(out)
     if progress:
         print(f"training PPO on {env_kwargs.get('scene')} for {timesteps} decisions into {out} "
-              f"({hp.get('n_envs')} environments, {vec_name}; compiling or loading the kernels first)", flush=True)
+              f"({own.get('n_envs')} environments, {vec_name}; compiling or loading the kernels first)", flush=True)
     warm_kernels(env_kwargs)
-    n_envs = int(hp.pop("n_envs"))
-    eval_freq = int(hp.pop("eval_freq"))
-    eval_episodes = int(hp.pop("eval_episodes"))
-    ckpt_freq = int(hp.pop("checkpoint_freq"))
-    net_arch = hp.pop("net_arch")
-    log_std_init = float(hp.pop("log_std_init"))
-    policy = hp.pop("policy")
-    norm_reward = bool(hp.pop("norm_reward", True))
+    n_envs = int(own["n_envs"])
+    eval_freq = int(own["eval_freq"])
+    eval_episodes = int(own["eval_episodes"])
+    ckpt_freq = int(own["checkpoint_freq"])
     wrap = {}
     if residual is not None:
         from .residual import ResidualAction, check_scale
@@ -320,9 +334,9 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         model, venv = load_sb3(out, *ckpt, venv)
         done = model.num_timesteps
     else:
-        venv = VecNormalize(venv, gamma=hp["gamma"], norm_obs=True, norm_reward=norm_reward)
-        model = PPO(policy, venv, seed=seed, verbose=0, tensorboard_log=tb,
-                    policy_kwargs={"net_arch": net_arch, "log_std_init": log_std_init}, **hp)
+        venv = VecNormalize(venv, gamma=hp["gamma"], norm_obs=True, norm_reward=bool(own.get("norm_reward", True)))
+        model = PPO(own["policy"], venv, seed=seed, verbose=0, tensorboard_log=tb, policy_kwargs=policy_kwargs,
+                    **hp)
         done = 0
 
     class CommonDrawEval(EvalCallback):
@@ -524,7 +538,8 @@ class PolicyAgent(Agent):
             self.meta = json.loads(policy_meta_path(path).read_text())
             self.n_hidden = int(self.meta["hidden_layers"])
             self.activation = self.meta.get("activation", "tanh")
-            ACTIVATIONS[self.activation]  # noqa: B018 (a KeyError for an unknown one)
+            if self.activation not in ACTIVATIONS:
+                raise ValueError(f"activation {self.activation!r} is not one of {sorted(ACTIVATIONS)}")
             self.output = self.meta.get("output", "clip")
             if self.output not in OUTPUTS:
                 raise ValueError(f"output {self.output!r} is not one of {OUTPUTS}")

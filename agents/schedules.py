@@ -76,6 +76,19 @@ def from_file(facts: EnvFacts, path: str | Path) -> ScheduleAgent:
     return ScheduleAgent(facts, load_schedule_file(path))
 
 
+def played_schedule(releases, name: str) -> Schedule:
+    """The schedule of releases as applied ((time s, length m) pairs or ReleaseReports): decisions made at one
+    time (no delay between them) become one release of their summed length, as the schedule format needs."""
+    merged: list[list[float]] = []
+    for r in releases:
+        t, s = (r.time, r.applied_length) if hasattr(r, "applied_length") else r
+        if merged and t <= merged[-1][0] + 1e-9:
+            merged[-1][1] += float(s)
+        else:
+            merged.append([float(t), float(s)])
+    return Schedule(tuple((t, s) for t, s in merged), name)
+
+
 def write_schedule_file(path: Path, schedule: Schedule, comment: str = "") -> Path:
     """Write a schedule as TOML that from_file and ``python -m sim run --schedule`` read."""
     lines = [f"# {line}" for line in comment.splitlines()] + [f'name = "{schedule.name}"', "releases = ["]

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+DETECTABLE_SE = 2.8  # a bias this many SE is found by a 5 % two-sided test with 80 % power (1.96 + 0.84)
+
 
 def _t_two_sided(t: float, dof: int) -> float:
     """P(|T| < t) for Student's t with an integer number of degrees of freedom (Abramowitz & Stegun 26.7.3-4:

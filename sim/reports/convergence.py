@@ -25,7 +25,7 @@ from ..config.schedule import Schedule, parse_schedule
 from ..ensembles import ensemble
 from ..kernels import layout as L
 from ..model.assemble import build_model
-from ..stats import Estimate, estimate, paired_difference
+from ..stats import DETECTABLE_SE, Estimate, estimate, paired_difference
 from ..tables import json_text, markdown, save_figure, write_atomic, write_csv
 from .hinge_damping import BETA
 
@@ -529,7 +529,8 @@ def acceptance_rows(study: Study) -> list[list]:
         d = r["diff"]
         verdict = "no change" if r["within"] else "moves"
         out.append([v.parameter, v.label, r["case"], r["step"], _mean_cell(r["mean"]), _fmt_diff(d, r["ref_mean"]),
-                    verdict, f"{2.8 * d.se:.2f} ({100 * 2.8 * d.se / r['ref_mean']:.0f} %)", r["mean"].n])
+                    verdict, f"{DETECTABLE_SE * d.se:.2f} ({100 * DETECTABLE_SE * d.se / r['ref_mean']:.0f} %)",
+                    r["mean"].n])
     return out
 
 

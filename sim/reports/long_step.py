@@ -20,7 +20,7 @@ from ..kernels import layout as L
 from ..model.assemble import build_model
 from ..model.imperfections import replica_seed
 from ..simulator import run_with_progress
-from ..stats import estimate, paired_difference
+from ..stats import DETECTABLE_SE, estimate, paired_difference
 from ..tables import markdown, write_atomic, write_csv
 from .convergence import (
     BEST,
@@ -166,7 +166,7 @@ def confirm(s: LongStepSettings, cache: Path | None, progress: bool) -> list[lis
         d = _paired(got[:, k], ref[:, k])
         m = float(np.nanmean(ref[:, k]))
         rows.append([k + 1, _mean_cell(estimate(ref[:, k])), _mean_cell(estimate(got[:, k])), _fmt_diff(d, m),
-                     f"{2.8 * d.se:.2f} ({100 * 2.8 * d.se / m:.1f} %)"])
+                     f"{DETECTABLE_SE * d.se:.2f} ({100 * DETECTABLE_SE * d.se / m:.1f} %)"])
     return rows
 
 
@@ -185,7 +185,7 @@ def compare_rows(study: Study, base: str, labels: list[str]) -> tuple[list[list]
             continue
         ref_mean = r["ref_mean"]
         rows.append(head + [_fmt_diff(d, ref_mean), "yes" if r["within"] else "no",
-                            f"{2.8 * d.se:.2f} ({100 * 2.8 * d.se / ref_mean:.1f} %)"])
+                            f"{DETECTABLE_SE * d.se:.2f} ({100 * DETECTABLE_SE * d.se / ref_mean:.1f} %)"])
         csv_rows.append([base, label, steps[label], r["case"], r["step"], m.mean, d.mean, d.lo, d.hi, d.se,
                          r["within"]])
     return rows, csv_rows
