@@ -176,6 +176,8 @@ def build_parser() -> Parser:
     lb.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     lb.add_argument("--out", type=Path, default=Path("out/bench/learning"),
                     help="folder of the runs, scores and report (docs/learning.md: the committed one)")
+    lb.add_argument("--report", default="learning",
+                    help="file name of the report without suffix (NAME.md, .csv, .png in --out)")
     return p
 
 
@@ -197,6 +199,8 @@ def main_learning(args, parser: Parser) -> int:
         parser.error(f"--workers = {args.workers}: an integer >= 1")
     if not 0.0 <= args.settle_time <= 60.0:
         parser.error(f"--settle-time = {args.settle_time}: a time in [0, 60] s")
+    if not args.report.replace("_", "").replace("-", "").isalnum():
+        parser.error(f"--report = {args.report!r}: a file name of letters, digits, '_' and '-'")
     env_kw = closed_loop_env() | {"settle_time": args.settle_time}
     if args.scene is not None:
         from sim.config.scene import load_scene
@@ -208,8 +212,8 @@ def main_learning(args, parser: Parser) -> int:
             parser.error(f"--scene {args.scene}: {exc}")
         env_kw = {k: v for k, v in env_kw.items() if k != "scene_overrides"} | {"scene": args.scene}
     print(benchmark(args.out, learners, seeds, budgets, args.draws, args.workers, env_kw,
-                    confirm_draws=args.confirm))
-    print(f"wrote {args.out / 'learning.md'}, {args.out / 'learning.csv'}, {args.out / 'learning.png'}")
+                    confirm_draws=args.confirm, report=args.report))
+    print("wrote " + ", ".join(str(args.out / f"{args.report}.{x}") for x in ("md", "csv", "png")))
     return 0
 
 

@@ -8,6 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
+from deploy_env.observations import MAX_RATE_HISTORY
 from sim.cliutil import Parser, check_unique
 from sim.ensembles import check_workers
 from sim.errors import SceneError
@@ -16,7 +17,7 @@ from sim.steppers import NAMES as STEPPERS
 from .config import env_kwargs
 from .evaluate import DEFAULT_AGENTS, evaluate
 from .parallel import RayUnavailable
-from .ppo import TrainingError
+from .ppo import ALGORITHMS, TrainingError
 from .registry import AgentSpecError
 
 
@@ -31,7 +32,7 @@ DEMO_SCHEDULES = ("case_c", "case_a", "case_b", "paper", *(str(EXAMPLES / f) for
     "best_schedule.toml", "ppo_open_loop.toml")))
 DEMO_REPLICAS = 8
 DEMO_AGENT_DRAWS = 3
-DEMO_POLICY_DRAWS = 8
+DEMO_POLICY_DRAWS = 16
 DEMO_CMAES_BUDGET = 18  # episodes of the short CMA-ES search in part 2: two generations of nine
 
 
@@ -83,7 +84,15 @@ def build_parser() -> Parser:
     t.add_argument("--out", type=Path, default=Path("runs/ppo"),
                    help="run folder: checkpoints, policy.npz, policy.json")
     t.add_argument("--resume", action="store_true", help="continue from the last checkpoint in --out")
-    t.add_argument("--hyperparams", type=Path, help="YAML of PPO hyperparameters (default: agents/ppo.yaml)")
+    t.add_argument("--algorithm", default="ppo", choices=tuple(ALGORITHMS),
+                   help="stable-baselines3 learner: ppo (on-policy) or sac (off-policy, replays every decision)")
+    t.add_argument("--hyperparams", type=Path,
+                   help="YAML of hyperparameters (default: agents/ppo.yaml or agents/sac.yaml)")
+    t.add_argument("--reference-model", action="store_true",
+                   help="train on the converged reference model (rigid hub contact, hinge dashpots; "
+                        "docs/convergence.md), as the learning benchmark and the shipped SAC policy do")
+    t.add_argument("--rate-history", type=int, default=0,
+                   help="also observe the hub rate at 5, 10, ..., 5N ms before each decision (0-64)")
     t.add_argument("--randomize", action="store_true", help="train under +-20 %% parameter randomization")
     t.add_argument("--seed", type=int, default=0, help="seed of the training")
     t.add_argument("--residual-on", type=Path, metavar="SCHEDULE.toml",
@@ -103,17 +112,26 @@ def build_parser() -> Parser:
     sw.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
     sw.add_argument("--chunk", type=int, default=1, help="evaluations per Ray task")
     sw.add_argument("--out", type=Path, default=Path("out/sweep"), help="results.csv, summary.md/csv here")
-    tu = sub.add_parser("tune", help="PPO hyperparameter search with Ray Tune; writes the best as YAML")
-    tu.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
-    tu.add_argument("--max-releases", type=int, default=3, help="decisions per episode")
-    tu.add_argument("--trials", type=int, default=16, help="sampled configurations")
-    tu.add_argument("--timesteps", type=int, default=3000, help="decisions per trial")
+    tu = sub.add_parser("tune", help="hyperparameter search with Ray Tune for a learner of the learning benchmark, "
+                        "on its objective; writes the best as YAML and tune.md")
+    from .learning import LEARNERS
+
+    tu.add_argument("--learner", default="sac", choices=[x.name for x in LEARNERS],
+                    help="the learning benchmark's learner to tune (docs/learning.md)")
+    tu.add_argument("--scene", default=None, help="bundled scene name or TOML path instead of the benchmark's "
+                    "reference model (for quick checks)")
+    tu.add_argument("--max-releases", type=int, default=12, help="decisions per episode")
+    tu.add_argument("--trials", type=int, default=8, help="configurations, the learner's own settings first")
+    tu.add_argument("--episodes", type=int, default=250, help="simulated episodes each trial trains for")
+    tu.add_argument("--draws", type=int, default=16, help="tuning draws every trial is scored on (the same for all)")
+    tu.add_argument("--held-out", type=int, default=32,
+                    help="held-out draws the best and the own settings are re-scored on, paired (0: none)")
     tu.add_argument("--address", help="join this Ray cluster (default: start a local instance)")
     tu.add_argument("--num-cpus", type=int, help="CPUs of the local instance (default: all)")
-    tu.add_argument("--seed", type=int, default=0, help="seed of the search")
-    tu.add_argument("--out", type=Path, default=Path("runs/tune"), help="best_ppo.yaml, trials.csv here")
+    tu.add_argument("--seed", type=int, default=0, help="seed of the search and of every trial's training")
+    tu.add_argument("--out", type=Path, default=Path("runs/tune"), help="best_<learner>.yaml, trials.csv, tune.md")
     d = sub.add_parser("demo", help="the main job: the paper's schedules on ensembles, every agent once, "
-                       "the shipped PPO policy against the best schedule")
+                       "the shipped SAC policy against the best schedule")
     d.add_argument("--out", type=Path, default=Path("out"), help="the demo writes into OUT/demo")
     return p
 
@@ -197,6 +215,9 @@ def _check_flags(args) -> None:
     delay = getattr(args, "delay_max", None)
     if delay is not None and not (math.isfinite(delay) and 0.0 <= delay <= 1e3):
         raise SceneError("--delay-max", delay, "a delay in [0, 1000] s")
+    history = getattr(args, "rate_history", None)
+    if history is not None and not 0 <= history <= MAX_RATE_HISTORY:
+        raise SceneError("--rate-history", history, f"an integer in [0, {MAX_RATE_HISTORY}] (hub-rate samples)")
 
 
 def _run(args) -> int:
@@ -235,7 +256,13 @@ def _run(args) -> int:
     elif args.cmd == "train":
         from .ppo import load_hyperparams, train
 
-        kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
+        extra = {"rate_history": args.rate_history}
+        if args.reference_model:
+            from sim.reports.convergence import reference_fields
+
+            extra["scene_overrides"] = reference_fields()
+        kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max,
+                        **extra)
         residual = None
         if args.residual_on is not None:
             from sim.config.schedule import load_schedule_file
@@ -247,9 +274,10 @@ def _run(args) -> int:
             except ValueError as exc:
                 raise SceneError("--residual-scale", args.residual_scale, "(0, 2] action units") from exc
             residual = (load_schedule_file(args.residual_on), scale)
-        out = train(kw, args.timesteps, args.out,
-                    load_hyperparams(args.hyperparams), resume=args.resume, seed=args.seed, residual=residual)
-        print(f"wrote {out / 'policy.npz'} (weights and normalization; evaluate with --agents ppo:{out})")
+        out = train(kw, args.timesteps, args.out, load_hyperparams(args.hyperparams, args.algorithm),
+                    resume=args.resume, seed=args.seed, residual=residual, algorithm=args.algorithm)
+        print(f"wrote {out / 'policy.npz'} (weights and normalization; evaluate with --agents "
+              f"{args.algorithm}:{out})")
     elif args.cmd == "sweep":
         from .sweep import sweep
 
@@ -261,11 +289,24 @@ def _run(args) -> int:
         print(f"{r.evaluated} evaluated now, {r.items - r.evaluated} already in {args.out / 'results.csv'}; "
               f"{r.wall_s:.1f} s; wrote {args.out / 'summary.md'}, summary.csv")
     elif args.cmd == "tune":
-        from .tune import tune_ppo
+        from .learning import closed_loop_env
+        from .tune import tune_learner
 
-        kw = env_kwargs(args.scene, max_releases=args.max_releases)
-        path = tune_ppo(kw, args.trials, args.timesteps, args.out, args.address, args.num_cpus, seed=args.seed)
-        print(f"wrote {path} and {args.out / 'trials.csv'}; train with: python -m agents train --hyperparams {path}")
+        for flag, v, low in (("--episodes", args.episodes, 1), ("--draws", args.draws, 2)):
+            if v < low:
+                raise SceneError(flag, v, f"an integer >= {low}")
+        if args.held_out != 0 and args.held_out < 2:
+            raise SceneError("--held-out", args.held_out, "0 (none) or an integer >= 2 (paired CIs)")
+        kw = closed_loop_env() | {"max_releases": args.max_releases}
+        if args.scene is not None:
+            from sim.config.scene import load_scene
+
+            load_scene(args.scene)
+            kw = {k: v for k, v in kw.items() if k != "scene_overrides"} | {"scene": args.scene}
+        path = tune_learner(args.learner, kw, args.trials, args.episodes, args.draws, args.out, args.address,
+                            args.num_cpus, seed=args.seed, held_out_draws=args.held_out)
+        print((args.out / "tune.md").read_text().rstrip())
+        print(f"wrote {path}, {args.out / 'trials.csv'} and {args.out / 'tune.md'}")
     elif args.cmd == "demo":
         from sim.compare import compare
 
@@ -282,13 +323,13 @@ def _run(args) -> int:
         _print_table(out)
         from .ppo import policy_environment, shipped_policy
 
-        kw = policy_environment(shipped_policy("booms_rotatable_hub"))
-        print(f"\n3/3: the shipped closed-loop PPO policy against the CMA-ES schedule it corrects, paired on "
-              f"{DEMO_POLICY_DRAWS} draws of imperfections and +-20 % parameters ({kw['max_releases']} decisions, "
-              f"delays up to {kw['delay_max']} s)")
-        best = f"file:{EXAMPLES / 'best_schedule.toml'}"
-        evaluate(env_kwargs("booms_rotatable_hub", True, max_releases=kw["max_releases"],
-                            delay_max=kw["delay_max"]), [best, "ppo"], DEMO_POLICY_DRAWS, out / "policy",
+        kw = policy_environment(shipped_policy("booms_rotatable_hub", "sac"))
+        print(f"\n3/3: the shipped closed-loop SAC policy (the learning benchmark's best, docs/learning.md) against "
+              "its own decisions of one episode replayed open loop (the best open-loop schedule found) and the "
+              f"earlier best, paired on {DEMO_POLICY_DRAWS} draws of imperfections and +-20 % parameters on the "
+              f"converged reference model ({kw['max_releases']} decisions, delays up to {kw['delay_max']} s)")
+        best = f"file:{EXAMPLES / 'sac_open_loop.toml'}"
+        evaluate(kw, [f"file:{EXAMPLES / 'ppo_open_loop.toml'}", best, "sac"], DEMO_POLICY_DRAWS, out / "policy",
                  baseline=best)
         _print_table(out / "policy")
         print(f"wrote {out / 'compare'}/compare.md (ensembles, CIs), {out}/report.md and {out}/policy/report.md")

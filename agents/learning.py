@@ -96,17 +96,16 @@ class Snapshots:
 
 def _sb3_run(algorithm: str, env_kw: dict, snaps: Snapshots, seed: int, settings: dict,
              residual: tuple[Schedule, float] | None = None) -> None:
-    """Train a stable-baselines3 algorithm (PPO or SAC) under VecNormalize on DummyVecEnv (one core) until every
-    budget's snapshot is exported; episodes are counted as the environments finish them."""
-    import stable_baselines3 as sb3
+    """Train a stable-baselines3 algorithm (ppo.ALGORITHMS: ppo or sac) under VecNormalize on DummyVecEnv (one
+    core) until every budget's snapshot is exported; episodes are counted as the environments finish them."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from .ppo import check_hyperparams, export_policy, one_thread_per_worker, split_hyperparams
+    from .ppo import algorithm_class, check_hyperparams, export_policy, one_thread_per_worker, split_hyperparams
 
     one_thread_per_worker()
-    algo = getattr(sb3, algorithm)
+    algo = algorithm_class(algorithm)
     check_hyperparams(settings, f"{algorithm} settings", algo)
     own, policy_kwargs, hp = split_hyperparams(settings)
     wrap, described = {}, None
@@ -143,12 +142,12 @@ def _sb3_run(algorithm: str, env_kw: dict, snaps: Snapshots, seed: int, settings
 
 def run_ppo(env_kw: dict, snaps: Snapshots, seed: int, settings: dict) -> None:
     """PPO from scratch (stable-baselines3)."""
-    _sb3_run("PPO", env_kw, snaps, seed, settings)
+    _sb3_run("ppo", env_kw, snaps, seed, settings)
 
 
 def run_sac(env_kw: dict, snaps: Snapshots, seed: int, settings: dict) -> None:
     """SAC from scratch (stable-baselines3): off-policy, replaying every decision it has seen."""
-    _sb3_run("SAC", env_kw, snaps, seed, settings)
+    _sb3_run("sac", env_kw, snaps, seed, settings)
 
 
 def run_residual(env_kw: dict, snaps: Snapshots, seed: int, settings: dict) -> None:
@@ -158,7 +157,7 @@ def run_residual(env_kw: dict, snaps: Snapshots, seed: int, settings: dict) -> N
 
     hp = dict(settings)
     scale = check_scale(hp.pop("residual_scale"))
-    _sb3_run("PPO", env_kw, snaps, seed, hp, (load_schedule_file(BEST_SCHEDULE), scale))
+    _sb3_run("ppo", env_kw, snaps, seed, hp, (load_schedule_file(BEST_SCHEDULE), scale))
 
 
 def run_cmaes(env_kw: dict, snaps: Snapshots, seed: int, settings: dict) -> None:
@@ -209,6 +208,8 @@ class Learner:
 LEARNERS = (
     Learner("ppo", run_ppo, "ppo_closed_loop.yaml", "PPO from scratch", True, True),
     Learner("sac", run_sac, "sac.yaml", "SAC from scratch", True, True),
+    Learner("sac_history", run_sac, "sac.yaml", "SAC from scratch observing also the hub rate's last 80 ms (16 "
+            "samples 5 ms apart)", True, True, (), (("rate_history", 16),)),
     Learner("residual_ppo", run_residual, "ppo_residual.yaml", "PPO correcting examples/best_schedule.toml by "
             "up to 0.5 action units (+-62 ms of delay)", False, True, (("residual_scale", 0.5),)),
     Learner("residual_narrow", run_residual, "ppo_residual.yaml", "the same, up to 0.15 action units (+-19 ms, "
@@ -233,11 +234,13 @@ def settings_of(learner: Learner) -> dict:
     return hp | dict(learner.options)
 
 
-def run_job(name: str, env_kw: dict, budgets: tuple[int, ...], seed: int, folder: Path) -> dict:
-    """One learner and training seed: its snapshots in ``folder/result.json`` (kept and returned as it is when it
-    already holds this run: same learner, seed, budgets, environment and settings)."""
+def run_job(name: str, env_kw: dict, budgets: tuple[int, ...], seed: int, folder: Path,
+            settings: dict | None = None) -> dict:
+    """One learner and training seed, with its own settings or those given: its snapshots in
+    ``folder/result.json`` (kept and returned as it is when it already holds this run: same learner, seed,
+    budgets, environment and settings)."""
     learner = BY_NAME[name]
-    settings = settings_of(learner)
+    settings = settings_of(learner) if settings is None else dict(settings)
     env_kw = env_kw | dict(learner.env_options)
     folder = Path(folder)
     path = folder / "result.json"

@@ -207,9 +207,10 @@ def figure(points: dict[str, list[Point]], base: Estimate, path: Path) -> Path:
 
 
 def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budgets: tuple[int, ...], draws: int,
-              workers: int | None, env_kw: dict, progress: bool = True, confirm_draws: int = GOAL_TAIL_DRAWS) -> str:
+              workers: int | None, env_kw: dict, progress: bool = True, confirm_draws: int = GOAL_TAIL_DRAWS,
+              report: str = "learning") -> str:
     """Train (or reuse) every learner x seed, score every snapshot, confirm the closed-loop run with the best tail
-    on ``confirm_draws`` fresh draws (0: not), write learning.md / .csv / .png into out; returns the markdown."""
+    on ``confirm_draws`` fresh draws (0: not), write REPORT.md / .csv / .png into out; returns the markdown."""
     from sim.reports.machine import machine
 
     out = Path(out)
@@ -227,7 +228,7 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
     csv_rows = [[p.learner, p.episodes, len(p.seed_means), p.band.mean, p.band.lo, p.band.hi, p.pooled.mean,
                  p.pooled.lo, p.pooled.hi, 100 * p.pooled.mean / ref, p.wall_s] for pts in points.values()
                 for p in pts]
-    write_csv(out / "learning.csv", ["learner", "episodes", "seeds", "peak_mean", "peak_ci_lo", "peak_ci_hi",
+    write_csv(out / f"{report}.csv", ["learner", "episodes", "seeds", "peak_mean", "peak_ci_lo", "peak_ci_hi",
                                      "diff_mean", "diff_ci_lo", "diff_ci_hi", "diff_pct", "wall_s"], csv_rows)
     curve_md = markdown(["learner", "episodes", "mean worst-step peak over seeds [rad/s] (95 % CI over seeds)",
                          "paired difference to the best schedule (pooled seeds, 95 % CI over draws)",
@@ -262,7 +263,8 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
             hit = next((p for p in points[name] if p.pooled.hi < GOAL_WITHIN * ref), None)
             goal1.append((name, hit, points[name][-1]))
 
-    lines = ["# Learning benchmark", "", f"Measured on {machine()}.", "",
+    title = "Learning benchmark" + ("" if report == "learning" else f": {', '.join(learners)}")
+    lines = [f"# {title}", "", f"Measured on {machine()}.", "",
              f"`python -m agents.bench learning`: {len(learners)} learners x {len(seeds)} training seeds on the "
              "closed-loop environment (12 decisions, delays up to 0.25 s, a new imperfection draw and +-20 % "
              "damping, friction, EI and hub inertia every episode) on the converged reference model (rigid hub "
@@ -279,7 +281,7 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
              markdown(["learner", "what", "from scratch", "closed loop", "settings"],
                       [[x.name, x.summary, "yes" if x.from_scratch else "no", "yes" if x.closed_loop else "no",
                         f"agents/{x.settings}"] for x in LEARNERS if x.name in learners]), "",
-             "![learning curves](learning.png)", "",
+             f"![learning curves]({report}.png)", "",
              "## Learning curves", "", curve_md, "",
              f"## At {max(budgets)} episodes", "",
              "Per training seed: the mean worst-step peak (95 % CI over draws), its paired difference to the best "
@@ -310,8 +312,8 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
         lines += ["", *confirmation(best_tail[0], best_tail[1], tasks, results, out, best_name, confirm_draws,
                                     workers, progress)]
     text = "\n".join(lines) + "\n"
-    write_atomic(out / "learning.md", text)
-    figure(points, estimate(base), out / "learning.png")
+    write_atomic(out / f"{report}.md", text)
+    figure(points, estimate(base), out / f"{report}.png")
     return text
 
 
@@ -333,7 +335,8 @@ def confirmation(name: str, seed: int, tasks: list[tuple], results: list[dict], 
     return [f"## Confirmation on {draws} fresh draws", "",
             f"{name} seed {seed} at {results[i]['snapshots'][-1]['episodes']} episodes (the closed-loop run with the "
             f"best tail above) against `examples/{best_name}` on {draws} draws no run was chosen on (env seeds "
-            f"{CONFIRM_SEED} + k), and held-out episode 0's decisions of the policy replayed open loop on them.", "",
+            f"{CONFIRM_SEED} + k), and the policy's decisions in the first of these episodes replayed open loop on all "
+            "of them.", "",
             markdown(["measure", "value"],
                      [["policy worst-step peak [rad/s]", estimate(pol).text(".2f")],
                       [f"`{best_name}` worst-step peak [rad/s]", estimate(sched).text(".2f")],

@@ -1,4 +1,4 @@
-"""PPO schedule policies with stable-baselines3: training (BatchedVecEnv, VecNormalize, evaluation and
+"""Schedule policies with stable-baselines3 (PPO, SAC): training (BatchedVecEnv, VecNormalize, evaluation and
 checkpoint callbacks, resume), export to plain weights, and a pickle-free policy agent.
 
 A policy shared with users is ``policy.npz`` (weights and normalization statistics as arrays, loaded with
@@ -28,7 +28,9 @@ from sim.tables import save_figure, write_atomic
 from .base import Agent, AgentSpecError, EnvFacts
 
 HYPERPARAMS = Path(__file__).with_name("ppo.yaml")
-SHIPPED = Path(__file__).parent / "policies"
+ALGORITHMS = {"ppo": ("PPO", "ppo.yaml"), "sac": ("SAC", "sac.yaml")}  # name: (stable-baselines3 class, YAML)
+HERE = Path(__file__).parent
+SHIPPED = HERE / "policies"
 
 
 TRAINER_KEYS = ("n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "net_arch", "log_std_init", "policy")
@@ -57,15 +59,26 @@ def split_hyperparams(hp: dict) -> tuple[dict, dict, dict]:
     return own, policy_kwargs, {k: v for k, v in hp.items() if k not in own}
 
 
-def load_hyperparams(path: Path | None = None) -> dict:
-    """The PPO hyperparameters of a YAML file (default agents/ppo.yaml); TrainingError naming the file when it
-    cannot be read or lacks one of the trainer's own keys (TRAINER_KEYS; the rest go to PPO)."""
-    path = Path(path or HYPERPARAMS)
+def algorithm_class(name: str):
+    """The stable-baselines3 class of an ALGORITHMS name; TrainingError naming the choices."""
+    if name not in ALGORITHMS:
+        raise TrainingError(f"--algorithm = {name!r}: one of {', '.join(ALGORITHMS)}")
+    import stable_baselines3
+
+    return getattr(stable_baselines3, ALGORITHMS[name][0])
+
+
+def load_hyperparams(path: Path | None = None, algorithm: str = "ppo") -> dict:
+    """The hyperparameters of a YAML file (default the algorithm's, agents/ppo.yaml or agents/sac.yaml);
+    TrainingError naming the file when it cannot be read, lacks one of the trainer's own keys (TRAINER_KEYS; the
+    rest go to the algorithm) or holds a key or value the algorithm does not take."""
+    default = HYPERPARAMS.with_name(ALGORITHMS[algorithm][1]) if algorithm in ALGORITHMS else HYPERPARAMS
+    path = Path(path or default)
     hp = read_yaml(path, f"--hyperparams {path}")
     missing = [k for k in TRAINER_KEYS if k not in hp]
     if missing:
-        raise TrainingError(f"--hyperparams {path}: lacks {', '.join(missing)} (see agents/ppo.yaml)")
-    check_hyperparams(hp, f"--hyperparams {path}")
+        raise TrainingError(f"--hyperparams {path}: lacks {', '.join(missing)} (see agents/{default.name})")
+    check_hyperparams(hp, f"--hyperparams {path}", algorithm_class(algorithm))
     return hp
 
 
@@ -174,6 +187,14 @@ def _checkpoint_files(out: Path, steps: int) -> tuple[Path, Path]:
     return d / f"rl_model_{steps}_steps.zip", d / f"rl_model_vecnormalize_{steps}_steps.pkl"
 
 
+def replay_buffer_file(model_zip: Path) -> Path:
+    """The replay buffer saved beside an off-policy model: final/replay_buffer.pkl, or the one
+    stable-baselines3's CheckpointCallback writes beside a checkpoint."""
+    model_zip = Path(model_zip)
+    steps = re.findall(r"rl_model_(\d+)_steps", model_zip.name)
+    return model_zip.with_name(f"rl_model_replay_buffer_{steps[0]}_steps.pkl" if steps else "replay_buffer.pkl")
+
+
 def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
     """(model zip, vecnormalize pkl) of the newest checkpoint the trainer wrote (listed in the manifest with its
     sha256); other files in out/checkpoints are ignored with a warning."""
@@ -196,21 +217,23 @@ def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
 
 def resume_point(out: Path) -> tuple[Path, Path, int, str] | None:
     """The newest state the trainer saved: (model zip, vecnormalize pkl, steps, what) from the final model or
-    the newest trusted checkpoint, whichever has more steps; None when there is none."""
+    the newest trusted checkpoint, whichever has more steps, the final model on a tie (a checkpoint's replay
+    buffer is saved before its step's transition is stored); None when there is none."""
     m = _manifest(out)
     options = []
-    ck = latest_checkpoint(out)
-    if ck is not None:
-        options.append((*ck, int(re.findall(r"_(\d+)_steps", ck[0].name)[0]), "checkpoint"))
     final = (out / "final" / "model.zip", out / "final" / "vecnormalize.pkl")
     if "final_steps" in m and all(f.exists() and _trusted(out, f) for f in final):
         options.append((*final, int(m["final_steps"]), "final model"))
+    ck = latest_checkpoint(out)
+    if ck is not None:
+        options.append((*ck, int(re.findall(r"_(\d+)_steps", ck[0].name)[0]), "checkpoint"))
     return max(options, key=lambda o: o[2]) if options else None
 
 
-def load_sb3(out: Path, zip_path: Path, pkl_path: Path, venv, trust_foreign: bool = False):
-    """Load a PPO zip and VecNormalize pkl for resuming; refused unless this module wrote them."""
-    from stable_baselines3 import PPO
+def load_sb3(out: Path, zip_path: Path, pkl_path: Path, venv, trust_foreign: bool = False,
+             algorithm: str = "ppo"):
+    """Load a model zip (of the algorithm, ALGORITHMS) and VecNormalize pkl for resuming; refused unless this
+    module wrote them."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     for p in (zip_path, pkl_path):
@@ -218,7 +241,7 @@ def load_sb3(out: Path, zip_path: Path, pkl_path: Path, venv, trust_foreign: boo
             raise PermissionError(f"{p} is not listed with its sha256 in {out / 'manifest.json'}: refusing to "
                                   "unpickle a file this project did not write (pass trust_foreign=True to override)")
     venv = VecNormalize.load(str(pkl_path), venv)
-    return PPO.load(str(zip_path), env=venv), venv
+    return algorithm_class(algorithm).load(str(zip_path), env=venv), venv
 
 
 def evaluation_seeds(seed: int, episodes: int) -> list[int]:
@@ -274,21 +297,24 @@ def evaluation_env(env_kwargs: dict, seed: int, episodes: int, gamma: float, wra
 
 
 def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None, resume: bool = False,
-          seed: int = 0, progress: bool = True, residual: tuple[Schedule, float] | None = None) -> Path:
-    """Train (or resume) a PPO policy; writes checkpoints, best/, final/, policy.npz; returns out.
+          seed: int = 0, progress: bool = True, residual: tuple[Schedule, float] | None = None,
+          algorithm: str = "ppo") -> Path:
+    """Train (or resume) a policy with PPO or SAC (ALGORITHMS); writes checkpoints (SAC's with its replay
+    buffer, so a resumed run goes on from what it had seen), best/, final/, policy.npz; returns out.
 
     residual = (schedule, scale): the policy learns a correction around the schedule (agents/residual.py);
     pass the same one when resuming."""
     one_thread_per_worker()
-    from stable_baselines3 import PPO
+    algo = algorithm_class(algorithm)
+    off_policy = algorithm == "sac"
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
     from .vec_env import VEC_ENVS
 
-    hp = dict(load_hyperparams() if hyper is None else hyper)
-    check_hyperparams(hp)
+    hp = dict(load_hyperparams(algorithm=algorithm) if hyper is None else hyper)
+    check_hyperparams(hp, algorithm=algo)
     if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
         raise TrainingError(f"--timesteps = {timesteps!r}: an integer >= 1 (decisions to train on)")
     own, policy_kwargs, hp = split_hyperparams(hp)
@@ -297,7 +323,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         raise TrainingError(f"vec_env = {vec_name!r} (hyperparameters): one of {', '.join(VEC_ENVS)}")
     out = Path(out)
     if progress:
-        print(f"training PPO on {env_kwargs.get('scene')} for {timesteps} decisions into {out} "
+        print(f"training {algo.__name__} on {env_kwargs.get('scene')} for {timesteps} decisions into {out} "
               f"({own.get('n_envs')} environments, {vec_name}; compiling or loading the kernels first)", flush=True)
     warm_kernels(env_kwargs)
     n_envs = int(own["n_envs"])
@@ -318,6 +344,8 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     if resume and start is None:
         raise TrainingError(f"--resume: {out} holds no model this trainer saved (final/ or checkpoints/ listed in "
                             "manifest.json); train without --resume first")
+    if start is not None and (was := _manifest(out).get("algorithm", "ppo")) != algorithm:
+        raise TrainingError(f"--resume: {out} holds a {was} run; resume it with --algorithm {was}")
     if start is not None and start[2] >= timesteps:
         raise TrainingError(f"--resume: the {start[3]} in {out} has {start[2]} steps already; ask for more "
                             f"--timesteps than that (got {timesteps})")
@@ -331,12 +359,18 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
     except ImportError:
         tb = None
     if ckpt is not None:
-        model, venv = load_sb3(out, *ckpt, venv)
+        model, venv = load_sb3(out, *ckpt, venv, algorithm=algorithm)
         done = model.num_timesteps
+        if off_policy:
+            buffer = replay_buffer_file(ckpt[0])
+            if not (buffer.exists() and _trusted(out, buffer)):
+                raise TrainingError(f"--resume: {buffer} (the replay buffer of {ckpt[0].name}) is missing or not "
+                                    "listed with its sha256 in manifest.json; train into a new --out")
+            model.load_replay_buffer(str(buffer))
     else:
         venv = VecNormalize(venv, gamma=hp["gamma"], norm_obs=True, norm_reward=bool(own.get("norm_reward", True)))
-        model = PPO(own["policy"], venv, seed=seed, verbose=0, tensorboard_log=tb, policy_kwargs=policy_kwargs,
-                    **hp)
+        model = algo(own["policy"], venv, seed=seed, verbose=0, tensorboard_log=tb, policy_kwargs=policy_kwargs,
+                     **hp)
         done = 0
 
     class CommonDrawEval(EvalCallback):
@@ -359,6 +393,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
 
         def _on_step(self) -> bool:
             files = [f for f in _checkpoint_files(out, self.num_timesteps) if f.exists()]
+            files += [b for b in [replay_buffer_file(files[0])] if b.exists()] if files else []
             listed = _manifest(out)["files"]
             if files and any(str(f.relative_to(out)) not in listed for f in files):
                 _record(out, *files)
@@ -393,7 +428,7 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         def _on_training_start(self) -> None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=timesteps, initial=min(done, timesteps), unit="decision", desc="ppo")
+            self.bar = tqdm(total=timesteps, initial=min(done, timesteps), unit="decision", desc=algorithm)
 
         def _on_step(self) -> bool:
             self.bar.n = min(self.num_timesteps, timesteps)
@@ -404,9 +439,10 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
             self.bar.close()
 
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)  # only once the model is built: a refused run leaves none
+    _record(out, algorithm=algorithm)
     callbacks = [*([ProgressBar()] if progress else []), LogEpisodes(),
         CheckpointCallback(max(1, ckpt_freq // n_envs), str(out / "checkpoints"), name_prefix="rl_model",
-                           save_vecnormalize=True),
+                           save_vecnormalize=True, save_replay_buffer=off_policy),
         RecordCheckpoints(),
         CommonDrawEval(eval_env, best_model_save_path=str(out / "best"), log_path=str(out / "eval"),
                        eval_freq=max(1, eval_freq // n_envs), n_eval_episodes=eval_episodes, deterministic=True,
@@ -418,11 +454,16 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         (out / "final").mkdir(parents=True, exist_ok=True)
         model.save(str(out / "final" / "model"))
         venv.save(str(out / "final" / "vecnormalize.pkl"))
-        _record(out, out / "final" / "model.zip", out / "final" / "vecnormalize.pkl",
+        buffers = []
+        if off_policy:
+            buffers = [replay_buffer_file(out / "final" / "model.zip")]
+            model.save_replay_buffer(str(buffers[0]))
+        _record(out, out / "final" / "model.zip", out / "final" / "vecnormalize.pkl", *buffers,
                 final_steps=int(model.num_timesteps))
         best_zip = out / "best" / "best_model.zip"
         if best_zip.exists() and (out / "best" / "vecnormalize.pkl").exists():
-            best_model, best_norm = load_sb3(out, best_zip, out / "best" / "vecnormalize.pkl", venv)
+            best_model, best_norm = load_sb3(out, best_zip, out / "best" / "vecnormalize.pkl", venv,
+                                             algorithm=algorithm)
             export_policy(best_model, best_norm, out / "policy.npz", env_kwargs, described)
         else:
             export_policy(model, venv, out / "policy.npz", env_kwargs, described)

@@ -14,3 +14,7 @@ gradient_steps: 1
 ent_coef: auto
 net_arch: [64, 64]
 norm_reward: false   # the replay buffer keeps rewards; a running normalization would change them after the fact
+log_std_init: -3.0   # stable-baselines3's SAC default (used only with gSDE)
+eval_freq: 1200      # agents train: decisions between evaluations (100 episodes of 12 decisions)
+eval_episodes: 8     # 8 draws, the same 8 at every evaluation (common random numbers)
+checkpoint_freq: 1200

@@ -29,3 +29,14 @@ def coarse_scene(tmp_path_factory) -> str:
 def coarse_env(coarse_scene) -> dict:
     """The test environment (settle 0.3 s) on the coarse scene."""
     return env_kwargs(coarse_scene, settle_time=0.3)
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """A local Ray instance of 2 CPUs on the loopback, one numba/OpenMP thread per worker, for a test module."""
+    import ray
+
+    ray.init(num_cpus=2, _node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False,
+             configure_logging=False, runtime_env={"env_vars": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}})
+    yield
+    ray.shutdown()

@@ -137,7 +137,8 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path, coarse_env):
 
 @pytest.mark.parametrize("argv", [["train", "--residual-on", "examples/best_schedule.toml", "--residual-scale", "5"],
                                   ["evaluate", "--agents", "case_c", "--seed", "-1"],
-                                  ["evaluate", "--agents", "case_c", "--workers", "0"]])
+                                  ["evaluate", "--agents", "case_c", "--workers", "0"],
+                                  ["train", "--algorithm", "sac", "--rate-history", "65"]])
 def test_bad_training_and_evaluation_settings_are_one_line_errors(tmp_path, capsys, argv):
     from agents.cli import main
 
@@ -163,6 +164,29 @@ def test_resume_from_a_run_that_saved_only_its_final_model(tmp_path, coarse_env)
         train(coarse_env, 16, out, hyper=hp, resume=True, progress=False)
     train(coarse_env, 64, out, hyper=hp, resume=True, progress=False)
     assert json.loads((out / "manifest.json").read_text())["final_steps"] >= 64
+
+
+@pytest.mark.slow
+def test_tiny_sac_trains_resumes_with_its_replay_buffer_and_evaluates(tmp_path, coarse_env):
+    """agents train --algorithm sac: checkpoints carry the replay buffer, so a resumed run holds every
+    transition of both runs (one environment: the buffer's size is the number of decisions); a SAC run is not
+    resumed as PPO; the exported actor plays."""
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    hp = load_hyperparams(algorithm="sac")
+    hp.update(learning_starts=6, batch_size=8, eval_freq=12, checkpoint_freq=12, buffer_size=1000)
+    out = tmp_path / "sac"
+    train(coarse_env, 24, out, hyper=hp, progress=False, algorithm="sac")
+    files = json.loads((out / "manifest.json").read_text())["files"]
+    assert "checkpoints/rl_model_replay_buffer_12_steps.pkl" in files and "final/replay_buffer.pkl" in files
+    with pytest.raises(TrainingError, match="holds a sac run"):
+        train(coarse_env, 48, out, hyper=load_hyperparams(), resume=True, progress=False)
+    train(coarse_env, 48, out, hyper=hp, resume=True, progress=False, algorithm="sac")
+    assert load_from_pkl(out / "final" / "replay_buffer.pkl").size() == 48
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["algorithm"] == "SAC" and meta["output"] == "tanh"
+    env = StepwiseDeploymentEnv(**coarse_env)
+    assert np.isfinite(run_episode(env, PolicyAgent(EnvFacts.of(env), out), 0).ret)
 
 
 def test_shipped_policy_loads_without_pickle_and_only_in_its_environment():

@@ -21,7 +21,11 @@ cases = st.one_of(
               st.integers(max_value=0)),
     st.tuples(st.sampled_from(["train", "evaluate", "optimize"]), st.just("--delay-max"), bad_delay),
     st.tuples(st.just("sweep"), st.sampled_from(["--num-cpus", "--chunk"]), st.integers(max_value=0)),
-    st.tuples(st.just("tune"), st.sampled_from(["--trials", "--num-cpus"]), st.integers(max_value=0)))
+    st.tuples(st.just("tune"), st.sampled_from(["--trials", "--num-cpus", "--episodes"]), st.integers(max_value=0)),
+    st.tuples(st.just("tune"), st.sampled_from(["--draws", "--held-out"]), st.integers(min_value=-5, max_value=1)
+              .filter(lambda v: v != 0)),
+    st.tuples(st.just("train"), st.just("--rate-history"),
+              st.one_of(st.integers(max_value=-1), st.integers(min_value=65))))
 
 
 @settings(max_examples=40, deadline=None)

@@ -3,6 +3,7 @@ the coarse scene, leaves a snapshot per budget that loads and plays; scoring use
 agent, so two identical agents tie exactly; runs are cached; bad options are one-line errors."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,8 +12,8 @@ from hypothesis import strategies as st
 
 from agents import bench
 from agents.base import EnvFacts
-from agents.learning import BY_NAME, LEARNERS, ActionsAgent, closed_loop_env, run_job, snapshot_agent
-from agents.learning_bench import benchmark, parse_list, score_agents
+from agents.learning import BY_NAME, LEARNERS, ActionsAgent, closed_loop_env, held_out, run_job, snapshot_agent
+from agents.learning_bench import benchmark, parse_list, score_agents, score_episode
 from agents.optimize import play_actions
 from deploy_env import StepwiseDeploymentEnv
 from sim.errors import SceneError
@@ -41,8 +42,8 @@ def test_each_learner_leaves_a_snapshot_per_budget_that_loads_and_plays(name, lo
     import agents.learning as learning
 
     own = learning.settings_of
-    monkeypatch.setattr(learning, "settings_of", lambda x: own(x) | ({"learning_starts": 16} if x.name == "sac"
-                                                                     else {}))
+    monkeypatch.setattr(learning, "settings_of",
+                        lambda x: own(x) | ({"learning_starts": 16} if x.run is learning.run_sac else {}))
     result = run_job(name, loop_env, BUDGETS, 0, tmp_path / name)
     snaps = result["snapshots"]
     assert [s["episodes"] for s in snaps] == list(BUDGETS)
@@ -188,3 +189,21 @@ def test_an_exported_sac_actor_acts_as_stable_baselines3s(loop_env, tmp_path):
         with torch.no_grad():
             ref = model.policy.actor(torch.as_tensor(norm[None]), deterministic=True).numpy()[0]
         assert np.allclose(agent.predict(obs)[0], ref, atol=1e-5)
+
+
+def test_the_open_loop_replay_schedule_is_the_shipped_sac_policys_first_held_out_episode():
+    """examples/sac_open_loop.toml holds the shipped SAC policy's releases in held-out episode 0 (merged as the
+    replay merges them), to the file's six decimals."""
+    from agents.ppo import PolicyAgent, policy_environment, shipped_policy
+    from agents.schedules import played_schedule
+    from sim.config.schedule import load_schedule_file
+
+    path = shipped_policy("booms_rotatable_hub", "sac")
+    kw = policy_environment(path)
+    agent = PolicyAgent(EnvFacts.of(StepwiseDeploymentEnv(**kw)), path)
+    (seed, draw), = held_out(1)
+    _, releases = score_episode(kw, agent, seed, draw)
+    got = played_schedule(releases, "replayed").releases
+    want = load_schedule_file(Path(__file__).parents[2] / "examples" / "sac_open_loop.toml").releases
+    assert len(got) == len(want) == 12
+    assert np.allclose(np.array(got), np.array(want), atol=1e-6)

@@ -6,7 +6,6 @@ import signal
 
 import numpy as np
 import pytest
-import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -24,14 +23,6 @@ from agents.sweep import (
 ray = pytest.importorskip("ray")
 L_BOOM = 0.826
 SCHEDULES = "paper;0:0.413,1.0:0.413;0:0.3,0.8:0.3,1.6:0.226"
-
-
-@pytest.fixture(scope="module")
-def local_ray():
-    ray.init(num_cpus=2, _node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False,
-             configure_logging=False, runtime_env={"env_vars": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}})
-    yield
-    ray.shutdown()
 
 
 @settings(max_examples=20, deadline=None)
@@ -149,25 +140,6 @@ def test_interrupted_sweep_resumes_without_loss_or_repeats(local_ray, tmp_path, 
         assert rows[k] == r
     ref = {r["key"].split("@")[0]: float(r["peak"]) for r in rows.values()}
     assert ref["paper#0"] != ref["paper#1"]  # the draws differ
-
-
-@pytest.mark.slow
-def test_tiny_tune_run_writes_a_yaml_the_trainer_reads(local_ray, tmp_path, coarse_scene):
-    from ray import tune
-
-    from agents.config import env_kwargs
-    from agents.ppo import load_hyperparams
-    from agents.tune import tune_ppo
-
-    space = {"n_steps": tune.choice([8, 16]), "batch_size": 8, "learning_rate": tune.loguniform(1e-4, 1e-3),
-             "net_arch": "tiny", "n_epochs": 1}
-    path = tune_ppo(env_kwargs(coarse_scene, max_releases=2), trials=2, timesteps=16, out=tmp_path, space=space)
-    hp = load_hyperparams(path)
-    assert hp["net_arch"] == [64] and hp["batch_size"] == 8 and hp["n_steps"] in (8, 16)
-    assert set(load_hyperparams()) <= set(hp)  # complete: the train command needs nothing else
-    trials = (tmp_path / "trials.csv").read_text().strip().split("\n")
-    assert len(trials) == 3 and "return" in trials[0]
-    assert yaml.safe_load(path.read_text())["n_envs"] == load_hyperparams()["n_envs"]
 
 
 def test_sweep_joins_a_running_cluster(local_ray, tmp_path):
