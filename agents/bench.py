@@ -201,16 +201,12 @@ def main_learning(args, parser: Parser) -> int:
         parser.error(f"--settle-time = {args.settle_time}: a time in [0, 60] s")
     if not args.report.replace("_", "").replace("-", "").isalnum():
         parser.error(f"--report = {args.report!r}: a file name of letters, digits, '_' and '-'")
-    env_kw = closed_loop_env() | {"settle_time": args.settle_time}
-    if args.scene is not None:
-        from sim.config.scene import load_scene
-        from sim.errors import SceneError
+    from sim.errors import SceneError
 
-        try:
-            load_scene(args.scene)
-        except (SceneError, OSError) as exc:
-            parser.error(f"--scene {args.scene}: {exc}")
-        env_kw = {k: v for k, v in env_kw.items() if k != "scene_overrides"} | {"scene": args.scene}
+    try:
+        env_kw = closed_loop_env(args.scene) | {"settle_time": args.settle_time}
+    except (SceneError, OSError) as exc:
+        parser.error(f"--scene {args.scene}: {exc}")
     print(benchmark(args.out, learners, seeds, budgets, args.draws, args.workers, env_kw,
                     confirm_draws=args.confirm, report=args.report))
     print("wrote " + ", ".join(str(args.out / f"{args.report}.{x}") for x in ("md", "csv", "png")))

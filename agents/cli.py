@@ -297,12 +297,7 @@ def _run(args) -> int:
                 raise SceneError(flag, v, f"an integer >= {low}")
         if args.held_out != 0 and args.held_out < 2:
             raise SceneError("--held-out", args.held_out, "0 (none) or an integer >= 2 (paired CIs)")
-        kw = closed_loop_env() | {"max_releases": args.max_releases}
-        if args.scene is not None:
-            from sim.config.scene import load_scene
-
-            load_scene(args.scene)
-            kw = {k: v for k, v in kw.items() if k != "scene_overrides"} | {"scene": args.scene}
+        kw = closed_loop_env(args.scene) | {"max_releases": args.max_releases}
         path = tune_learner(args.learner, kw, args.trials, args.episodes, args.draws, args.out, args.address,
                             args.num_cpus, seed=args.seed, held_out_draws=args.held_out)
         print((args.out / "tune.md").read_text().rstrip())

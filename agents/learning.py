@@ -37,10 +37,16 @@ CONFIRM_SEED = 9000  # the confirmation draws, disjoint from the held-out ones
 DEFAULT_BUDGETS = (250, 500, 1000, 2000, 4000)
 
 
-def closed_loop_env() -> dict:
+def closed_loop_env(scene: str | None = None) -> dict:
     """The benchmark's environment: the shipped closed-loop policy's (12 decisions, delays up to 0.25 s,
     imperfections and +-20 % randomization) on the converged reference model (rigid hub contact, hinge dashpots;
-    docs/convergence.md), where ``auto`` takes the long step (docs/long_step.md)."""
+    docs/convergence.md), where ``auto`` takes the long step (docs/long_step.md). With ``scene`` (a bundled name
+    or TOML path, for quick checks): the same decisions on that scene as it is, SceneError when it does not load."""
+    if scene is not None:
+        from sim.config.scene import load_scene
+
+        load_scene(scene)
+        return env_kwargs(scene, True, max_releases=12, delay_max=0.25)
     from sim.reports.convergence import reference_fields
 
     return env_kwargs(None, True, max_releases=12, delay_max=0.25, scene_overrides=reference_fields())

@@ -209,8 +209,7 @@ def report(learner: str, episodes: int, draws: int, seed: int, rows: list[dict],
              f"{draws} tuning draws (env seeds {TUNE_SEED} + k).", "", table, ""]
     if best is first:
         lines += [f"The own settings are the best of the {len(rows)} on the tuning draws ({peak(first)} rad/s): "
-                  "they stay. One training seed: a difference between configurations here also holds that seed's "
-                  "luck."]
+                  "they stay."]
     elif held is not None:
         b, d = held
         diff = paired_difference(b, d)
@@ -218,8 +217,8 @@ def report(learner: str, episodes: int, draws: int, seed: int, rows: list[dict],
                   f"Re-scored on {len(b)} held-out draws (env seeds {HELD_OUT_SEED} + k, the learning "
                   f"benchmark's), paired: best {estimate(b).text('.2f')}, own settings {estimate(d).text('.2f')}, "
                   f"difference {diff.mean:+.2f} [{diff.lo:+.2f}, {diff.hi:+.2f}] rad/s "
-                  f"({100 * diff.mean / np.mean(d):+.1f} %). One training seed: a difference between "
-                  "configurations here also holds that seed's luck."]
+                  f"({100 * diff.mean / np.mean(d):+.1f} %)."]
+    lines[-1] += " One training seed: a difference between configurations here also holds that seed's luck."
     return "\n".join(lines) + "\n"
 
 

@@ -24,8 +24,7 @@ BUDGETS = (8, 24)
 @pytest.fixture(scope="module")
 def loop_env(coarse_scene) -> dict:
     """The benchmark's closed-loop environment (12 decisions, +-20 %) on the coarse scene, 0.3 s to settle."""
-    kw = {k: v for k, v in closed_loop_env().items() if k != "scene_overrides"}
-    return kw | {"scene": coarse_scene, "settle_time": 0.3}
+    return closed_loop_env(coarse_scene) | {"settle_time": 0.3}
 
 
 def test_the_benchmark_environment_is_the_reference_on_the_long_step():
