@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from deploy_env.observations import OBS_NAMES
-from deploy_env.spaces import action_for
+from deploy_env.spaces import action_for, tick_action
 
 I_RELEASED = OBS_NAMES.index("released_fraction")
 I_TIME = OBS_NAMES.index("time_used")
@@ -30,6 +30,7 @@ class EnvFacts:
     first_mode: float  # first bending frequency of the deployed boom, rad/s (the model's analytic value)
     damping_ratio: float  # of that mode
     rate_history: int = 0  # lagged hub-rate samples after the observation's named terms
+    control_interval: float | None = None  # s: the environment decides every interval (release now or wait)
 
     @classmethod
     def of(cls, env) -> EnvFacts:
@@ -38,11 +39,13 @@ class EnvFacts:
             e.reset()
         return cls(e.delay_min, e.delay_max, e.time_budget, e.max_releases, e.scene.booms.length,
                    e.sim.model.n_particles - 1, e.sim.model.first_mode, e.scene.booms.damping_ratio,
-                   e.rate_history)
+                   e.rate_history, e.control_interval)
 
 
 class Agent:
-    """Base class: subclasses implement ``decide(obs) -> (fraction of remaining, delay s)``."""
+    """Base class: subclasses implement ``decide(obs) -> (fraction of remaining, delay s)``. On an environment with a
+    control interval the agent releases at the decision nearest the time it wants (its delay within half an
+    interval), and waits otherwise."""
 
     name = "agent"
 
@@ -59,6 +62,8 @@ class Agent:
             return acts, state
         fraction, delay = self.decide(obs)
         f = self.facts
+        if f.control_interval is not None:
+            return tick_action(min(max(fraction, 0.0), 1.0), delay <= 0.5 * f.control_interval), state
         delay = min(max(delay, f.delay_min), f.delay_max)
         return action_for(min(max(fraction, 0.0), 1.0), delay, f.delay_min, f.delay_max), state
 

@@ -8,6 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
+from deploy_env.env import MIN_CONTROL_INTERVAL
 from deploy_env.observations import MAX_RATE_HISTORY
 from sim.cliutil import Parser, check_unique
 from sim.ensembles import check_workers
@@ -93,6 +94,9 @@ def build_parser() -> Parser:
                         "docs/convergence.md), as the learning benchmark and the shipped SAC policy do")
     t.add_argument("--rate-history", type=int, default=0,
                    help="also observe the hub rate at 5, 10, ..., 5N ms before each decision (0-64)")
+    t.add_argument("--control-interval", type=float, metavar="SECONDS",
+                   help="decide every SECONDS of simulated time whether to release now (at least 0.001, at most "
+                        "--delay-max) instead of choosing each release's delay")
     t.add_argument("--randomize", action="store_true", help="train under +-20 %% parameter randomization")
     t.add_argument("--seed", type=int, default=0, help="seed of the training")
     t.add_argument("--residual-on", type=Path, metavar="SCHEDULE.toml",
@@ -179,13 +183,13 @@ def _check_out(path: Path, is_file: bool = False) -> None:
         raise SceneError("--out", str(path), f"a path under a writable folder ({parent} is not)")
 
 
-POLICY_ENV_KEYS = ("rate_history", "scene_overrides")  # what a policy observes and the model it was trained on
+POLICY_ENV_KEYS = ("rate_history", "scene_overrides", "control_interval")  # its observation, model, clock
 
 
 def _environment_of(specs: list[str], scene: str) -> tuple[int, float, dict]:
     """Decisions per episode, longest delay and further environment arguments an evaluation of these agents
-    defaults to: those of the first PPO policy among them (with its rate history and scene overrides), else the
-    most releases of any schedule file (at least 3), 2 s and none."""
+    defaults to: those of the first PPO policy among them (with its rate history, scene overrides and control
+    interval), else the most releases of any schedule file (at least 3), 2 s and none."""
     from sim.config.schedule import load_schedule_file
 
     from .ppo import SHIPPED_KINDS, policy_environment, policy_meta_path, shipped_policy
@@ -218,6 +222,15 @@ def _check_flags(args) -> None:
     history = getattr(args, "rate_history", None)
     if history is not None and not 0 <= history <= MAX_RATE_HISTORY:
         raise SceneError("--rate-history", history, f"an integer in [0, {MAX_RATE_HISTORY}] (hub-rate samples)")
+    tick = getattr(args, "control_interval", None)
+    if tick is not None:
+        longest = delay if delay is not None else 2.0
+        if not (math.isfinite(tick) and MIN_CONTROL_INTERVAL <= tick <= longest):
+            raise SceneError("--control-interval", tick, f"a time in [{MIN_CONTROL_INTERVAL:g}, --delay-max = "
+                             f"{longest:g}] s")
+        if getattr(args, "residual_on", None) is not None:
+            raise SceneError("--control-interval", tick, "not with --residual-on (a residual corrects a schedule's "
+                             "delays, which a ticking environment does not take)")
 
 
 def _run(args) -> int:
@@ -257,6 +270,8 @@ def _run(args) -> int:
         from .ppo import load_hyperparams, train
 
         extra = {"rate_history": args.rate_history}
+        if args.control_interval is not None:
+            extra["control_interval"] = args.control_interval
         if args.reference_model:
             from sim.reports.convergence import reference_fields
 

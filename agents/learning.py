@@ -59,7 +59,8 @@ def held_out(n: int, base: int = HELD_OUT_SEED) -> list[tuple[int, int]]:
 
 
 class ActionsAgent(Agent):
-    """Plays a fixed action sequence open loop: action k at decision k (the last one repeated)."""
+    """Plays a fixed action sequence open loop: action k at decision k (the last one repeated); with a control
+    interval, action k at the k-th interval's decision."""
 
     name = "actions"
 
@@ -72,8 +73,9 @@ class ActionsAgent(Agent):
         obs = np.asarray(obs, dtype=np.float64)
         if obs.ndim == 2:
             return np.stack([self.predict(o)[0] for o in obs]), state
-        k = min(self.decision_index(obs), len(self.actions) - 1)
-        return self.actions[k].astype(np.float32), state
+        dt = self.facts.control_interval
+        k = self.decision_index(obs) if dt is None else int(round(self.sim_time(obs) / dt))
+        return self.actions[min(k, len(self.actions) - 1)].astype(np.float32), state
 
 
 class Snapshots:
@@ -216,6 +218,9 @@ LEARNERS = (
     Learner("sac", run_sac, "sac.yaml", "SAC from scratch", True, True),
     Learner("sac_history", run_sac, "sac.yaml", "SAC from scratch observing also the hub rate's last 80 ms (16 "
             "samples 5 ms apart)", True, True, (), (("rate_history", 16),)),
+    Learner("sac_interval", run_sac, "sac.yaml", "SAC from scratch deciding every 20 ms whether to release now "
+            "(the environment's control_interval: about 150 decisions an episode, the hub seen at each)", True, True,
+            (("learning_starts", 2400),), (("control_interval", 0.02),)),
     Learner("residual_ppo", run_residual, "ppo_residual.yaml", "PPO correcting examples/best_schedule.toml by "
             "up to 0.5 action units (+-62 ms of delay)", False, True, (("residual_scale", 0.5),)),
     Learner("residual_narrow", run_residual, "ppo_residual.yaml", "the same, up to 0.15 action units (+-19 ms, "

@@ -101,13 +101,19 @@ def replayed(env_kw: dict, releases: list[list[float]], draws: int, workers: int
 def confirm(run: dict, folder: Path, schedule: Path, draws: int, workers: int, out: Path,
             progress: bool) -> dict:
     """The run's last snapshot, the schedule and the snapshot's first episode replayed open loop, on ``draws``
-    confirmation draws (CONFIRM_SEED, never used to choose anything); cached in out/scores.json."""
+    confirmation draws (CONFIRM_SEED, never used to choose anything); cached in out/scores.json. The schedule plays
+    on the benchmark's environment (without what the learner adds to it, such as a control interval), the replay
+    on the learner's own."""
     def play() -> dict:
         env_kw = run["env_kwargs"]
+        own = dict(BY_NAME[run["learner"]].env_options)
+        base_kw = {k: v for k, v in env_kw.items() if k not in own}
         facts = EnvFacts.of(StepwiseDeploymentEnv(**env_kw))
-        pol, sched = score_agents(env_kw, [snapshot_agent(run["snapshots"][-1], folder, facts),
-                                           ScheduleAgent(facts, load_schedule_file(schedule))], draws, workers,
-                                  "confirming" if progress else None, CONFIRM_SEED)
+        pol, sched = score_agents([env_kw, base_kw],
+                                  [snapshot_agent(run["snapshots"][-1], folder, facts),
+                                   ScheduleAgent(EnvFacts.of(StepwiseDeploymentEnv(**base_kw)),
+                                                 load_schedule_file(schedule))],
+                                  draws, workers, "confirming" if progress else None, CONFIRM_SEED)
         return {"policy": pol, "schedule": sched["peaks"],
                 "replay": replayed(env_kw, pol["releases"][0], draws, workers, CONFIRM_SEED)}
 

@@ -633,6 +633,11 @@ class PolicyAgent(Agent):
         if f.rate_history != trained_history:
             raise SceneError(f"policy {path}", f"rate_history = {f.rate_history}",
                              f"{trained_history}, the rate history it was trained with")
+        interval = kw.get("control_interval")
+        if f.control_interval != interval:
+            raise SceneError(f"policy {path}", f"control_interval = {f.control_interval}",
+                             f"{interval}, the decisions it was trained to make (None: the next delay; a number: "
+                             "release now or wait, every that many s)")
         trained = (kw["max_releases"], kw["delay_min"], kw["delay_max"], kw["settle_time"])
         budget = kw["max_releases"] * kw["delay_max"] + kw["settle_time"]
         here = (f.max_releases, f.delay_min, f.delay_max)

@@ -14,9 +14,10 @@ from sim.kernels import layout as L
 
 from .observations import HISTORY_SPACING, MAX_RATE_HISTORY, OBS_BOUND, OBS_NAMES, Snapshot, observe, rate_history
 from .rewards import COSTS, reward_terms, vibration_cost
-from .spaces import map_action, particles_for
+from .spaces import map_action, particles_for, releases_now
 
 MAX_DELAY = 60.0  # s: the longest wait of one decision and the longest settle (a minute of simulated time)
+MIN_CONTROL_INTERVAL = 1e-3  # s: the shortest control interval (a decision per millisecond of simulated time)
 RANDOMIZE_FIELDS = {  # name -> scene field it scales
     "damping": "booms.damping_ratio",
     "friction": "hub.friction_coefficient",
@@ -67,6 +68,15 @@ class StepwiseDeploymentEnv(gym.Env):
 
     The time budget is ``max_releases * delay_max + settle_time``.
 
+    ## Control interval
+    With ``control_interval = dt`` (s) the environment decides on a fixed clock instead: every step is one
+    interval, and its action says whether to release now. ``a[1] > 0`` releases ``a[0]``'s fraction of the
+    remaining length at this decision (then the interval runs); ``a[1] <= 0`` waits one interval. The release
+    numbered ``max_releases`` releases the rest, and so does any decision at or after ``max_releases *
+    delay_max`` s (the time budget's release window), so every episode ends. An episode has up to about
+    ``max_releases * delay_max / dt`` steps; the policy sees the hub at every one of them, so it can release on a
+    phase of the hub's oscillation. ``releases_left`` counts releases.
+
     ## Rewards
     Per step, ``-weight * vibration cost over the step's simulated interval - time_penalty * interval``.
     Costs (``cost``): ``rms`` integrates the hub rate squared, ``acceleration`` the hub angular acceleration
@@ -103,6 +113,7 @@ class StepwiseDeploymentEnv(gym.Env):
     | time_penalty | 0.0 | penalty per simulated second |
     | divergence_penalty | 100.0 | penalty when the simulator diverges |
     | stepper | "auto" | sim stepper |
+    | control_interval | None | s: decide every interval, release now or wait (None: choose the next delay) |
     | randomize | None | dict name -> (low, high) factors; names: damping, friction, ei_scale, hub_inertia |
     | render_mode | None | "rgb_array" or "human" |
 
@@ -117,7 +128,7 @@ class StepwiseDeploymentEnv(gym.Env):
                  vibration_weight: float = 1.0, time_penalty: float = 0.0, divergence_penalty: float = 100.0,
                  stepper: str = "auto", randomize: dict[str, tuple[float, float]] | None = None,
                  render_mode: str | None = None, scene_overrides: dict[str, Any] | None = None,
-                 rate_history: int = 0):
+                 rate_history: int = 0, control_interval: float | None = None):
         if isinstance(max_releases, bool | np.bool_) or not isinstance(max_releases, int | np.integer) \
                 or max_releases < 1:
             raise ValueError(f"max_releases = {max_releases!r}: an integer >= 1")
@@ -151,6 +162,11 @@ class StepwiseDeploymentEnv(gym.Env):
             raise ValueError(f"rate_history = {rate_history!r}: an integer in [0, {MAX_RATE_HISTORY}] (samples "
                              f"{HISTORY_SPACING * 1e3:g} ms apart)")
         self.rate_history = int(rate_history)
+        if control_interval is not None and not (is_real(control_interval)
+                                                 and MIN_CONTROL_INTERVAL <= control_interval <= delay_max):
+            raise ValueError(f"control_interval = {control_interval!r}: None or a number in "
+                             f"[{MIN_CONTROL_INTERVAL:g}, delay_max = {delay_max!r}] s")
+        self.control_interval = None if control_interval is None else float(control_interval)
         if scene_overrides is not None and not (isinstance(scene_overrides, dict)
                                                 and all(isinstance(k, str) for k in scene_overrides)):
             raise ValueError(f"scene_overrides = {scene_overrides!r}: a dict of 'section.field' -> value")
@@ -167,7 +183,8 @@ class StepwiseDeploymentEnv(gym.Env):
         self.divergence_penalty = float(divergence_penalty)
         self.randomize = randomize
         self.render_mode = render_mode
-        self.time_budget = max_releases * self.delay_max + self.settle_time
+        self.release_window = max_releases * self.delay_max  # s: with a control interval, releases end here
+        self.time_budget = self.release_window + self.settle_time
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(OBS_NAMES) + self.rate_history,),
                                             np.float32)
@@ -260,31 +277,39 @@ class StepwiseDeploymentEnv(gym.Env):
         if self._ended or self._decisions >= self.max_releases or self.sim.free_particles >= self._n_releasable:
             raise RuntimeError("the episode has ended; call reset()")
         decision = map_action(action, self.delay_min, self.delay_max)
+        ticking = self.control_interval is not None
+        release = not ticking or releases_now(action) or self.sim.t >= self.release_window - 1e-9
         self._last_action = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
         t_start = self.sim.t
         self._rates: list[np.ndarray] = []
-        info: dict[str, Any] = {"diverged": False}
+        info: dict[str, Any] = {"diverged": False, "released_particles": 0}
         cost = 0.0
         peak = 0.0
         terminated = truncated = False
         try:
-            c, p = self._advance(t_start + decision.delay)
-            cost += c
-            peak = max(peak, p)
-            remaining = self._n_releasable - self.sim.free_particles
-            self._decisions += 1
-            last = self._decisions >= self.max_releases
-            n = remaining if last else particles_for(decision.fraction, remaining)
-            requested = decision.fraction * remaining * self.sim.model.element_length
-            rep = self.sim.release_particles(n)
-            info["released_length"] = rep.applied_length
-            info["release_rounding"] = rep.applied_length - (rep.applied_length if last else requested)
-            info["released_particles"] = n
+            if not ticking:
+                c, p = self._advance(t_start + decision.delay)
+                cost += c
+                peak = max(peak, p)
+            if release:
+                remaining = self._n_releasable - self.sim.free_particles
+                self._decisions += 1
+                last = self._decisions >= self.max_releases or (ticking and self.sim.t >= self.release_window - 1e-9)
+                n = remaining if last else particles_for(decision.fraction, remaining)
+                requested = decision.fraction * remaining * self.sim.model.element_length
+                rep = self.sim.release_particles(n)
+                info["released_length"] = rep.applied_length
+                info["release_rounding"] = rep.applied_length - (rep.applied_length if last else requested)
+                info["released_particles"] = n
             if self.sim.free_particles >= self._n_releasable:
                 c, p = self._advance(self.sim.t + self.settle_time)
                 cost += c
                 peak = max(peak, p)
                 terminated = True
+            elif ticking:
+                c, p = self._advance(t_start + self.control_interval)
+                cost += c
+                peak = max(peak, p)
         except sim.SimulationDiverged as exc:
             truncated = True
             info["diverged"] = True

@@ -459,6 +459,11 @@ def build_parser() -> Parser:
                         "reference: bias per step, best vs case C, cost (docs/long_step.md)")
     _report_out(ls, "3 draws for 1.2 s: a smoke test")
     ls.add_argument("--replicas", type=int, default=32, help="draws per ensemble")
+    ms = sub.add_parser("membrane-step", help="the membrane scene on the long step (implicit_axial) against "
+                        "explicit Verlet: bias per step, cost, ledgers (docs/membrane_step.md)")
+    _report_out(ms, "2 draws for 0.15 s: a smoke test")
+    ms.add_argument("--replicas", type=int, default=16, help="draws per ensemble")
+    ms.add_argument("--seed", type=int, default=300, help="seed of the draws")
     cv = sub.add_parser("convergence", help="does the reference move with mesh, contact penalty, axial stiffness, "
                         "step, axial dashpot: ensembles, mechanisms, cost (docs/convergence.md)")
     _report_out(cv, "case C and a two-release schedule on 3 draws for 1.2 s, a 15-particle mesh row: a smoke test")
@@ -524,6 +529,12 @@ def main(argv: list[str] | None = None) -> int:
         path = report(args.out, QUICK if args.quick else LongStepSettings(replicas=args.replicas),
                       progress=not args.quick)
         print(f"wrote {path} and long_step.csv")
+    if args.cmd == "membrane-step":
+        from .reports.membrane_step import QUICK, MembraneStepSettings, report
+
+        path = report(args.out, QUICK if args.quick else MembraneStepSettings(replicas=args.replicas, seed=args.seed),
+                      progress=not args.quick)
+        print(f"wrote {path} and membrane_step.csv")
     if args.cmd == "convergence":
         from dataclasses import replace
 

@@ -18,9 +18,13 @@ hub, pressed by a steady force) while the chord rates vanish (rigid chords) or k
 impact (compliant chords).
 
 Compliant chords (the implicit axial springs and dashpots): the same Newton system with each chord's residual
-|d| - l0 + (c dt (l0 - |s|) - mu |s|) / K, K = k dt^2 + c dt, so mu |s| / dt^2 is the chord's tension at the end of
-the step (backward Euler on the axial law: the stretch under load is exact, the axial mode is damped, and what the
-implicit spring drops, k dl^2 / 2 per chord and step, is booked as dissipated work).
+|d| - l0 + (c dt (l0 - |s|) - mu |s|) / K, K = k dt^2 + c dt, so mu |s| / dt^2 is the chord's tension T at the end of
+the step (backward Euler on the axial law: the stretch under load is exact and the axial mode is damped). The
+energy the scheme takes is booked as dissipated work, exactly but for the trapezoid error the explicit forces have
+in Verlet anyway: per chord, what the implicit spring and the dashpot drop, (k / 2 + c / dt) dl^2 (chord_work), less
+what the impulse along the old chord misses when the chord turns in the step, T (|d| - s.d / |s|) (turn_work); per
+particle and for the hub, the kinetic energy of the velocity change from the step's start to the projection less
+that of the second half kick (kick_energy: the end-of-step impulse acts with the velocity after it, not the mean).
 
 Scratch W has shape (n_booms, n_particles, N_W); slots below.
 """
@@ -116,6 +120,20 @@ def chord_work(dl, k_ax, c_ax, dt):
 
 
 @kernel(inline=True)
+def turn_work(mu, ls, ld, s_dot_d, dt):
+    """Work a chord's end-of-step tension T = mu |s| / dt^2, acting along its old direction s, does not do on its
+    ends when the chord turns in the step: T (|d| - s.d / |s|) J (ls = |s|, ld = |d| m, s_dot_d m^2)."""
+    return mu * (ls * ld - s_dot_d) / (dt * dt)
+
+
+@kernel(inline=True)
+def kick_energy(inv_m, px, py):
+    """p^2 inv_m / 2, J: the kinetic energy of a velocity change p inv_m (p N s: m times the change) of a
+    particle of inverse mass inv_m (1/kg; the hub: 1 / I and I times its rate's change)."""
+    return 0.5 * inv_m * (px * px + py * py)
+
+
+@kernel(inline=True)
 def _radial(pos, b, i):
     """Unit vector from the hub axis to particle i of boom b."""
     r = math.sqrt(pos[b, i, 0] ** 2 + pos[b, i, 1] ** 2)
@@ -184,9 +202,9 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
     Chords: rigid (|chord| = l0) when k_ax = 0, else springs of stiffness k_ax (N/m) with dashpot c_ax (N s/m)
     taken implicitly: the multiplier of chord j is dt^2 times its tension at the end of the step, mu |s| =
     k_ax dt^2 (|d| - l0) + c_ax dt (|d| - |s|), so the slow stretch keeps E A and the axial mode leaves the step's
-    bound. Returns (hub angle, hub rate, iterations, work dissipated by the chords J: the dashpots' and the
-    implicit spring's own, k dl^2 / 2 per chord, which damps the axial mode); iterations < 0 means no
-    convergence."""
+    bound. Returns (hub angle, hub rate, iterations, work the compliant chords take J: chord_work less turn_work
+    per chord, and each free particle's kick_energy from the step's start to the projection; the caller takes
+    off the second half kick's and books the hub's); iterations < 0 means no convergence."""
     nb, n = pos.shape[0], pos.shape[1]
     ct_o = math.cos(theta_old)
     st_o = math.sin(theta_old)
@@ -297,15 +315,25 @@ def shake_positions(pos, vel, stow, free_start, inv_m, l0, theta_old, theta, ine
             for j in range(free_start[b] - 1, n - 1):
                 W[b, j, W_MU] += W[b, j, W_Y]
     work = 0.0
+    h = 0.5 * dt
     for b in range(nb):
         for i in range(free_start[b], n):
-            vel[b, i, 0] = (pos[b, i, 0] - W[b, i, W_XOLD]) / dt
-            vel[b, i, 1] = (pos[b, i, 1] - W[b, i, W_YOLD]) / dt
-        if compliant:  # the dashpot's work, and what the implicit spring drops: T_{n+1} dl - dE = k dl^2 / 2
+            ux = (pos[b, i, 0] - W[b, i, W_XOLD]) / dt
+            uy = (pos[b, i, 1] - W[b, i, W_YOLD]) / dt
+            if compliant:  # m (v+ - v_n): the projection's change and the first half kick's h F
+                m = 1.0 / inv_m[i]
+                work += kick_energy(inv_m[i], m * (ux - vel[b, i, 0]) + h * F[b, i, 0],
+                                    m * (uy - vel[b, i, 1]) + h * F[b, i, 1])
+            vel[b, i, 0] = ux
+            vel[b, i, 1] = uy
+        if compliant:  # the dashpot's work and what the implicit spring drops, less what the turn misses
             for j in range(free_start[b] - 1, n - 1):
-                dl = (math.sqrt((pos[b, j + 1, 0] - pos[b, j, 0]) ** 2 + (pos[b, j + 1, 1] - pos[b, j, 1]) ** 2)
-                      - W[b, j, W_LS])
-                work += chord_work(dl, k_ax, c_ax, dt)
+                dx = pos[b, j + 1, 0] - pos[b, j, 0]
+                dy = pos[b, j + 1, 1] - pos[b, j, 1]
+                ld = math.sqrt(dx * dx + dy * dy)
+                ls = W[b, j, W_LS]
+                work += chord_work(ld - ls, k_ax, c_ax, dt) - turn_work(W[b, j, W_MU], ls, ld, W[b, j, W_SX] * dx
+                                                                        + W[b, j, W_SY] * dy, dt)
     return th, (th - theta_old) / dt, it, work
 
 

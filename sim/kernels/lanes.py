@@ -26,7 +26,7 @@ from .angles import angle_finish, angle_split
 from .axial import axial_power, axial_strain, axial_tension
 from .bending import ei_at, ei_law, hinge_dashpot
 from .boom import boom_energy
-from .constraints import implicit_chord_law
+from .constraints import implicit_chord_law, kick_energy
 from .damping import lateral_damping
 from .hub_contact import hub_contact
 from .jit import kernel
@@ -552,7 +552,8 @@ def verlet_lanes_run(bm, state, scratch, run, out):
                 diag[D_SUB_STEPPED] += 1.0
             else:
                 omega = omega_c if hub_free else omega
-                w_diss += w_f + w_chord
+                w_diss += w_f + w_chord + (kick_energy(1.0 / inertia, inertia * (omega - omega_old), 0.0)
+                                           if hub_free else 0.0)
                 phase = LONG_END
         while True:
             n_held = 0.0
@@ -573,11 +574,18 @@ def verlet_lanes_run(bm, state, scratch, run, out):
                 kick = hk_e if phase == EXPLICIT else hk
                 w_diss += d * fout[1]
                 w_ext += d * fout[2]
+                second = 0.0  # the half kick's kinetic energy m (d F / 2m)^2 / 2 (kick_energy), summed
                 for k in range(kf, ke):
                     VX[k] += kick[k] * FX[k]
                     VY[k] += kick[k] * FY[k]
+                    second += 0.25 * d * kick[k] * (FX[k] * FX[k] + FY[k] * FY[k]) if free_[k] != 0.0 else 0.0
+                if phase == LONG_END:  # the second half kick's, off the projection's (constraints.py)
+                    w_diss -= second
+                omega_kick = omega
                 if hub_free:
                     omega = hub_kick(omega, tau, 0.5 * d, inertia, tau_f, friction)
+                if hub_free and phase == LONG_END:
+                    w_diss -= kick_energy(1.0 / inertia, inertia * (omega - omega_kick), 0.0)
                 if n_held > 0.0:
                     reflect_held(C, X, Y, VX, VY, lo, nl)
             if phase == SUB_START:

@@ -20,7 +20,15 @@ from collections import namedtuple
 
 import numpy as np
 
-from .constraints import W_MU, chord_work, compliant_residual, hold_on_radius, impact_velocity
+from .constraints import (
+    W_MU,
+    chord_work,
+    compliant_residual,
+    hold_on_radius,
+    impact_velocity,
+    kick_energy,
+    turn_work,
+)
 from .jit import kernel
 
 # The solver's scratch, each row (n_particles + 1) * lanes long, its own allocation: chord rows (shifted) first.
@@ -357,7 +365,9 @@ def project_chords(C, X, Y, VX, VY, FX, FY, free_, rs_, stx, sty, clamp, lo, the
     when ``contact``; set the half-step velocities to the projected displacement / dt. Flat lane rows: FX, FY the
     step's first forces (N, for radial_start), free_ (0/1), the stowed radii rs_ (m) and the stowed positions stx,
     sty in the hub frame (m). bvec (one per lane) receives each boom's hub coupling. Returns (hub angle rad, hub
-    rate rad/s, iterations, work the chords dissipated J); iterations < 0 means no convergence."""
+    rate rad/s, iterations, work the chords take J: chord_work less turn_work of each chord and the particles'
+    kick_energy from the step's start to the projection; the caller takes off the second half kick's and books
+    the hub's); iterations < 0 means no convergence."""
     nl, n, u, k_lo, k_ch, k_end = _bounds(clamp, lo, X)
     xo, yo, act, im_ = C.xo, C.yo, C.act, C.inv_m
     sx_, sy_, ls_, mu = C.sx, C.sy, C.ls, C.mu
@@ -436,15 +446,20 @@ def project_chords(C, X, Y, VX, VY, FX, FY, free_, rs_, stx, sty, clamp, lo, the
         for r in range(k_lo + u, k_ch + u):
             mu[r] += y[r]
         accept = not holding and _update_bound(C, X, Y, clamp, lo, bvec, inertia, hub_free) < 0.5 * tol * l0 * l0
-    for k in range(k_lo + u, k_end):
+    work = 0.0
+    for k in range(k_lo + u, k_end):  # m (v+ - v_n) = the first half kick's dt F_n / 2 + the chords' impulse
         free = free_[k] != 0.0
+        work += kick_energy(im_[k], 0.5 * dt * FX[k] + (mu[k + u] * sx_[k + u] - mu[k] * sx_[k]) / dt,
+                            0.5 * dt * FY[k] + (mu[k + u] * sy_[k + u] - mu[k] * sy_[k]) / dt)
         VX[k] = (X[k] - xo[k]) / dt if free else VX[k]
         VY[k] = (Y[k] - yo[k]) / dt if free else VY[k]
-    for k in range(k_lo, k_ch):  # the dashpots' work and what the implicit springs drop
+    for k in range(k_lo, k_ch):  # the dashpots' work and what the implicit springs drop, less what the turn misses
         dx = X[k + u] - X[k]
         dy = Y[k + u] - Y[k]
-        err[k + u] = chord_work(math.sqrt(dx * dx + dy * dy) - ls_[k + u], k_ax, c_ax, dt) if act[k + u] != 0.0 else 0.0
-    work = 0.0
+        ld = math.sqrt(dx * dx + dy * dy)
+        w = chord_work(ld - ls_[k + u], k_ax, c_ax, dt) - turn_work(mu[k + u], ls_[k + u], ld, sx_[k + u] * dx
+                                                                    + sy_[k + u] * dy, dt)
+        err[k + u] = w if act[k + u] != 0.0 else 0.0
     for r in range(k_lo + u, k_ch + u):
         work += err[r]
     return th, (th - theta_old) / dt, it, work

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from .boom import boom_energy, boom_forces
-from .constraints import implicit_chord_law, rattle_velocities, save_old, shake_positions
+from .constraints import implicit_chord_law, kick_energy, rattle_velocities, save_old, shake_positions
 from .contact import (
     boom_contact_energy,
     boom_contact_forces,
@@ -224,6 +224,8 @@ def verlet_run(bm, state, scratch, mem, mdiag, con, run, out):
                                                              CONSTRAINT_MAX_ITER, bm.r_stow, rigid_contact, k_chord,
                                                              c_chord, F)
             w_diss += w_chord
+            if compliant and hub_free:  # the hub's kick_energy from the step's start to the projection
+                w_diss += kick_energy(1.0 / inertia, inertia * (omega_c - omega_old), 0.0)
             if iters < 0:
                 status = DIVERGED_CONSTRAINT
                 diag[D_FAIL_BOOM] = 0
@@ -262,8 +264,13 @@ def verlet_run(bm, state, scratch, mem, mdiag, con, run, out):
             for i in range(free_start[b], n):
                 vel[b, i, 0] += h * F[b, i, 0] * inv_m[i]
                 vel[b, i, 1] += h * F[b, i, 1] * inv_m[i]
+                if compliant:  # the second half kick's kick_energy, off the projection's (constraints.py)
+                    w_diss -= kick_energy(inv_m[i], h * F[b, i, 0], h * F[b, i, 1])
+        omega_kick = omega
         if hub_free:
             omega = hub_kick(omega, tau, h, inertia, tau_f, friction)
+            if compliant:
+                w_diss -= kick_energy(1.0 / inertia, inertia * (omega - omega_kick), 0.0)
         if constrained and not compliant:
             omega = rattle_velocities(pos, vel, free_start, inv_m, omega, inertia, hub_free, W, bvec, rigid_contact)
         if hub_free:

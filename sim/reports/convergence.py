@@ -224,16 +224,16 @@ def nested_meshes(s: Settings, n_ref: int) -> tuple[int, ...]:
 
 def long_step_variants(scene: Scene, s: Settings) -> list[Variant]:
     """implicit_axial (rigid contact, its step bounded by the bending, which scales as l0^2) at each cfl of s on
-    the reference mesh and each nested one below heavy_particles: case C and the best schedule on the first
-    mechanism_replicas draws, beside the explicit rows of the same mesh (the error, and the cost, of the long step
-    as the mesh refines)."""
+    the reference mesh and each nested one: case C and the best schedule on the first mechanism_replicas draws
+    (heavy_replicas from heavy_particles on, those of the mesh's explicit rows), beside the explicit rows of the
+    same mesh (the error, and the cost, of the long step as the mesh refines)."""
     n_ref = scene.booms.particles
     heavy = (s.cases[-1],) + ((s.best,) if s.best else ())
     return [Variant(LONG_STEP, cfl, f"implicit_axial cfl {cfl:g}, {n} particles",
                     ((("booms.particles", n),) if n != n_ref else ()) + (("run.stepper", "implicit_axial"),
                                                                          ("run.cfl", cfl)),
-                    heavy, s.mechanism_replicas)
-            for n in nested_meshes(s, n_ref) if n < s.heavy_particles or n == n_ref for cfl in s.long_step_cfl]
+                    heavy, s.heavy_replicas if n >= s.heavy_particles and n != n_ref else s.mechanism_replicas)
+            for n in nested_meshes(s, n_ref) for cfl in s.long_step_cfl]
 
 
 def code_digest() -> str:
@@ -581,8 +581,9 @@ def mesh_mechanism_rows(study: Study) -> list[list]:
 
 def long_step_rows(study: Study) -> list[list]:
     """Per mesh: the explicit stepper's row (the reference, or the mesh row) and each long-step row on the same
-    first draws: dt, case C's per-step means, the long step's paired difference to the explicit one per step, the
-    best schedule's paired difference to case C, and the wall time per ensemble of heavy_replicas draws."""
+    first draws (mechanism_replicas, or the fewer the mesh's rows ran): dt, case C's per-step means, the long
+    step's paired difference to the explicit one per step, the best schedule's paired difference to case C, and the
+    wall time per ensemble of mechanism_replicas draws."""
     s = study.settings
     case, n_ref = s.cases[-1], study.scene.booms.particles
     reps = s.mechanism_replicas
@@ -609,7 +610,8 @@ def long_step_rows(study: Study) -> list[list]:
             else:
                 best = "-"
             wall = study.cost(v)[1] * reps
-            name = "verlet_lanes cfl 0.9 (explicit)" if v is explicit else v.label.split(",")[0]
+            cfl = dict(explicit.fields).get("run.cfl", study.scene.run.cfl)
+            name = f"verlet_lanes cfl {cfl:g} (explicit)" if v is explicit else v.label.split(",")[0]
             out.append([n, name, f"{dt:.3g}", means, diffs, best, f"{wall:.1f}"])
     return out
 
@@ -708,7 +710,8 @@ def convergence_report(out: Path, s: Settings = Settings(), progress: bool = Tru
         long_step=markdown(["particles", "stepper", "dt [s]", f"{s.cases[-1]} per-step means [rad/s]",
                             "paired difference to the explicit stepper, per step [rad/s] (95 % CI)",
                             "best - case C [rad/s] (95 % CI)", f"wall s per {s.mechanism_replicas}-draw ensemble"],
-                           long_step_rows(study)), heavy_p=s.heavy_particles, heavy_cfl=s.heavy_cfl)
+                           long_step_rows(study)), heavy_p=s.heavy_particles, heavy_cfl=s.heavy_cfl,
+        heavy_replicas=s.heavy_replicas)
     write_atomic(out / "convergence.md", text)
     return out / "convergence.md"
 
@@ -780,7 +783,9 @@ projection); its bias is docs/long_step.md's subject at the reference mesh:
 From {heavy_p} particles on, the explicit mesh rows run at cfl {heavy_cfl:g}: at the reference's cfl 0.9 the energy
 guard stops the explicit stepper with rigid contact there (the balance off by 25 % after about 2 s, on 16 of 16 draws
 of the best schedule; at cfl {heavy_cfl:g} it runs), where the penalty's own bound had kept the former reference's step
-at about half of it. The long step at cfl 0.9 is stopped there too, so it has no row at that mesh.
+at about half of it. The long step keeps its cfl 0.9 there (its balance books the energy its implicit chords take,
+so it measures Verlet's own error), on the {heavy_replicas} draws of the explicit row, its wall time scaled to
+{mech_replicas} draws.
 
 ## Mechanisms
 

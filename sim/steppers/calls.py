@@ -53,6 +53,15 @@ def call_lanes(m: Model, s: StepState, run: Stretch, out: Samples) -> Outcome:
     return shared.run(args) if shared is not None else verlet_lanes_run(*args)
 
 
+def call_implicit(m: Model, s: StepState, run: Stretch, out: Samples) -> Outcome:
+    """``implicit_axial``: booms and hub on the lanes (call_lanes); a model with a membrane or boom contact, which
+    the lanes do not carry, on the scalar loop's compliant chords (call_verlet; penalty hub contact only, which
+    the stepper's spec enforces)."""
+    if m.membrane is not None or m.arrays.flags[L.F_BOOM_CONTACT]:
+        return call_verlet(m, s, run, out)
+    return call_lanes(m, s, run, out)
+
+
 def place_riding(m: Model, s: StepState) -> tuple[float, float]:
     """Put the riding particles and membrane nodes where the hub carries them, R(theta) stowed with velocity
     omega z x r (between calls the kernels keep only the clamps up to date); returns (cos, sin) of the hub

@@ -25,7 +25,9 @@ cases = st.one_of(
     st.tuples(st.just("tune"), st.sampled_from(["--draws", "--held-out"]), st.integers(min_value=-5, max_value=1)
               .filter(lambda v: v != 0)),
     st.tuples(st.just("train"), st.just("--rate-history"),
-              st.one_of(st.integers(max_value=-1), st.integers(min_value=65))))
+              st.one_of(st.integers(max_value=-1), st.integers(min_value=65))),
+    st.tuples(st.just("train"), st.just("--control-interval"),
+              st.one_of(st.floats(max_value=9.99e-4), st.floats(min_value=2.001), st.just(float("nan")))))
 
 
 @settings(max_examples=40, deadline=None)

@@ -52,8 +52,8 @@ def test_each_learner_leaves_a_snapshot_per_budget_that_loads_and_plays(name, lo
     assert env_kw == json.loads(json.dumps(loop_env | dict(BY_NAME[name].env_options)))
     agent = snapshot_agent(snaps[-1], tmp_path / name, EnvFacts.of(StepwiseDeploymentEnv(**env_kw)))
     assert ("policy" in snaps[-1]) == BY_NAME[name].closed_loop
-    if BY_NAME[name].env_options:  # a policy that observes more refuses the environment without it
-        with pytest.raises(SceneError, match="rate_history"):
+    if BY_NAME[name].env_options:  # a policy that observes or decides otherwise refuses the environment without it
+        with pytest.raises(SceneError, match="rate_history|control_interval"):
             snapshot_agent(snaps[-1], tmp_path / name, EnvFacts.of(StepwiseDeploymentEnv(**loop_env)))
     (got,) = score_agents(env_kw, [agent], 2, 1, None)
     assert len(got["peaks"]) == 2 and np.all(np.isfinite(got["peaks"])) and min(got["peaks"]) > 0

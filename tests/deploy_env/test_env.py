@@ -30,6 +30,13 @@ def test_checkers_pass_without_warnings(scene):
         sb3_check_env(StepwiseDeploymentEnv(scene=scene, **FAST), warn=True)
 
 
+def test_checkers_pass_on_the_ticking_environment():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make("deploy_env:StepwiseDeployment-v0", control_interval=0.05, **FAST).unwrapped)
+        sb3_check_env(StepwiseDeploymentEnv(control_interval=0.05, **FAST), warn=True)
+
+
 def _rollout(env, actions, seed):
     obs, _ = env.reset(seed=seed)
     out = [obs]
@@ -312,6 +319,9 @@ def test_history_of_a_step_without_samples_is_zero():
     ({"rate_history": -1}, "rate_history"), ({"rate_history": 65}, "rate_history"),
     ({"scene_overrides": ["hub.contact_model"]}, "scene_overrides"),
     ({"scene_overrides": {"hub.contact_model": "glue"}}, "contact_model"),
+    ({"control_interval": 0.0}, "control_interval"), ({"control_interval": 5.0}, "control_interval"),
+    ({"control_interval": "0.02"}, "control_interval"), ({"control_interval": True}, "control_interval"),
+    ({"control_interval": float("nan")}, "control_interval"),
 ])
 def test_constructor_refuses_what_it_cannot_honour(kw, match):
     """A bool is not a count, a string not a time, an infinite range not a draw, and a wait of hours per decision
@@ -357,3 +367,48 @@ def test_scene_overrides_set_scene_fields():
                                 stepper="auto", **FAST)
     env.reset(seed=0)
     assert env.sim.scene.hub.contact_model == "rigid" and env.scene.run.stepper == "auto"
+
+
+TICK = {"control_interval": 0.02, "max_releases": 3, "delay_max": 0.2, "settle_time": 0.3}
+
+
+def test_control_interval_waits_or_releases_at_each_tick_and_always_ends():
+    """With a control interval every step is one interval: a[1] <= 0 waits, a[1] > 0 releases a[0]'s fraction at
+    the decision; the release window (max_releases * delay_max) forces the rest out, the settle follows in that
+    step, and the reward still sums to minus the whole run's worst peak (the cost is additive over steps)."""
+    env = StepwiseDeploymentEnv(cost="peak", **TICK)
+    env.reset(seed=1)
+    wait = np.array([0.0, -1.0], np.float32)
+    _, _, term, _, info = env.step(wait)
+    assert not term and info["released_particles"] == 0 and info["dt"] == pytest.approx(0.02)
+    _, _, _, _, info = env.step(np.array([-0.5, 0.5], np.float32))  # a quarter of what remains, now
+    assert info["released_particles"] == particles_for(0.25, env._n_releasable)
+    assert env.sim.releases[0].time == pytest.approx(0.02) and info["dt"] == pytest.approx(0.02)
+    total, steps, term = 0.0, 2, False
+    while not term:
+        _, r, term, trunc, info = env.step(wait)  # never asks: the window releases the rest
+        total += r
+        steps += 1
+        assert not trunc
+    assert env.sim.free_particles == env._n_releasable and len(env.sim.releases) == 2
+    assert env.sim.releases[-1].time == pytest.approx(0.6, abs=0.021)
+    assert env.sim.t == pytest.approx(env.sim.releases[-1].time + 0.3)
+    assert steps == pytest.approx(0.6 / 0.02 + 1, abs=1)
+
+
+def test_control_interval_replays_a_schedule_on_its_ticks():
+    """A schedule agent on the ticking environment releases on the tick nearest each release time, so a
+    schedule on the tick grid is played exactly: the same releases as the delay-choosing environment's."""
+    from agents.base import EnvFacts
+    from agents.evaluate import run_episode
+    from agents.schedules import ScheduleAgent
+    from sim.config.schedule import Schedule
+
+    sched = Schedule(((0.04, 0.2), (0.3, 0.3), (0.5, 0.326)), "on the grid")
+    got = {}
+    for kw in ({}, {"control_interval": 0.02}):
+        env = StepwiseDeploymentEnv(**{**TICK, **kw})
+        agent = ScheduleAgent(EnvFacts.of(env), sched)
+        run_episode(env, agent, seed=4, imperfection_seed=7)
+        got[bool(kw)] = [(round(r.time, 9), r.particles) for r in env.sim.releases]
+    assert got[True] == got[False] and len(got[True]) == 3

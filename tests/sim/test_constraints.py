@@ -167,3 +167,33 @@ def test_implicit_axial_keeps_the_stretch_and_angular_momentum_with_penalty_cont
     assert sim.Simulator(scene, stepper="implicit_axial").dt > 2 * sim.Simulator(scene, stepper="verlet_lanes").dt
     s_imp, s_exp = imp.energy[:, E_MAX_STRAIN].max(), exp.energy[:, E_MAX_STRAIN].max()
     assert 0.1 * s_exp < s_imp < 2 * s_exp
+
+
+def _ledger(scene, **fields):
+    """(energy balance error, dissipated work J, mechanical energy drop J, initial energy J) of a run of the paper
+    schedule."""
+    from sim.kernels import layout as L
+
+    res = sim.simulate(scene.replace(**fields), "paper", t_end=0.5)
+    jumps = sum(dj for t, dj in res.jump_events if t < res.t[-1])
+    drop = res.mechanical_energy[0] - res.mechanical_energy[-1] + jumps
+    return res.energy_error(), res.energy[-1, L.E_DISSIPATED], drop, res.mechanical_energy[0]
+
+
+@pytest.mark.parametrize("contact_booms", [False, True])  # the lane kernel's projection, the scalar loop's
+def test_the_implicit_chords_book_the_energy_they_take(contact_booms):
+    """Without any damper and with constant EI the implicit chords are the only sink: backward Euler damps the
+    axial mode, and at the explicit stepper's step that takes 8 % of the stowed energy within 0.5 s. The booked work
+    (each chord's (k / 2 + c / dt) dl^2 less its turn work, each particle's and the hub's kick energy from the
+    step's start to the projection less the second half kick's) closes the balance as closely as the explicit
+    stepper's own (its Verlet error, 0.3 % here), on the lanes and on the scalar loop (boom contact)."""
+    scene = sim.load_scene("booms_rotatable_hub").replace(**{
+        "booms.ei_law": "constant", "booms.damping_ratio": 0.0, "booms.axial_damping_ratio": 0.0,
+        "contact.booms": contact_booms, "run.balance_limit": 10.0})
+    explicit = "verlet" if contact_booms else "verlet_lanes"
+    dt = sim.Simulator(scene, stepper=explicit).dt
+    err_e = _ledger(scene, stepper=explicit)[0]
+    err_i, booked, drop, e0 = _ledger(scene, stepper="implicit_axial", **{"run.dt": dt})
+    assert drop > 0.05 * e0
+    assert booked == pytest.approx(drop, rel=0.02)
+    assert err_i <= max(err_e, 1e-3)

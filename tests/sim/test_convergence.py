@@ -151,6 +151,8 @@ def test_convergence_report_quick(tmp_path):
                     "### Axial stiffness", "### Hub contact", "### Mesh", "constant EI: 15 vs 8 particles"):
         assert section in text
     assert (tmp_path / "convergence.png").stat().st_size > 0
+    assert "| 15 | verlet_lanes cfl 0.45 (explicit) |" in text  # the heavy mesh at its own cfl, the long step beside
+    assert "| 15 | implicit_axial cfl 0.9 |" in text and "| 8 | implicit_axial cfl 0.9 |" in text
     rows = (tmp_path / "convergence.csv").read_text().splitlines()
     assert rows[0].startswith("parameter,variant,case,step,mean")
     params = {r.split(",")[0] for r in rows[1:]}

@@ -156,10 +156,36 @@ def test_release_frees_membrane_with_its_boom():
 
 
 def test_stepper_choice_with_membrane():
+    """auto keeps explicit Verlet (the long step is 1.4x, under its 4x threshold); implicit_axial runs a membrane
+    on the scalar loop, and refuses one with rigid hub contact (carried on its lanes only), naming both terms."""
     assert sim.Simulator("membrane_fixed_hub").stepper == "verlet"
-    for stepper in ("verlet_cyclic", "rattle", "rattle_cyclic"):
+    for stepper in ("verlet_cyclic", "rattle", "rattle_cyclic", "verlet_lanes"):
         with pytest.raises(sim.SceneError, match="run.stepper"):
             sim.Simulator("membrane_fixed_hub", stepper=stepper)
+    with pytest.raises(sim.SceneError, match="'hub_contact_constraint'.*together with 'membrane_springs'"):
+        sim.Simulator("membrane_fixed_hub", stepper="implicit_axial", **{"hub.contact_model": "rigid"})
+
+
+def test_implicit_axial_runs_the_membrane_with_its_springs_bounding_the_step():
+    """implicit_axial on the membrane scene, frictionless hub in orbit: its step is the membrane's bound (springs
+    and ties, Gershgorin) at the scene's cfl, longer than the explicit one set by the booms' axial chords; the
+    total angular momentum stays zero to 1e-9 (the implicit chords are internal forces, solved to 1e-12 in length)
+    and the energy ledger closes within 2 % (the implicit springs' work is booked: k dl^2 / 2 per chord and step);
+    the booms keep their axial stretch (E A kept: the strain of the explicit run's order, not rigid chords')."""
+    from sim.kernels.layout import E_MAX_STRAIN
+
+    imp = sim.Simulator("membrane_rotatable_hub", stepper="implicit_axial")
+    exp = sim.Simulator("membrane_rotatable_hub")
+    assert imp.model.omega_max == imp.model.membrane.omega_max  # the springs' row, not a boom's
+    assert 0.97 * imp.scene.run.cfl * imp.model.stable_dt <= imp.dt <= imp.scene.run.cfl * imp.model.stable_dt
+    assert imp.dt > 1.3 * exp.dt
+    res = sim.simulate("membrane_rotatable_hub", t_end=0.7, stepper="implicit_axial")
+    ref = sim.simulate("membrane_rotatable_hub", t_end=0.7)
+    assert res.angular_momentum_error() < 1e-9
+    assert res.energy_error() < 0.02
+    assert np.max(np.abs(res.hub_rate)) > 1.0
+    s_imp, s_exp = res.energy[:, E_MAX_STRAIN].max(), ref.energy[:, E_MAX_STRAIN].max()
+    assert 0.1 * s_exp < s_imp < 2 * s_exp
 
 
 def test_outer_radius_must_reach_beyond_the_booms():

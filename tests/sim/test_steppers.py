@@ -44,7 +44,7 @@ def test_auto_is_the_full_model_even_for_symmetric_scenes():
     assert resolve_stepper(sim.load_scene("booms_rotatable_hub").replace(**{"contact.booms": True})) == "verlet"
     assert sim.simulate(IDEAL, t_end=0.01).stepper == "verlet_lanes"
     assert all(not c.endswith("_cyclic") for c in candidates(IDEAL))
-    assert candidates(sim.load_scene("membrane_fixed_hub")) == ["verlet"]
+    assert candidates(sim.load_scene("membrane_fixed_hub")) == ["implicit_axial", "verlet"]
 
 
 def test_auto_takes_the_long_step_only_where_it_was_shown_unbiased_and_faster():
