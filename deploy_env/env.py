@@ -278,7 +278,8 @@ class StepwiseDeploymentEnv(gym.Env):
             raise RuntimeError("the episode has ended; call reset()")
         decision = map_action(action, self.delay_min, self.delay_max)
         ticking = self.control_interval is not None
-        release = not ticking or releases_now(action) or self.sim.t >= self.release_window - 1e-9
+        forced = ticking and self.sim.t >= self.release_window - 1e-9  # the window is over: the rest goes now
+        release = not ticking or forced or releases_now(action)
         self._last_action = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
         t_start = self.sim.t
         self._rates: list[np.ndarray] = []
@@ -294,7 +295,7 @@ class StepwiseDeploymentEnv(gym.Env):
             if release:
                 remaining = self._n_releasable - self.sim.free_particles
                 self._decisions += 1
-                last = self._decisions >= self.max_releases or (ticking and self.sim.t >= self.release_window - 1e-9)
+                last = self._decisions >= self.max_releases or forced
                 n = remaining if last else particles_for(decision.fraction, remaining)
                 requested = decision.fraction * remaining * self.sim.model.element_length
                 rep = self.sim.release_particles(n)

@@ -62,7 +62,7 @@ def ledgers(s: MembraneStepSettings) -> dict[str, dict]:
                                      progress=False)
         out[v.label] = {"dt": sim.dt, "steps": sim.steps, "kernel_s": res.wall_time,
                         "energy_error": res.energy_error(),
-                        "angular_momentum_error": res.summary()["angular_momentum_error"]}
+                        "angular_momentum_error": res.angular_momentum_error()}
     return out
 
 

@@ -72,17 +72,22 @@ class StepperSpec:
         the way), or None when it can."""
         if self.cyclic and (why := cyclic_obstacle(scene)):
             return f"a stepper without cyclic reduction: {why}"
-        instead = next((s.name for s in sorted(SPECS, key=lambda s: s.solved_chords)
-                        if not s.cyclic and s.carries(scene)), None)
         if term := self.missing(scene):
             return (f"a stepper that carries the term {term!r} (on by {TERMS[term]}), which '{self.name}' does not: "
-                    + (f"e.g. '{instead}'" if instead else "no stepper carries it yet (leave it out)"))
+                    + _instead(scene, "no stepper carries it yet (leave it out)"))
         if pair := self.clash(scene):
             one, other = pair
             return (f"a stepper that carries the term {one!r} (on by {TERMS[one]}) together with {other!r} (on by "
                     f"{TERMS[other]}): '{self.name}' runs the first on its lane kernel and the second on the scalar "
-                    "loop: " + (f"e.g. '{instead}'" if instead else "no stepper carries both yet (leave one out)"))
+                    "loop: " + _instead(scene, "no stepper carries both yet (leave one out)"))
         return None
+
+
+def _instead(scene: Scene, none: str) -> str:
+    """The stepper to name instead (the first full one that carries the scene, explicit first), or ``none``."""
+    name = next((s.name for s in sorted(SPECS, key=lambda s: s.solved_chords) if not s.cyclic and s.carries(scene)),
+                None)
+    return f"e.g. '{name}'" if name else none
 
 
 SPECS = (
