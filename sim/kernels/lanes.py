@@ -574,12 +574,13 @@ def verlet_lanes_run(bm, state, scratch, run, out):
                 kick = hk_e if phase == EXPLICIT else hk
                 w_diss += d * fout[1]
                 w_ext += d * fout[2]
-                second = 0.0  # the half kick's kinetic energy m (d F / 2m)^2 / 2 (kick_energy), summed
                 for k in range(kf, ke):
                     VX[k] += kick[k] * FX[k]
                     VY[k] += kick[k] * FY[k]
-                    second += 0.25 * d * kick[k] * (FX[k] * FX[k] + FY[k] * FY[k]) if free_[k] != 0.0 else 0.0
-                if phase == LONG_END:  # the second half kick's, off the projection's (constraints.py)
+                if phase == LONG_END:  # the second half kick's kick_energy m (dt F / 2m)^2 / 2, off the projection's
+                    second = 0.0
+                    for k in range(kf, ke):
+                        second += 0.25 * dt * kick[k] * (FX[k] * FX[k] + FY[k] * FY[k]) if free_[k] != 0.0 else 0.0
                     w_diss -= second
                 omega_kick = omega
                 if hub_free:
