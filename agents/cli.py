@@ -224,10 +224,9 @@ def _check_flags(args) -> None:
         raise SceneError("--rate-history", history, f"an integer in [0, {MAX_RATE_HISTORY}] (hub-rate samples)")
     tick = getattr(args, "control_interval", None)
     if tick is not None:
-        longest = delay if delay is not None else 2.0
-        if not (math.isfinite(tick) and MIN_CONTROL_INTERVAL <= tick <= longest):
+        if not (math.isfinite(tick) and MIN_CONTROL_INTERVAL <= tick <= delay):  # train's --delay-max
             raise SceneError("--control-interval", tick, f"a time in [{MIN_CONTROL_INTERVAL:g}, --delay-max = "
-                             f"{longest:g}] s")
+                             f"{delay:g}] s")
         if getattr(args, "residual_on", None) is not None:
             raise SceneError("--control-interval", tick, "not with --residual-on (a residual corrects a schedule's "
                              "delays, which a ticking environment does not take)")

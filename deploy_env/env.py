@@ -14,7 +14,7 @@ from sim.kernels import layout as L
 
 from .observations import HISTORY_SPACING, MAX_RATE_HISTORY, OBS_BOUND, OBS_NAMES, Snapshot, observe, rate_history
 from .rewards import COSTS, reward_terms, vibration_cost
-from .spaces import map_action, particles_for, releases_now
+from .spaces import map_action, particles_for
 
 MAX_DELAY = 60.0  # s: the longest wait of one decision and the longest settle (a minute of simulated time)
 MIN_CONTROL_INTERVAL = 1e-3  # s: the shortest control interval (a decision per millisecond of simulated time)
@@ -278,9 +278,9 @@ class StepwiseDeploymentEnv(gym.Env):
             raise RuntimeError("the episode has ended; call reset()")
         decision = map_action(action, self.delay_min, self.delay_max)
         ticking = self.control_interval is not None
-        forced = ticking and self.sim.t >= self.release_window - 1e-9  # the window is over: the rest goes now
-        release = not ticking or forced or releases_now(action)
         self._last_action = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
+        forced = ticking and self.sim.t >= self.release_window - 1e-9  # the window is over: the rest goes now
+        release = not ticking or forced or self._last_action[1] > 0.0
         t_start = self.sim.t
         self._rates: list[np.ndarray] = []
         info: dict[str, Any] = {"diverged": False, "released_particles": 0}

@@ -37,16 +37,9 @@ def map_action(action, delay_min: float, delay_max: float) -> Decision:
     return Decision(float(fraction), float(delay))
 
 
-def releases_now(action) -> bool:
-    """With a control interval: a[1] > 0 releases at this decision, a[1] <= 0 waits one interval (the action
-    validated and clipped as map_action does)."""
-    map_action(action, 0.0, 0.0)
-    return bool(np.clip(np.asarray(action, dtype=np.float64)[1], -1.0, 1.0) > 0.0)
-
-
 def tick_action(fraction: float, release: bool) -> np.ndarray:
     """The action that releases ``fraction`` of the remaining length now (release) or waits, with a control
-    interval (inverse of releases_now and of map_action's fraction)."""
+    interval (a[1] > 0 releases; the inverse of map_action's fraction)."""
     return np.array([2.0 * fraction - 1.0, 1.0 if release else -1.0], dtype=np.float32)
 
 
