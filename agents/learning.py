@@ -110,7 +110,7 @@ def _sb3_run(algorithm: str, env_kw: dict, snaps: Snapshots, seed: int, settings
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from .ppo import algorithm_class, check_hyperparams, export_policy, one_thread_per_worker, split_hyperparams
+    from .ppo import algorithm_class, check_hyperparams, export_policy, one_thread_per_worker, quiet, split_hyperparams
 
     one_thread_per_worker()
     algo = algorithm_class(algorithm)
@@ -127,7 +127,7 @@ def _sb3_run(algorithm: str, env_kw: dict, snaps: Snapshots, seed: int, settings
         described = venv.envs[0].residual.describe()
     norm_reward = bool(own.get("norm_reward", True))
     venv = VecNormalize(venv, gamma=hp.get("gamma", 0.99), norm_obs=True, norm_reward=norm_reward)
-    model = algo(own["policy"], venv, seed=seed, verbose=0, policy_kwargs=policy_kwargs, **hp)
+    model = quiet(algo(own["policy"], venv, seed=seed, verbose=0, policy_kwargs=policy_kwargs, **hp))
 
     class Budgets(BaseCallback):
         def _on_training_start(self) -> None:
@@ -218,9 +218,9 @@ LEARNERS = (
     Learner("sac", run_sac, "sac.yaml", "SAC from scratch", True, True),
     Learner("sac_history", run_sac, "sac.yaml", "SAC from scratch observing also the hub rate's last 80 ms (16 "
             "samples 5 ms apart)", True, True, (), (("rate_history", 16),)),
-    Learner("sac_interval", run_sac, "sac.yaml", "SAC from scratch deciding every 20 ms whether to release now "
-            "(the environment's control_interval: about 150 decisions an episode, the hub seen at each)", True, True,
-            (("learning_starts", 2400),), (("control_interval", 0.02),)),
+    Learner("sac_interval", run_sac, "sac.yaml", "SAC from scratch deciding every 50 ms whether to release now "
+            "(the environment's control_interval: about 60 decisions an episode, the hub seen at each)", True, True,
+            (("learning_starts", 1000),), (("control_interval", 0.05),)),
     Learner("residual_ppo", run_residual, "ppo_residual.yaml", "PPO correcting examples/best_schedule.toml by "
             "up to 0.5 action units (+-62 ms of delay)", False, True, (("residual_scale", 0.5),)),
     Learner("residual_narrow", run_residual, "ppo_residual.yaml", "the same, up to 0.15 action units (+-19 ms, "

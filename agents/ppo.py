@@ -37,6 +37,15 @@ TRAINER_KEYS = ("n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "net_
 DEFAULT_VEC_ENV = "batched"  # optional trainer key vec_env: a name of agents/vec_env.VEC_ENVS (same rollouts)
 
 
+def quiet(model):
+    """The model logs nowhere (it trains with verbose=0): left without a logger, stable-baselines3 makes an empty
+    folder in the temp directory at every learn()."""
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(None, []))
+    return model
+
+
 def read_yaml(path: Path, where: str) -> dict:
     """A YAML file holding a mapping; TrainingError starting with ``where`` when it cannot be read or holds
     something else."""
@@ -438,6 +447,8 @@ def train(env_kwargs: dict, timesteps: int, out: Path, hyper: dict | None = None
         def _on_training_end(self) -> None:
             self.bar.close()
 
+    if tb is None:
+        quiet(model)
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)  # only once the model is built: a refused run leaves none
     _record(out, algorithm=algorithm)
     callbacks = [*([ProgressBar()] if progress else []), LogEpisodes(),
