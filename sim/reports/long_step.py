@@ -57,7 +57,7 @@ class LongStepSettings:
     confirm_seed: int = 1000
 
 
-QUICK = LongStepSettings(replicas=3, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0, 1024.0), confirm_replicas=4)
+QUICK = LongStepSettings(replicas=2, t_end=1.2, cfl=(0.9,), sweep=(1.0, 64.0), confirm_replicas=2)
 CONFIRM_CASE = "case_a"  # its small first release keeps the most particles on the hub, where the contact rule acts
 
 

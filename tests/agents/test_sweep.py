@@ -21,7 +21,6 @@ from agents.sweep import (
 )
 
 ray = pytest.importorskip("ray")
-pytestmark = pytest.mark.xdist_group("ray")  # one local Ray cluster at a time (tests/conftest.py)
 L_BOOM = 0.826
 SCHEDULES = "paper;0:0.413,1.0:0.413;0:0.3,0.8:0.3,1.6:0.226"
 

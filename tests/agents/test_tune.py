@@ -10,8 +10,6 @@ from agents.ppo import load_hyperparams
 from agents.tune import NET_ARCH, TUNE_SEED, settings_with, tune_learner
 from tests.agents.test_learning import loop_env  # noqa: F401  (fixture)
 
-pytestmark = pytest.mark.xdist_group("ray")  # one local Ray cluster at a time (tests/conftest.py)
-
 
 def test_a_sample_becomes_settings_the_learner_takes():
     """Network names become widths, integer keys stay integers, a PPO batch never exceeds its rollout."""

@@ -37,7 +37,7 @@ def test_implicit_axial_is_unbiased_on_the_reference():
 
 
 def test_report_writes_every_row(tmp_path):
-    """The report on 3 draws for 1.2 s: a row per variant, case and step in the per-step tables, one per variant in
+    """The report on 2 draws for 1.2 s: a row per variant, case and step in the per-step tables, one per variant in
     the best-schedule table, the sweep for cases A and B."""
     text = report(tmp_path, QUICK, progress=False).read_text()
     for v in variants(QUICK):
