@@ -71,7 +71,8 @@ def test_reference_scene_fields():
 def test_schedules_on_the_reference_grid_are_applied_exactly_by_nested_meshes():
     """Case C's releases rounded to whole 32-particle elements: the 63- and 125-particle meshes (62 and 124
     elements) apply exactly those lengths, while 64 particles applies its own rounding (what the mesh rows
-    of docs/convergence.md remove)."""
+    of docs/convergence.md remove). A release rounds the commanded length on the mesh whatever the motion, so the
+    three are released 1 ms apart."""
     from sim.simulator import Simulator
 
     ref = reference_scene(SCENE)
@@ -79,8 +80,8 @@ def test_schedules_on_the_reference_grid_are_applied_exactly_by_nested_meshes():
     assert [round(x / ref.booms.element_length, 9) for x in grid.lengths] == [13, 12, 6]
     for n, exact in ((32, True), (63, True), (125, True), (64, False)):
         sim = Simulator(ref.replace(**{"booms.particles": n}).ideal())
-        for t, length in grid.releases:
-            sim.advance(t)
+        for k, length in enumerate(grid.lengths):
+            sim.advance(1e-3 * k)
             sim.release(length)
         applied = np.diff([0.0, *np.cumsum([r.applied_length for r in sim.releases])])
         assert np.allclose(applied, grid.lengths, atol=1e-9) == exact, (n, applied)
