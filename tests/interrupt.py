@@ -3,6 +3,7 @@ SIGINT (once or twice), and report how it ended."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -27,8 +28,8 @@ def interrupt(module_argv: list[str], marker: bytes | tuple[bytes, ...], times: 
     """``python -m *module_argv``; once ``marker`` (or any of several: a progress bar may skip a count) is on its
     stderr (and ``settle`` s more), SIGINT ``times`` times 0.2 s apart."""
     markers = (marker,) if isinstance(marker, bytes) else marker
-    p = subprocess.Popen([sys.executable, "-m", *module_argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         start_new_session=True)
+    p = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", *module_argv], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, start_new_session=True)
     os.set_blocking(p.stderr.fileno(), False)
     err, t0 = b"", time.monotonic()
     while not any(m in err for m in markers) and time.monotonic() - t0 < 300 and p.poll() is None:
@@ -41,7 +42,17 @@ def interrupt(module_argv: list[str], marker: bytes | tuple[bytes, ...], times: 
             time.sleep(0.2)
         p.send_signal(signal.SIGINT)
     t1 = time.monotonic()
-    rc = p.wait(timeout=timeout)
+    try:
+        rc = p.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:  # SIGABRT makes faulthandler print every thread's stack: where it hangs
+        p.send_signal(signal.SIGABRT)
+        time.sleep(2.0)
+        err += p.stderr.read() or b""
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
+        raise AssertionError(f"no exit {timeout:g} s after SIGINT; its stderr ends:\n"
+                             + err[-6000:].decode(errors="replace")) from None
     seconds = time.monotonic() - t1
     time.sleep(0.3)
     err += p.stderr.read() or b""
