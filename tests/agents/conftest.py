@@ -40,3 +40,14 @@ def local_ray():
              configure_logging=False, runtime_env={"env_vars": {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}})
     yield
     ray.shutdown()
+
+
+@pytest.fixture
+def sb3_temp(tmp_path, monkeypatch):
+    """An empty temp directory for the test (tempfile's), where stable-baselines3 would make its log folders."""
+    import tempfile
+
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+    return temp

@@ -4,7 +4,6 @@ refused, a tiny PPO run trains/saves/resumes/evaluates, and reports carry their 
 import csv
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -92,10 +91,7 @@ def test_cmaes_saves_a_schedule_that_replays_to_its_fresh_score(tmp_path, coarse
 
 
 @pytest.mark.slow
-def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path, coarse_env, monkeypatch):
-    temp = tmp_path / "temp"  # the temp directory stable-baselines3 would log into
-    temp.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path, coarse_env, sb3_temp):
     hp = load_hyperparams()
     hp.update(n_steps=16, batch_size=16, eval_freq=32, checkpoint_freq=32)
     out = tmp_path / "ppo"
@@ -126,7 +122,7 @@ def test_tiny_ppo_trains_saves_resumes_and_evaluates(tmp_path, coarse_env, monke
     env = StepwiseDeploymentEnv(**coarse_env)
     ep = run_episode(env, PolicyAgent(EnvFacts.of(env), out), 0)
     assert np.isfinite(ep.ret)
-    assert not list(temp.glob("SB3-*")), "stable-baselines3 logged into the temp directory"
+    assert not list(sb3_temp.glob("SB3-*")), "stable-baselines3 logged into the temp directory"
     # a checkpoint not listed in the manifest (or altered) is refused
     with pytest.warns(UserWarning, match="not written by this trainer"):
         zip_path, pkl_path = latest_checkpoint(out)

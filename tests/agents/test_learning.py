@@ -3,7 +3,6 @@ the coarse scene, leaves a snapshot per budget that loads and plays; scoring use
 agent, so two identical agents tie exactly; runs are cached; bad options are one-line errors."""
 
 import json
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +35,8 @@ def test_the_benchmark_environment_is_the_reference_on_the_long_step():
 
 
 @pytest.mark.parametrize("name", [x.name for x in LEARNERS])
-def test_each_learner_leaves_a_snapshot_per_budget_that_loads_and_plays(name, loop_env, tmp_path, monkeypatch):
+def test_each_learner_leaves_a_snapshot_per_budget_that_loads_and_plays(name, loop_env, tmp_path, monkeypatch,
+                                                                     sb3_temp):
     """Each learner trains (SAC from its 16th decision on, so it takes gradient steps here), leaves one snapshot
     per budget, and the last one loads and plays two held-out episodes."""
     import agents.learning as learning
@@ -44,11 +44,8 @@ def test_each_learner_leaves_a_snapshot_per_budget_that_loads_and_plays(name, lo
     own = learning.settings_of
     monkeypatch.setattr(learning, "settings_of",
                         lambda x: own(x) | ({"learning_starts": 16} if x.run is learning.run_sac else {}))
-    temp = tmp_path / "temp"  # the temp directory stable-baselines3 would log into
-    temp.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(temp))
     result = run_job(name, loop_env, BUDGETS, 0, tmp_path / name)
-    assert not list(temp.glob("SB3-*")), "stable-baselines3 logged into the temp directory"
+    assert not list(sb3_temp.glob("SB3-*")), "stable-baselines3 logged into the temp directory"
     snaps = result["snapshots"]
     assert [s["episodes"] for s in snaps] == list(BUDGETS)
     assert all(s["wall_s"] >= 0 for s in snaps) and snaps[0]["wall_s"] <= snaps[1]["wall_s"]
