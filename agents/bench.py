@@ -176,13 +176,34 @@ def build_parser() -> Parser:
     lb.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     lb.add_argument("--out", type=Path, default=Path("out/bench/learning"),
                     help="folder of the runs, scores and report (docs/learning.md: the committed one)")
+    lb.add_argument("--baselines", default=None,
+                    help="comma-separated open-loop schedule files; every difference is paired with the best of "
+                    "them on the held-out draws (default: the best ones found, agents.learning.OPEN_LOOP_BEST)")
     lb.add_argument("--report", default="learning",
                     help="file name of the report without suffix (NAME.md, .csv, .png in --out)")
     return p
 
 
+def baseline_files(text: str, parser: Parser) -> tuple[Path, ...]:
+    """The --baselines schedule files: each one loads, and their file names differ (the report names them so)."""
+    from sim.config.schedule import load_schedule_file
+    from sim.errors import SceneError
+
+    files = tuple(Path(x.strip()) for x in str(text).split(",") if x.strip())
+    if not files:
+        parser.error(f"--baselines = {text!r}: a comma-separated list of schedule files")
+    if len({f.name for f in files}) != len(files):
+        parser.error(f"--baselines = {text!r}: file names must differ")
+    for f in files:
+        try:
+            load_schedule_file(f)
+        except (SceneError, OSError, ValueError) as exc:
+            parser.error(f"--baselines {f}: {exc}")
+    return files
+
+
 def main_learning(args, parser: Parser) -> int:
-    from .learning import closed_loop_env
+    from .learning import OPEN_LOOP_BEST, closed_loop_env
     from .learning_bench import benchmark, learner_names, parse_list
 
     try:
@@ -207,8 +228,9 @@ def main_learning(args, parser: Parser) -> int:
         env_kw = closed_loop_env(args.scene) | {"settle_time": args.settle_time}
     except (SceneError, OSError) as exc:
         parser.error(f"--scene {args.scene}: {exc}")
+    baselines = OPEN_LOOP_BEST if args.baselines is None else baseline_files(args.baselines, parser)
     print(benchmark(args.out, learners, seeds, budgets, args.draws, args.workers, env_kw,
-                    confirm_draws=args.confirm, report=args.report))
+                    confirm_draws=args.confirm, report=args.report, baselines=baselines))
     print("wrote " + ", ".join(str(args.out / f"{args.report}.{x}") for x in ("md", "csv", "png")))
     return 0
 

@@ -18,8 +18,8 @@ from sim.steppers import NAMES as STEPPERS
 from .config import env_kwargs
 from .evaluate import DEFAULT_AGENTS, evaluate
 from .parallel import RayUnavailable
-from .ppo import ALGORITHMS, TrainingError
 from .registry import AgentSpecError
+from .sb3 import ALGORITHMS, TrainingError
 
 
 def _print_table(out: Path) -> None:
@@ -192,7 +192,7 @@ def _environment_of(specs: list[str], scene: str) -> tuple[int, float, dict]:
     interval), else the most releases of any schedule file (at least 3), 2 s and none."""
     from sim.config.schedule import load_schedule_file
 
-    from .ppo import SHIPPED_KINDS, policy_environment, policy_meta_path, shipped_policy
+    from .sb3 import SHIPPED_KINDS, policy_environment, policy_meta_path, shipped_policy
 
     for spec in specs:
         name, _, arg = spec.partition(":")
@@ -266,7 +266,7 @@ def _run(args) -> int:
                        kind=args.objective, rescore=args.rescore)
         print(f"{res.text()}\nreleases {res.schedule.releases}\nwrote {args.out}")
     elif args.cmd == "train":
-        from .ppo import load_hyperparams, train
+        from .sb3 import load_hyperparams, train
 
         extra = {"rate_history": args.rate_history}
         if args.control_interval is not None:
@@ -330,16 +330,17 @@ def _run(args) -> int:
         evaluate(env_kwargs("booms_rotatable_hub"), DEFAULT_AGENTS.split(","), DEMO_AGENT_DRAWS, out,
                  cmaes_budget=DEMO_CMAES_BUDGET)
         _print_table(out)
-        from .ppo import policy_environment, shipped_policy
+        from .sb3 import policy_environment, shipped_policy
 
         kw = policy_environment(shipped_policy("booms_rotatable_hub", "sac"))
         print(f"\n3/3: the shipped closed-loop SAC policy (the learning benchmark's best, docs/learning.md) against "
-              "its own decisions of one episode replayed open loop (the best open-loop schedule found) and the "
-              f"earlier best, paired on {DEMO_POLICY_DRAWS} draws of imperfections and +-20 % parameters on the "
-              f"converged reference model ({kw['max_releases']} decisions, delays up to {kw['delay_max']} s)")
-        best = f"file:{EXAMPLES / 'sac_open_loop.toml'}"
-        evaluate(kw, [f"file:{EXAMPLES / 'ppo_open_loop.toml'}", best, "sac"], DEMO_POLICY_DRAWS, out / "policy",
-                 baseline=best)
+              "its own decisions replayed open loop (the best of eight episodes' replays, the best open-loop "
+              "schedule found, and episode 0's) and the earlier best, paired on "
+              f"{DEMO_POLICY_DRAWS} draws of imperfections and +-20 % parameters on the converged reference model "
+              f"({kw['max_releases']} decisions, delays up to {kw['delay_max']} s)")
+        best = f"file:{EXAMPLES / 'sac_best_replay.toml'}"
+        evaluate(kw, [f"file:{EXAMPLES / f}" for f in ("ppo_open_loop.toml", "sac_open_loop.toml")] + [best, "sac"],
+                 DEMO_POLICY_DRAWS, out / "policy", baseline=best)
         _print_table(out / "policy")
         print(f"wrote {out / 'compare'}/compare.md (ensembles, CIs), {out}/report.md and {out}/policy/report.md")
     return 0

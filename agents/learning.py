@@ -31,7 +31,10 @@ from .optimize import cma_search, generation_seeds, objective, play_actions
 
 HERE = Path(__file__).parent
 BEST_SCHEDULE = HERE.parent / "examples" / "best_schedule.toml"  # CMA-ES's; the residual learner corrects it
-OPEN_LOOP_BEST = (BEST_SCHEDULE, HERE.parent / "examples" / "ppo_open_loop.toml")  # the best open-loop ones found
+# the open-loop schedules found (CMA-ES; PPO; the shipped SAC policy's decisions of held-out episode 0, and the best
+# of its episodes 0-7 on the held-out draws): the benchmark pairs every difference with the best of them on its draws
+OPEN_LOOP_BEST = (BEST_SCHEDULE, HERE.parent / "examples" / "ppo_open_loop.toml",
+                  HERE.parent / "examples" / "sac_open_loop.toml", HERE.parent / "examples" / "sac_best_replay.toml")
 HELD_OUT_SEED = 7000  # env seed HELD_OUT_SEED + k and imperfection draw replica_seed(HELD_OUT_SEED, k)
 CONFIRM_SEED = 9000  # the confirmation draws, disjoint from the held-out ones
 DEFAULT_BUDGETS = (250, 500, 1000, 2000, 4000)
@@ -104,13 +107,13 @@ class Snapshots:
 
 def _sb3_run(algorithm: str, env_kw: dict, snaps: Snapshots, seed: int, settings: dict,
              residual: tuple[Schedule, float] | None = None) -> None:
-    """Train a stable-baselines3 algorithm (ppo.ALGORITHMS: ppo or sac) under VecNormalize on DummyVecEnv (one
+    """Train a stable-baselines3 algorithm (sb3.ALGORITHMS: ppo or sac) under VecNormalize on DummyVecEnv (one
     core) until every budget's snapshot is exported; episodes are counted as the environments finish them."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from .ppo import algorithm_class, check_hyperparams, export_policy, one_thread_per_worker, quiet, split_hyperparams
+    from .sb3 import algorithm_class, check_hyperparams, export_policy, one_thread_per_worker, quiet, split_hyperparams
 
     one_thread_per_worker()
     algo = algorithm_class(algorithm)
@@ -159,13 +162,14 @@ def run_sac(env_kw: dict, snaps: Snapshots, seed: int, settings: dict) -> None:
 
 
 def run_residual(env_kw: dict, snaps: Snapshots, seed: int, settings: dict) -> None:
-    """PPO learning a correction of ``residual_scale`` action units (the learner's option) around the best
-    CMA-ES schedule."""
+    """PPO (or the ``residual_algorithm`` option's) learning a correction of ``residual_scale`` action units
+    around the schedule file ``residual_on`` in examples/ (default: the best CMA-ES schedule)."""
     from .residual import check_scale
 
     hp = dict(settings)
     scale = check_scale(hp.pop("residual_scale"))
-    _sb3_run("ppo", env_kw, snaps, seed, hp, (load_schedule_file(BEST_SCHEDULE), scale))
+    on = HERE.parent / "examples" / hp.pop("residual_on", BEST_SCHEDULE.name)
+    _sb3_run(hp.pop("residual_algorithm", "ppo"), env_kw, snaps, seed, hp, (load_schedule_file(on), scale))
 
 
 def run_cmaes(env_kw: dict, snaps: Snapshots, seed: int, settings: dict) -> None:
@@ -228,6 +232,9 @@ LEARNERS = (
     Learner("residual_history", run_residual, "ppo_residual.yaml", "residual_ppo observing also the hub rate's "
             "last 80 ms (16 samples 5 ms apart: its phase and period)", False, True, (("residual_scale", 0.5),),
             (("rate_history", 16),)),
+    Learner("residual_sac", run_residual, "sac.yaml", "SAC correcting examples/sac_best_replay.toml (the best "
+            "open-loop schedule found) by up to 0.3 action units (+-37 ms of delay)", False, True,
+            (("residual_scale", 0.3), ("residual_on", "sac_best_replay.toml"), ("residual_algorithm", "sac"))),
     Learner("cmaes", run_cmaes, "search.yaml", "CMA-ES over open-loop schedules, from zero", True, False),
     Learner("random", run_random, "search.yaml", "random search over open-loop schedules (the floor)", True, False),
 )
@@ -237,7 +244,7 @@ BY_NAME = {x.name: x for x in LEARNERS}
 def settings_of(learner: Learner) -> dict:
     """The learner's settings: the whole YAML file (for the open-loop searches the file's section named after the
     learner) with the learner's options."""
-    from .ppo import read_yaml
+    from .sb3 import read_yaml
 
     hp = read_yaml(HERE / learner.settings, str(HERE / learner.settings))
     if learner.name in hp and isinstance(hp[learner.name], dict):
@@ -274,7 +281,7 @@ def run_job(name: str, env_kw: dict, budgets: tuple[int, ...], seed: int, folder
 def snapshot_agent(snapshot: dict, folder: Path, facts: EnvFacts) -> Agent:
     """The agent of a snapshot: its exported policy or its action sequence."""
     if "policy" in snapshot:
-        from .ppo import PolicyAgent
+        from .sb3 import PolicyAgent
 
         return PolicyAgent(facts, Path(folder) / snapshot["policy"])
     return ActionsAgent(facts, np.array(snapshot["actions"]))

@@ -30,6 +30,8 @@ from .schedules import ScheduleAgent, played_schedule
 GOAL_WITHIN = 0.05  # goal 1: the upper end of the paired CI below +5 % of the best schedule's mean
 GOAL_TAIL_DRAWS = 128  # goal 2 is judged on at least this many held-out draws
 GOAL_REPLAY_LOSS = 0.5  # goal 3: replaying one episode's decisions open loop keeps at most half of the gain
+REPLAYS = 8  # the confirmation replays its first REPLAYS episodes' decisions, each on every draw: the share kept
+# depends on which episode is replayed, so goal 3 is judged there on the mean share over them
 
 
 def score_episode(env_kw: dict, agent: Agent, seed: int, draw: int) -> tuple[float, list[list[float]]]:
@@ -55,9 +57,10 @@ def _digest(obj) -> str:
 
 
 def scored_runs(results: list[dict], folders: list[Path], env_kw: dict, draws: int, workers: int,
-                out: Path, progress: bool) -> tuple[dict[str, dict], list[list[dict]]]:
-    """The scores on the held-out draws of each open-loop schedule of OPEN_LOOP_BEST (by file name) and of every
-    run's snapshots, from out/scores.json where it holds them for the same runs and draws, else played (and
+                out: Path, progress: bool, baselines: tuple[Path, ...] = OPEN_LOOP_BEST
+                ) -> tuple[dict[str, dict], list[list[dict]]]:
+    """The scores on the held-out draws of each open-loop schedule file of ``baselines`` (by file name) and of
+    every run's snapshots, from out/scores.json where it holds them for the same runs and draws, else played (and
     stored)."""
     path = out / "scores.json"
     cache = json.loads(path.read_text()) if path.exists() else {}
@@ -74,7 +77,7 @@ def scored_runs(results: list[dict], folders: list[Path], env_kw: dict, draws: i
         return key
 
     base_keys = {}
-    for f in OPEN_LOOP_BEST:
+    for f in baselines:
         sched = load_schedule_file(f)
         base_keys[f.name] = need(_digest({"schedule": sched.releases, "env": env_kw, "draws": draws}), env_kw,
                                  lambda facts, s=sched, n=f.stem: ScheduleAgent(facts, s, n))
@@ -100,10 +103,10 @@ def replayed(env_kw: dict, releases: list[list[float]], draws: int, workers: int
 
 def confirm(run: dict, folder: Path, schedule: Path, draws: int, workers: int, out: Path,
             progress: bool) -> dict:
-    """The run's last snapshot, the schedule and the snapshot's first episode replayed open loop, on ``draws``
-    confirmation draws (CONFIRM_SEED, never used to choose anything); cached in out/scores.json. The schedule plays
-    on the benchmark's environment (without what the learner adds to it, such as a control interval), the replay
-    on the learner's own."""
+    """The run's last snapshot, the schedule and the decisions of the snapshot's first REPLAYS episodes, each
+    replayed open loop, on ``draws`` confirmation draws (CONFIRM_SEED, never used to choose anything); cached in
+    out/scores.json. The schedule plays on the benchmark's environment (without what the learner adds to it, such
+    as a control interval), the replays on the learner's own."""
     def play() -> dict:
         env_kw = run["env_kwargs"]
         own = dict(BY_NAME[run["learner"]].env_options)
@@ -115,9 +118,10 @@ def confirm(run: dict, folder: Path, schedule: Path, draws: int, workers: int, o
                                                  load_schedule_file(schedule))],
                                   draws, workers, "confirming" if progress else None, CONFIRM_SEED)
         return {"policy": pol, "schedule": sched["peaks"],
-                "replay": replayed(env_kw, pol["releases"][0], draws, workers, CONFIRM_SEED)}
+                "replays": [replayed(env_kw, pol["releases"][j], draws, workers, CONFIRM_SEED)
+                            for j in range(min(REPLAYS, draws))]}
 
-    return cached(out, {"confirm": run, "schedule": str(schedule.name), "draws": draws}, play)
+    return cached(out, {"confirm": run, "schedule": str(schedule.name), "draws": draws, "replays": REPLAYS}, play)
 
 
 def cached(out: Path, key: dict, make):
@@ -214,9 +218,10 @@ def figure(points: dict[str, list[Point]], base: Estimate, path: Path) -> Path:
 
 def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budgets: tuple[int, ...], draws: int,
               workers: int | None, env_kw: dict, progress: bool = True, confirm_draws: int = GOAL_TAIL_DRAWS,
-              report: str = "learning") -> str:
+              report: str = "learning", baselines: tuple[Path, ...] = OPEN_LOOP_BEST) -> str:
     """Train (or reuse) every learner x seed, score every snapshot, confirm the closed-loop run with the best tail
-    on ``confirm_draws`` fresh draws (0: not), write REPORT.md / .csv / .png into out; returns the markdown."""
+    on ``confirm_draws`` fresh draws (0: not), write REPORT.md / .csv / .png into out; returns the markdown. Every
+    difference is paired with the best on the held-out draws of the open-loop schedule files ``baselines``."""
     from sim.reports.machine import machine
 
     out = Path(out)
@@ -224,7 +229,9 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
     tasks = [(name, env_kw, budgets, seed, out / "runs" / name / f"seed_{seed}") for name in learners
              for seed in seeds]
     results = parallel_map(run_job, tasks, workers, "learner runs" if progress else None)
-    schedules, scores = scored_runs(results, [t[4] for t in tasks], env_kw, draws, workers, out, progress)
+    schedules, scores = scored_runs(results, [t[4] for t in tasks], env_kw, draws, workers, out, progress,
+                                    tuple(baselines))
+    shown = {Path(f).name: shown_path(f) for f in baselines}
     best_name = min(schedules, key=lambda n: np.mean(schedules[n]["peaks"]))
     base = np.array(schedules[best_name]["peaks"])
     ref = float(base.mean())
@@ -258,8 +265,9 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
                 rep = np.array(cached(out, {"replay": last["releases"][0], "env": env_i, "draws": draws},
                                       lambda e=env_i, r=last["releases"][0]: replayed(e, r, draws, workers)))
                 gain, kept = -d.mean, float(np.mean(base - rep))
-                share = kept / gain if gain > 0 else float("nan")
-                row += [f"{sd_t:.1f} ms, {sd_l:.1f} mm", f"{share:.0%}" if np.isfinite(share) else "no gain"]
+                share = kept / gain if d.hi < 0 else float("nan")  # a share of a gain within noise is noise
+                row += [f"{sd_t:.1f} ms, {sd_l:.1f} mm", f"{share:.0%}" if np.isfinite(share) else
+                        "no significant gain"]
                 feedback.append((name, tasks[i][3], sd_t, sd_l, share, d))
             else:
                 row += ["0 (open loop)", "-"]
@@ -271,16 +279,17 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
 
     title = "Learning benchmark" + ("" if report == "learning" else f": {', '.join(learners)}")
     lines = [f"# {title}", "", f"Measured on {machine()}.", "",
-             f"`python -m agents.bench learning`: {len(learners)} learners x {len(seeds)} training seeds on the "
+             f"`python -m agents.bench learning`: {_count(len(learners), 'learner')} x "
+             f"{_count(len(seeds), 'training seed')} on the "
              "closed-loop environment (12 decisions, delays up to 0.25 s, a new imperfection draw and +-20 % "
              "damping, friction, EI and hub inertia every episode) on the converged reference model (rigid hub "
              "contact, hinge dashpots; docs/convergence.md) with the long step `auto` takes there "
              "(docs/long_step.md). Each run trains for "
              f"{max(budgets)} simulated episodes on one core and leaves a snapshot at {', '.join(map(str, budgets))} "
              f"episodes; every snapshot plays the same {draws} held-out draws (common random numbers for every "
-             "learner, seed and budget), as do the two best open-loop schedules found before ("
-             + "; ".join(f"`examples/{n}`: {estimate(v['peaks']).text('.2f')} rad/s" for n, v in schedules.items())
-             + f"). The better of them on these draws, `examples/{best_name}`, is the best schedule every "
+             f"learner, seed and budget), as do the {len(schedules)} best open-loop schedules found before ("
+             + "; ".join(f"`{shown[n]}`: {estimate(v['peaks']).text('.2f')} rad/s" for n, v in schedules.items())
+             + f"). The best of them on these draws, `{shown[best_name]}`, is the best schedule every "
              "difference is paired with, draw by draw (chosen on the same draws, so it is if anything a little "
              "low: the learners' differences are not flattered). The pooled difference averages the seeds' peaks "
              "per draw first, so its CI is over draws.", "",
@@ -313,9 +322,10 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
         ok = np.isfinite(share) and share <= GOAL_REPLAY_LOSS and d.hi < 0
         lines.append(f"- Goal 3 ({name} seed {seed}): decisions spread {sd_t:.1f} ms / {sd_l:.1f} mm across draws; "
                      + (f"open-loop replay keeps {share:.0%} of its gain: " if np.isfinite(share) else
-                        "no gain over the best schedule to keep: ") + ("met" if ok else "not met"))
+                        "no significant gain over the best schedule to keep: ") + ("met" if ok else "not met"))
     if best_tail is not None and confirm_draws >= 2:
-        lines += ["", *confirmation(best_tail[0], best_tail[1], tasks, results, out, best_name, confirm_draws,
+        lines += ["", *confirmation(best_tail[0], best_tail[1], tasks, results, out,
+                                    next(Path(f) for f in baselines if Path(f).name == best_name), confirm_draws,
                                     workers, progress)]
     text = "\n".join(lines) + "\n"
     write_atomic(out / f"{report}.md", text)
@@ -323,39 +333,57 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
     return text
 
 
-def confirmation(name: str, seed: int, tasks: list[tuple], results: list[dict], out: Path, best_name: str,
+def confirmation(name: str, seed: int, tasks: list[tuple], results: list[dict], out: Path, schedule: Path,
                  draws: int, workers: int, progress: bool) -> list[str]:
-    """The confirmation section: the chosen run against the best schedule on fresh draws (goals 2 and 3)."""
+    """The confirmation section: the chosen run against the best schedule (its file) on fresh draws (goals 2
+    and 3)."""
     i = next(k for k, t in enumerate(tasks) if t[0] == name and t[3] == seed)
-    schedule = next(f for f in OPEN_LOOP_BEST if f.name == best_name)
+    best_name = shown_path(schedule)
     got = confirm(results[i], tasks[i][4], schedule, draws, workers, out, progress)
-    pol, sched, rep = np.array(got["policy"]["peaks"]), np.array(got["schedule"]), np.array(got["replay"])
+    pol, sched = np.array(got["policy"]["peaks"]), np.array(got["schedule"])
     d, cd = paired_difference(pol, sched), paired_cvar_difference(pol, sched, 0.2)
-    dr = paired_difference(rep, sched)
     sd_t, sd_l = spread(got["policy"]["releases"])
     gain = -d.mean
-    share = -dr.mean / gain if gain > 0 else float("nan")
     ref, ref_tail = float(sched.mean()), cvar(sched, 0.2)
+    replays = [paired_difference(np.array(r), sched) for r in got["replays"]]
+    shares = np.array([-dr.mean / gain if d.hi < 0 else np.nan for dr in replays])
     met2 = cd.hi < 0 and draws >= GOAL_TAIL_DRAWS
-    met3 = d.hi < 0 and np.isfinite(share) and share <= GOAL_REPLAY_LOSS
+    met3 = d.hi < 0 and float(np.mean(shares)) <= GOAL_REPLAY_LOSS
+    kept = (f"{np.mean(shares):.0%} on average (sd {np.std(shares, ddof=1) if len(shares) > 1 else 0.0:.0%} "
+            f"across the replays; from {np.min(shares):.0%} to {np.max(shares):.0%})" if d.hi < 0 else
+            "- (no significant gain)")
     return [f"## Confirmation on {draws} fresh draws", "",
             f"{name} seed {seed} at {results[i]['snapshots'][-1]['episodes']} episodes (the closed-loop run with the "
-            f"best tail above) against `examples/{best_name}` on {draws} draws no run was chosen on (env seeds "
-            f"{CONFIRM_SEED} + k), and the policy's decisions in the first of these episodes replayed open loop on all "
-            "of them.", "",
+            f"best tail above) against `{best_name}` on {draws} draws no run was chosen on (env seeds "
+            f"{CONFIRM_SEED} + k), and the policy's decisions in each of the first {len(replays)} of these episodes "
+            "replayed open loop on all of them (the share of the gain a replay keeps: its paired difference to the "
+            "schedule over the policy's; which episode is replayed moves it, so the goal takes the mean over the "
+            "replays).", "",
             markdown(["measure", "value"],
                      [["policy worst-step peak [rad/s]", estimate(pol).text(".2f")],
-                      [f"`{best_name}` worst-step peak [rad/s]", estimate(sched).text(".2f")],
+                      [f"`{Path(best_name).name}` worst-step peak [rad/s]", estimate(sched).text(".2f")],
                       ["paired difference (mean)", _pct(d, ref)],
                       ["paired difference (CVaR 20 %, bootstrap CI)", _pct(cd, ref_tail)],
-                      ["decision spread across draws (sd of release time, length)", f"{sd_t:.1f} ms, {sd_l:.1f} mm"],
-                      ["replayed decisions against the schedule (mean)", _pct(dr, ref)],
-                      ["share of the gain kept open loop", f"{share:.0%}" if np.isfinite(share) else "no gain"]]),
+                      ["decision spread across draws (sd of release time, length)", f"{sd_t:.1f} ms, {sd_l:.1f} mm"]]
+                     + [[f"episode {j}'s decisions replayed, against the schedule (mean)", _pct(dr, ref)]
+                        for j, dr in enumerate(replays)]
+                     + [["share of the gain the replays keep", kept]]),
             "",
             f"- Goal 2: {'met' if met2 else 'not met'} (CVaR 20 % {_pct(cd, ref_tail)} on {draws} draws).",
-            f"- Goal 3: {'met' if met3 else 'not met'} (decisions spread {sd_t:.1f} ms / {sd_l:.1f} mm; the replay "
-            "keeps " + (f"{share:.0%}" if np.isfinite(share) else "none") + " of the gain; at most "
-            f"{GOAL_REPLAY_LOSS:.0%} is the goal)."]
+            f"- Goal 3: {'met' if met3 else 'not met'} (decisions spread {sd_t:.1f} ms / {sd_l:.1f} mm; "
+            + (f"replays keep {kept} of the gain" if d.hi < 0 else "no significant gain over the schedule to keep")
+            + f"; at most {GOAL_REPLAY_LOSS:.0%} kept on average is the goal)."]
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}" + ("" if n == 1 else "s")
+
+
+def shown_path(path: Path) -> str:
+    """A schedule file as a report names it: relative to the repository when it is inside it."""
+    path = Path(path).resolve()
+    root = Path(__file__).resolve().parents[1]
+    return path.relative_to(root).as_posix() if path.is_relative_to(root) else str(path)
 
 
 def parse_list(text: str, what: str, known: tuple[str, ...] | None = None) -> tuple:

@@ -10,7 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
-from . import heuristics, optimize, ppo, schedules
+from . import heuristics, optimize, sb3, schedules
 from .base import Agent, AgentSpecError, Context
 
 Factory = Callable[[Context, str | None], Agent]
@@ -38,9 +38,9 @@ AGENTS = (
     Entry("settle_then_release", heuristics.make_settle_then_release, "wait for the vibration to decay, then release"),
     Entry("zv_shaper", heuristics.make_zv_shaper, "zero-vibration input shaper on the hub's period"),
     Entry("cmaes", optimize.make_cmaes, "the CMA-ES schedule in the work folder (optimized there first if missing)"),
-    Entry("ppo", ppo.make_ppo, "a PPO policy: the shipped one, or ppo:DIR (policy.npz + policy.json)",
+    Entry("ppo", sb3.make_ppo, "a PPO policy: the shipped one, or ppo:DIR (policy.npz + policy.json)",
           takes_arg=True),
-    Entry("sac", ppo.make_sac, "a SAC policy: the shipped one (closed loop on the reference model), or sac:DIR",
+    Entry("sac", sb3.make_sac, "a SAC policy: the shipped one (closed loop on the reference model), or sac:DIR",
           takes_arg=True),
 )
 REGISTRY = {e.name: e for e in AGENTS}

@@ -274,7 +274,7 @@ def sweep(scene: str, schedules: str, draws: int, out: Path, address: str | None
 
     from sim.config.scene import load_scene
 
-    from .ppo import warm_kernels
+    from .sb3 import warm_kernels
 
     t_start = time.perf_counter()
     out = Path(out)

@@ -141,7 +141,7 @@ def tune_learner(learner: str, env_kw: dict, trials: int, episodes: int, draws: 
     from ray import tune
 
     from .parallel import ray_session
-    from .ppo import one_thread_per_worker, warm_kernels
+    from .sb3 import one_thread_per_worker, warm_kernels
 
     row = BY_NAME[learner]
     base = settings_of(row)

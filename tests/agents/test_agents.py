@@ -14,7 +14,7 @@ from agents.base import EnvFacts
 from agents.config import env_kwargs
 from agents.evaluate import columns, evaluate, make_agent, run_episode
 from agents.optimize import fresh_seeds, generation_seeds, optimize
-from agents.ppo import (
+from agents.sb3 import (
     PolicyAgent,
     TrainingError,
     latest_checkpoint,

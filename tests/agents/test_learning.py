@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from agents import bench
 from agents.base import EnvFacts
 from agents.learning import BY_NAME, LEARNERS, ActionsAgent, closed_loop_env, held_out, run_job, snapshot_agent
-from agents.learning_bench import benchmark, parse_list, score_agents, score_episode
+from agents.learning_bench import REPLAYS, benchmark, parse_list, score_agents, score_episode
 from agents.optimize import play_actions
 from deploy_env import StepwiseDeploymentEnv
 from sim.errors import SceneError
@@ -43,7 +43,7 @@ def test_each_learner_leaves_a_snapshot_per_budget_that_loads_and_plays(name, lo
 
     own = learning.settings_of
     monkeypatch.setattr(learning, "settings_of",
-                        lambda x: own(x) | ({"learning_starts": 16} if x.run is learning.run_sac else {}))
+                        lambda x: own(x) | ({"learning_starts": 16} if x.settings == "sac.yaml" else {}))
     result = run_job(name, loop_env, BUDGETS, 0, tmp_path / name)
     assert not list(sb3_temp.glob("SB3-*")), "stable-baselines3 logged into the temp directory"
     snaps = result["snapshots"]
@@ -109,6 +109,8 @@ def test_benchmark_report_names_every_learner_and_goal(loop_env, tmp_path):
     for name in ("ppo", "cmaes", "random"):
         assert f"Goal 1 ({name}" in text
     assert "## Confirmation on 4 fresh draws" in text and "- Goal 2: " in text and "- Goal 3: " in text
+    n_rep = min(REPLAYS, 4)  # a replay per confirmation episode, up to REPLAYS
+    assert [f"| episode {j}'s decisions replayed" in text for j in range(n_rep + 1)] == [True] * n_rep + [False]
     assert (tmp_path / "learning.png").stat().st_size > 0
     rows = (tmp_path / "learning.csv").read_text().splitlines()
     assert len(rows) == 1 + len(names) * len(BUDGETS)
@@ -119,7 +121,9 @@ def test_benchmark_report_names_every_learner_and_goal(loop_env, tmp_path):
 @pytest.mark.parametrize("argv", [["learning", "--budgets", "10,5"], ["learning", "--budgets", "x"],
                                   ["learning", "--learners", "ppo,nope"], ["learning", "--seeds", "1,1"],
                                   ["learning", "--draws", "1"], ["learning", "--scene", "no_such_scene"],
-                                  ["learning", "--confirm", "1"]])
+                                  ["learning", "--confirm", "1"], ["learning", "--baselines", "no_such.toml"],
+                                  ["learning", "--baselines", "examples/sac_open_loop.toml,sac_open_loop.toml"],
+                                  ["learning", "--baselines", ","]])
 def test_bad_benchmark_options_are_one_line_errors(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         bench.main(argv)
@@ -153,7 +157,7 @@ def test_the_shipped_sac_policy_plays_in_its_environment():
     """The shipped SAC policy is the benchmark's (reference model, 12 decisions): it loads from plain arrays,
     acts inside the action box, and the evaluation command takes its environment from policy.json."""
     from agents.cli import _environment_of
-    from agents.ppo import PolicyAgent, policy_environment, shipped_policy
+    from agents.sb3 import PolicyAgent, policy_environment, shipped_policy
 
     path = shipped_policy("booms_rotatable_hub", "sac")
     kw = policy_environment(path)
@@ -176,7 +180,7 @@ def test_an_exported_sac_actor_acts_as_stable_baselines3s(loop_env, tmp_path):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from agents.ppo import PolicyAgent, export_policy
+    from agents.sb3 import PolicyAgent, export_policy
     from deploy_env import MAKE_ID
 
     venv = VecNormalize(make_vec_env(MAKE_ID, n_envs=1, seed=0, env_kwargs=loop_env, vec_env_cls=DummyVecEnv),
@@ -192,19 +196,21 @@ def test_an_exported_sac_actor_acts_as_stable_baselines3s(loop_env, tmp_path):
         assert np.allclose(agent.predict(obs)[0], ref, atol=1e-5)
 
 
-def test_the_open_loop_replay_schedule_is_the_shipped_sac_policys_first_held_out_episode():
-    """examples/sac_open_loop.toml holds the shipped SAC policy's releases in held-out episode 0 (merged as the
-    replay merges them), to the file's six decimals."""
-    from agents.ppo import PolicyAgent, policy_environment, shipped_policy
+@pytest.mark.parametrize(("file", "episode"), [("sac_open_loop.toml", 0), ("sac_best_replay.toml", 7)])
+def test_the_open_loop_replay_schedules_are_the_shipped_sac_policys_held_out_episodes(file, episode):
+    """examples/sac_open_loop.toml holds the shipped SAC policy's releases in held-out episode 0 and
+    examples/sac_best_replay.toml those of episode 7 (merged as the replay merges them), to the files' six
+    decimals."""
+    from agents.sb3 import PolicyAgent, policy_environment, shipped_policy
     from agents.schedules import played_schedule
     from sim.config.schedule import load_schedule_file
 
     path = shipped_policy("booms_rotatable_hub", "sac")
     kw = policy_environment(path)
     agent = PolicyAgent(EnvFacts.of(StepwiseDeploymentEnv(**kw)), path)
-    (seed, draw), = held_out(1)
+    seed, draw = held_out(episode + 1)[episode]
     _, releases = score_episode(kw, agent, seed, draw)
     got = played_schedule(releases, "replayed").releases
-    want = load_schedule_file(Path(__file__).parents[2] / "examples" / "sac_open_loop.toml").releases
+    want = load_schedule_file(Path(__file__).parents[2] / "examples" / file).releases
     assert len(got) == len(want) == 12
     assert np.allclose(np.array(got), np.array(want), atol=1e-6)

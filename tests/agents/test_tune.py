@@ -6,7 +6,7 @@ import csv
 import pytest
 
 from agents.learning import BY_NAME, HELD_OUT_SEED, settings_of
-from agents.ppo import load_hyperparams
+from agents.sb3 import load_hyperparams
 from agents.tune import NET_ARCH, TUNE_SEED, settings_with, tune_learner
 from tests.agents.test_learning import loop_env  # noqa: F401  (fixture)
 

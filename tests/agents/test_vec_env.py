@@ -74,7 +74,7 @@ def test_thread_count_is_validated():
 def test_every_evaluation_of_a_training_meets_the_same_draws():
     """The evaluation environment's k-th episode is the same imperfection and parameter draw at every evaluation
     (restart), and its episodes differ from one another."""
-    from agents.ppo import evaluation_env
+    from agents.sb3 import evaluation_env
 
     kw = env_kwargs(SCENE, True, max_releases=2, delay_max=0.2, settle_time=0.2)
     venv = evaluation_env(kw, seed=0, episodes=3, gamma=0.99, envs=1)
@@ -106,7 +106,7 @@ def test_an_evaluation_on_two_environments_plays_the_episodes_of_one():
     bit for bit, at two evaluations in a row (restart)."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    from agents.ppo import evaluation_blocks, evaluation_env, evaluation_seeds
+    from agents.sb3 import evaluation_blocks, evaluation_env, evaluation_seeds
 
     seeds = evaluation_seeds(0, 3)
     assert evaluation_blocks(seeds, 2) == [seeds[:1], seeds[1:]]
