@@ -172,7 +172,7 @@ def test_the_shipped_sac_policy_plays_in_its_environment():
     assert agent.output == "tanh" and action.shape == (2,) and np.all(np.abs(action) < 1)
 
 
-def test_an_exported_sac_actor_acts_as_stable_baselines3s(loop_env, tmp_path):
+def test_an_exported_sac_actor_acts_as_stable_baselines3s(loop_env, tmp_path, sb3_temp):
     """A SAC snapshot played from its plain arrays gives the deterministic action SB3's own actor gives on the
     same normalized observation (ReLU layers, tanh squash), to float32 rounding."""
     import torch
@@ -180,13 +180,15 @@ def test_an_exported_sac_actor_acts_as_stable_baselines3s(loop_env, tmp_path):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from agents.sb3 import PolicyAgent, export_policy
+    from agents.sb3 import PolicyAgent, export_policy, quiet
     from deploy_env import MAKE_ID
 
     venv = VecNormalize(make_vec_env(MAKE_ID, n_envs=1, seed=0, env_kwargs=loop_env, vec_env_cls=DummyVecEnv),
                         norm_reward=False)
-    model = SAC("MlpPolicy", venv, seed=0, learning_starts=8, batch_size=8, policy_kwargs={"net_arch": [16, 16]})
+    model = quiet(SAC("MlpPolicy", venv, seed=0, learning_starts=8, batch_size=8,
+                      policy_kwargs={"net_arch": [16, 16]}))
     model.learn(24)
+    assert not list(sb3_temp.glob("SB3-*")), "stable-baselines3 logged into the temp directory"
     export_policy(model, venv, tmp_path / "policy.npz", loop_env)
     agent = PolicyAgent(EnvFacts.of(StepwiseDeploymentEnv(**loop_env)), tmp_path / "policy.npz")
     for obs in np.random.default_rng(0).normal(size=(5, venv.observation_space.shape[0])).astype(np.float32):
