@@ -231,7 +231,7 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
     results = parallel_map(run_job, tasks, workers, "learner runs" if progress else None)
     schedules, scores = scored_runs(results, [t[4] for t in tasks], env_kw, draws, workers, out, progress,
                                     tuple(baselines))
-    shown = {Path(f).name: shown_path(f) for f in baselines}
+    files = {Path(f).name: Path(f) for f in baselines}
     best_name = min(schedules, key=lambda n: np.mean(schedules[n]["peaks"]))
     base = np.array(schedules[best_name]["peaks"])
     ref = float(base.mean())
@@ -264,8 +264,7 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
                 env_i = results[i]["env_kwargs"]
                 rep = np.array(cached(out, {"replay": last["releases"][0], "env": env_i, "draws": draws},
                                       lambda e=env_i, r=last["releases"][0]: replayed(e, r, draws, workers)))
-                gain, kept = -d.mean, float(np.mean(base - rep))
-                share = kept / gain if d.hi < 0 else float("nan")  # a share of a gain within noise is noise
+                share = kept_share(rep, base, d)
                 row += [f"{sd_t:.1f} ms, {sd_l:.1f} mm", f"{share:.0%}" if np.isfinite(share) else
                         "no significant gain"]
                 feedback.append((name, tasks[i][3], sd_t, sd_l, share, d))
@@ -288,8 +287,9 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
              f"{max(budgets)} simulated episodes on one core and leaves a snapshot at {', '.join(map(str, budgets))} "
              f"episodes; every snapshot plays the same {draws} held-out draws (common random numbers for every "
              f"learner, seed and budget), as do the {len(schedules)} best open-loop schedules found before ("
-             + "; ".join(f"`{shown[n]}`: {estimate(v['peaks']).text('.2f')} rad/s" for n, v in schedules.items())
-             + f"). The best of them on these draws, `{shown[best_name]}`, is the best schedule every "
+             + "; ".join(f"`{shown_path(files[n])}`: {estimate(v['peaks']).text('.2f')} rad/s"
+                         for n, v in schedules.items())
+             + f"). The best of them on these draws, `{shown_path(files[best_name])}`, is the best schedule every "
              "difference is paired with, draw by draw (chosen on the same draws, so it is if anything a little "
              "low: the learners' differences are not flattered). The pooled difference averages the seeds' peaks "
              "per draw first, so its CI is over draws.", "",
@@ -325,7 +325,7 @@ def benchmark(out: Path, learners: tuple[str, ...], seeds: tuple[int, ...], budg
                         "no significant gain over the best schedule to keep: ") + ("met" if ok else "not met"))
     if best_tail is not None and confirm_draws >= 2:
         lines += ["", *confirmation(best_tail[0], best_tail[1], tasks, results, out,
-                                    next(Path(f) for f in baselines if Path(f).name == best_name), confirm_draws,
+                                    files[best_name], confirm_draws,
                                     workers, progress)]
     text = "\n".join(lines) + "\n"
     write_atomic(out / f"{report}.md", text)
@@ -338,15 +338,13 @@ def confirmation(name: str, seed: int, tasks: list[tuple], results: list[dict], 
     """The confirmation section: the chosen run against the best schedule (its file) on fresh draws (goals 2
     and 3)."""
     i = next(k for k, t in enumerate(tasks) if t[0] == name and t[3] == seed)
-    best_name = shown_path(schedule)
     got = confirm(results[i], tasks[i][4], schedule, draws, workers, out, progress)
     pol, sched = np.array(got["policy"]["peaks"]), np.array(got["schedule"])
     d, cd = paired_difference(pol, sched), paired_cvar_difference(pol, sched, 0.2)
     sd_t, sd_l = spread(got["policy"]["releases"])
-    gain = -d.mean
     ref, ref_tail = float(sched.mean()), cvar(sched, 0.2)
     replays = [paired_difference(np.array(r), sched) for r in got["replays"]]
-    shares = np.array([-dr.mean / gain if d.hi < 0 else np.nan for dr in replays])
+    shares = np.array([kept_share(np.array(r), sched, d) for r in got["replays"]])
     met2 = cd.hi < 0 and draws >= GOAL_TAIL_DRAWS
     met3 = d.hi < 0 and float(np.mean(shares)) <= GOAL_REPLAY_LOSS
     kept = (f"{np.mean(shares):.0%} on average (sd {np.std(shares, ddof=1) if len(shares) > 1 else 0.0:.0%} "
@@ -354,14 +352,14 @@ def confirmation(name: str, seed: int, tasks: list[tuple], results: list[dict], 
             "- (no significant gain)")
     return [f"## Confirmation on {draws} fresh draws", "",
             f"{name} seed {seed} at {results[i]['snapshots'][-1]['episodes']} episodes (the closed-loop run with the "
-            f"best tail above) against `{best_name}` on {draws} draws no run was chosen on (env seeds "
+            f"best tail above) against `{shown_path(schedule)}` on {draws} draws no run was chosen on (env seeds "
             f"{CONFIRM_SEED} + k), and the policy's decisions in each of the first {len(replays)} of these episodes "
             "replayed open loop on all of them (the share of the gain a replay keeps: its paired difference to the "
             "schedule over the policy's; which episode is replayed moves it, so the goal takes the mean over the "
             "replays).", "",
             markdown(["measure", "value"],
                      [["policy worst-step peak [rad/s]", estimate(pol).text(".2f")],
-                      [f"`{Path(best_name).name}` worst-step peak [rad/s]", estimate(sched).text(".2f")],
+                      [f"`{schedule.name}` worst-step peak [rad/s]", estimate(sched).text(".2f")],
                       ["paired difference (mean)", _pct(d, ref)],
                       ["paired difference (CVaR 20 %, bootstrap CI)", _pct(cd, ref_tail)],
                       ["decision spread across draws (sd of release time, length)", f"{sd_t:.1f} ms, {sd_l:.1f} mm"]]
@@ -373,6 +371,13 @@ def confirmation(name: str, seed: int, tasks: list[tuple], results: list[dict], 
             f"- Goal 3: {'met' if met3 else 'not met'} (decisions spread {sd_t:.1f} ms / {sd_l:.1f} mm; "
             + (f"replays keep {kept} of the gain" if d.hi < 0 else "no significant gain over the schedule to keep")
             + f"; at most {GOAL_REPLAY_LOSS:.0%} kept on average is the goal)."]
+
+
+def kept_share(replay: np.ndarray, base: np.ndarray, d: Estimate) -> float:
+    """The share of a policy's gain over the schedule (d: its paired difference, policy - schedule) that a replay
+    of its decisions keeps (replay and base: peaks on the same draws); NaN when the gain is not significant, since
+    a share of a gain within noise is noise."""
+    return float(np.mean(base - replay)) / -d.mean if d.hi < 0 else float("nan")
 
 
 def _count(n: int, what: str) -> str:
