@@ -37,6 +37,22 @@ DEMO_POLICY_DRAWS = 16
 DEMO_CMAES_BUDGET = 18  # episodes of the short CMA-ES search in part 2: two generations of nine
 
 
+def add_reference_model(parser, verb: str) -> None:
+    """The --reference-model flag of the commands that train or search on an environment."""
+    parser.add_argument("--reference-model", action="store_true",
+                        help=f"{verb} on the converged reference model of --scene (rigid hub contact, hinge "
+                             "dashpots; docs/convergence.md), as the learning benchmark and the shipped SAC policy do")
+
+
+def reference_model(args) -> dict:
+    """The env_kwargs the --reference-model flag adds: the scene's reference fields as overrides."""
+    if not args.reference_model:
+        return {}
+    from sim.reports.convergence import reference_fields
+
+    return {"scene_overrides": reference_fields(args.scene)}
+
+
 def build_parser() -> Parser:
     p = Parser(prog="python -m agents", description="Schedules, optimizers and PPO agents for "
                                 "stepwise deployment, and their evaluation.")
@@ -77,6 +93,7 @@ def build_parser() -> Parser:
     o.add_argument("--out", type=Path, default=Path("out/cmaes_schedule.toml"), help="schedule file written")
     o.add_argument("--start", type=Path, help="schedule file to start the search from (warm start)")
     o.add_argument("--sigma", type=float, default=0.5, help="initial step size in action units")
+    add_reference_model(o, "search")
     t = sub.add_parser("train", help="train a PPO schedule policy (stable-baselines3)")
     t.add_argument("--scene", default="booms_rotatable_hub", help="bundled scene name or TOML path")
     t.add_argument("--max-releases", type=int, default=3, help="decisions per episode")
@@ -89,9 +106,7 @@ def build_parser() -> Parser:
                    help="stable-baselines3 learner: ppo (on-policy) or sac (off-policy, replays every decision)")
     t.add_argument("--hyperparams", type=Path,
                    help="YAML of hyperparameters (default: agents/ppo.yaml or agents/sac.yaml)")
-    t.add_argument("--reference-model", action="store_true",
-                   help="train on the converged reference model (rigid hub contact, hinge dashpots; "
-                        "docs/convergence.md), as the learning benchmark and the shipped SAC policy do")
+    add_reference_model(t, "train")
     t.add_argument("--rate-history", type=int, default=0,
                    help="also observe the hub rate at 5, 10, ..., 5N ms before each decision (0-64)")
     t.add_argument("--control-interval", type=float, metavar="SECONDS",
@@ -258,7 +273,8 @@ def _run(args) -> int:
     elif args.cmd == "optimize":
         from .optimize import optimize
 
-        kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max)
+        kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max,
+                        **reference_model(args))
         from sim.config.schedule import load_schedule_file
 
         start = load_schedule_file(args.start) if args.start else None
@@ -271,10 +287,7 @@ def _run(args) -> int:
         extra = {"rate_history": args.rate_history}
         if args.control_interval is not None:
             extra["control_interval"] = args.control_interval
-        if args.reference_model:
-            from sim.reports.convergence import reference_fields
-
-            extra["scene_overrides"] = reference_fields()
+        extra |= reference_model(args)
         kw = env_kwargs(args.scene, args.randomize, max_releases=args.max_releases, delay_max=args.delay_max,
                         **extra)
         residual = None
@@ -334,12 +347,13 @@ def _run(args) -> int:
 
         kw = policy_environment(shipped_policy("booms_rotatable_hub", "sac"))
         print(f"\n3/3: the shipped closed-loop SAC policy (the learning benchmark's best, docs/learning.md) against "
-              "its own decisions replayed open loop (the best of eight episodes' replays, the best open-loop "
-              "schedule found, and episode 0's) and the earlier best, paired on "
+              "the best open-loop schedule found (the best of its own decisions replayed open loop, polished by "
+              "CMA-ES), that replay, episode 0's replay and the earlier best, paired on "
               f"{DEMO_POLICY_DRAWS} draws of imperfections and +-20 % parameters on the converged reference model "
               f"({kw['max_releases']} decisions, delays up to {kw['delay_max']} s)")
-        best = f"file:{EXAMPLES / 'sac_best_replay.toml'}"
-        evaluate(kw, [f"file:{EXAMPLES / f}" for f in ("ppo_open_loop.toml", "sac_open_loop.toml")] + [best, "sac"],
+        best = f"file:{EXAMPLES / 'sac_best_polished.toml'}"
+        evaluate(kw, [f"file:{EXAMPLES / f}" for f in ("ppo_open_loop.toml", "sac_open_loop.toml",
+                                                       "sac_best_replay.toml")] + [best, "sac"],
                  DEMO_POLICY_DRAWS, out / "policy", baseline=best)
         _print_table(out / "policy")
         print(f"wrote {out / 'compare'}/compare.md (ensembles, CIs), {out}/report.md and {out}/policy/report.md")

@@ -105,23 +105,27 @@ def confirm(run: dict, folder: Path, schedule: Path, draws: int, workers: int, o
             progress: bool) -> dict:
     """The run's last snapshot, the schedule and the decisions of the snapshot's first REPLAYS episodes, each
     replayed open loop, on ``draws`` confirmation draws (CONFIRM_SEED, never used to choose anything); cached in
-    out/scores.json. The schedule plays on the benchmark's environment (without what the learner adds to it, such
-    as a control interval), the replays on the learner's own."""
-    def play() -> dict:
-        env_kw = run["env_kwargs"]
-        own = dict(BY_NAME[run["learner"]].env_options)
-        base_kw = {k: v for k, v in env_kw.items() if k not in own}
-        facts = EnvFacts.of(StepwiseDeploymentEnv(**env_kw))
-        pol, sched = score_agents([env_kw, base_kw],
-                                  [snapshot_agent(run["snapshots"][-1], folder, facts),
-                                   ScheduleAgent(EnvFacts.of(StepwiseDeploymentEnv(**base_kw)),
-                                                 load_schedule_file(schedule))],
-                                  draws, workers, "confirming" if progress else None, CONFIRM_SEED)
-        return {"policy": pol, "schedule": sched["peaks"],
-                "replays": [replayed(env_kw, pol["releases"][j], draws, workers, CONFIRM_SEED)
-                            for j in range(min(REPLAYS, draws))]}
+    out/scores.json, the policy's part apart from the schedule's (a new baseline replays only itself). The
+    schedule plays on the benchmark's environment (without what the learner adds to it, such as a control
+    interval), the replays on the learner's own."""
+    env_kw = run["env_kwargs"]
+    own = dict(BY_NAME[run["learner"]].env_options)
+    base_kw = {k: v for k, v in env_kw.items() if k not in own}
+    sched = load_schedule_file(schedule)
 
-    return cached(out, {"confirm": run, "schedule": str(schedule.name), "draws": draws, "replays": REPLAYS}, play)
+    def play_policy() -> dict:
+        facts = EnvFacts.of(StepwiseDeploymentEnv(**env_kw))
+        pol = score_agents(env_kw, [snapshot_agent(run["snapshots"][-1], folder, facts)], draws, workers,
+                           "confirming" if progress else None, CONFIRM_SEED)[0]
+        return {"policy": pol, "replays": [replayed(env_kw, pol["releases"][j], draws, workers, CONFIRM_SEED)
+                                           for j in range(min(REPLAYS, draws))]}
+
+    got = cached(out, {"confirm": run, "draws": draws, "replays": REPLAYS}, play_policy)
+    peaks = cached(out, {"schedule": sched.releases, "env": base_kw, "draws": draws, "seed": CONFIRM_SEED},
+                   lambda: score_agents(base_kw, [ScheduleAgent(EnvFacts.of(StepwiseDeploymentEnv(**base_kw)),
+                                                                sched)],
+                                        draws, workers, None, CONFIRM_SEED)[0]["peaks"])
+    return got | {"schedule": peaks}
 
 
 def cached(out: Path, key: dict, make):

@@ -94,3 +94,35 @@ def test_ctrl_c_stops_an_evaluation_at_once_with_one_line(tmp_path):
     assert end.seconds < 5.0 and end.rc == 130 and end.left == []
     assert b"interrupted: no report written" in end.err and b"Traceback" not in end.err, end.err[-800:]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("cmd", ["optimize", "train"])
+def test_reference_model_puts_the_scenes_reference_fields_into_the_environment(cmd, tmp_path, coarse_scene,
+                                                                               monkeypatch, capsys):
+    """--reference-model gives the search and the trainer the reference fields of --scene (rigid hub contact,
+    hinge dashpots), as the learning benchmark's environment has them; without it the scene is as it is."""
+    from types import SimpleNamespace
+
+    import agents.optimize
+    import agents.sb3
+    from sim.config.scene import load_scene
+    from sim.reports.convergence import reference_fields_of
+
+    seen = []
+
+    def searched(kw, *args, **kwargs):
+        seen.append(kw)
+        return SimpleNamespace(text=lambda: "", schedule=SimpleNamespace(releases=()))
+
+    def trained(kw, *args, **kwargs):
+        seen.append(kw)
+        return tmp_path
+
+    monkeypatch.setattr(agents.optimize, "optimize", searched)
+    monkeypatch.setattr(agents.sb3, "train", trained)
+    want = reference_fields_of(load_scene(coarse_scene))
+    assert want["hub.contact_model"] == "rigid"
+    for flag in (["--reference-model"], []):
+        assert main([cmd, "--scene", coarse_scene, *flag, "--out", str(tmp_path / cmd)]) == 0
+    capsys.readouterr()
+    assert seen[0]["scene_overrides"] == want and "scene_overrides" not in seen[1]

@@ -10,10 +10,19 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents import bench
+from agents import bench, learning_bench
 from agents.base import EnvFacts
-from agents.learning import BY_NAME, LEARNERS, ActionsAgent, closed_loop_env, held_out, run_job, snapshot_agent
-from agents.learning_bench import REPLAYS, benchmark, parse_list, score_agents, score_episode
+from agents.learning import (
+    BY_NAME,
+    LEARNERS,
+    OPEN_LOOP_BEST,
+    ActionsAgent,
+    closed_loop_env,
+    held_out,
+    run_job,
+    snapshot_agent,
+)
+from agents.learning_bench import REPLAYS, benchmark, parse_list, score_agents, score_episode, shown_path
 from agents.optimize import play_actions
 from deploy_env import StepwiseDeploymentEnv
 from sim.errors import SceneError
@@ -101,7 +110,7 @@ def test_an_action_sequence_agent_plays_the_sequence_open_loop(loop_env):
     assert total == direct
 
 
-def test_benchmark_report_names_every_learner_and_goal(loop_env, tmp_path):
+def test_benchmark_report_names_every_learner_and_goal(loop_env, tmp_path, monkeypatch):
     names = ("ppo", "cmaes", "random")
     text = benchmark(tmp_path, names, (0, 1), BUDGETS, 3, 1, loop_env, progress=False, confirm_draws=4)
     for name in names:
@@ -116,6 +125,13 @@ def test_benchmark_report_names_every_learner_and_goal(loop_env, tmp_path):
     assert len(rows) == 1 + len(names) * len(BUDGETS)
     again = benchmark(tmp_path, names, (0, 1), BUDGETS, 3, 1, loop_env, progress=False, confirm_draws=4)
     assert again.split("## Learning curves")[1] == text.split("## Learning curves")[1]  # from the caches
+
+    # another baseline: only its own episodes play; the policies' scores and confirmation come from the caches
+    other = next(f for f in OPEN_LOOP_BEST if f"against `{shown_path(f)}` on 4 draws" not in text)
+    monkeypatch.setattr(learning_bench, "snapshot_agent", None)
+    moved = benchmark(tmp_path, names, (0, 1), BUDGETS, 3, 1, loop_env, progress=False, confirm_draws=4,
+                      baselines=(other,))
+    assert f"against `{shown_path(other)}` on 4 draws" in moved
 
 
 @pytest.mark.parametrize("argv", [["learning", "--budgets", "10,5"], ["learning", "--budgets", "x"],
