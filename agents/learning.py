@@ -31,7 +31,7 @@ from .optimize import cma_search, generation_seeds, objective, play_actions
 
 HERE = Path(__file__).parent
 BEST_SCHEDULE = HERE.parent / "examples" / "best_schedule.toml"  # CMA-ES's; the residual learner corrects it
-# the open-loop schedules found (CMA-ES; PPO; the shipped SAC policy's decisions of held-out episode 0, the best of
+# the open-loop schedules found (CMA-ES; PPO; an earlier SAC policy's decisions of held-out episode 0, the best of
 # its episodes 0-7 on the held-out draws, and that one polished by CMA-ES): the benchmark pairs every difference with
 # the best of them on its draws
 OPEN_LOOP_BEST = tuple(HERE.parent / "examples" / f for f in (
@@ -235,7 +235,7 @@ LEARNERS = (
             "last 80 ms (16 samples 5 ms apart: its phase and period)", False, True, (("residual_scale", 0.5),),
             (("rate_history", 16),)),
     Learner("residual_sac", run_residual, "sac.yaml", "SAC correcting examples/sac_best_replay.toml (the best replay "
-            "of the shipped SAC policy) by up to 0.3 action units (+-37 ms of delay)", False, True,
+            "of an earlier SAC policy) by up to 0.3 action units (+-37 ms of delay)", False, True,
             (("residual_scale", 0.3), ("residual_on", "sac_best_replay.toml"), ("residual_algorithm", "sac"))),
     Learner("cmaes", run_cmaes, "search.yaml", "CMA-ES over open-loop schedules, from zero", True, False),
     Learner("random", run_random, "search.yaml", "random search over open-loop schedules (the floor)", True, False),

@@ -215,15 +215,15 @@ def test_an_exported_sac_actor_acts_as_stable_baselines3s(loop_env, tmp_path, sb
 
 
 @pytest.mark.parametrize(("file", "episode"), [("sac_open_loop.toml", 0), ("sac_best_replay.toml", 7)])
-def test_the_open_loop_replay_schedules_are_the_shipped_sac_policys_held_out_episodes(file, episode):
-    """examples/sac_open_loop.toml holds the shipped SAC policy's releases in held-out episode 0 and
-    examples/sac_best_replay.toml those of episode 7 (merged as the replay merges them), to the files' six
-    decimals."""
-    from agents.sb3 import PolicyAgent, policy_environment, shipped_policy
+def test_the_open_loop_replay_schedules_are_the_earlier_sac_policys_held_out_episodes(file, episode):
+    """examples/sac_open_loop.toml holds the releases of the SAC policy shipped before (seed 2 at 2000 episodes,
+    kept in tests/agents/data) in held-out episode 0 and examples/sac_best_replay.toml those of episode 7 (merged
+    as the replay merges them), to the files' six decimals."""
+    from agents.sb3 import PolicyAgent, policy_environment
     from agents.schedules import played_schedule
     from sim.config.schedule import load_schedule_file
 
-    path = shipped_policy("booms_rotatable_hub", "sac")
+    path = Path(__file__).parent / "data" / "sac_seed2_2000" / "policy.npz"
     kw = policy_environment(path)
     agent = PolicyAgent(EnvFacts.of(StepwiseDeploymentEnv(**kw)), path)
     seed, draw = held_out(episode + 1)[episode]
