@@ -346,9 +346,10 @@ def _run(args) -> int:
         from .sb3 import policy_environment, shipped_policy
 
         kw = policy_environment(shipped_policy("booms_rotatable_hub", "sac"))
-        print(f"\n3/3: the shipped closed-loop SAC policy (the learning benchmark's best, docs/learning.md) against "
-              "the best open-loop schedule found (the best of an earlier SAC policy's decisions replayed open loop, "
-              "polished by CMA-ES), that replay, episode 0's replay and the earlier best, paired on "
+        print(f"\n3/3: the shipped closed-loop SAC policy (seed 2 of the learning benchmark at 4000 episodes, "
+              "docs/learning_sac4000.md) against the best open-loop schedule found (the best of an earlier SAC "
+              "policy's decisions replayed open loop, polished by CMA-ES), that replay, episode 0's replay and "
+              "the earlier best, paired on "
               f"{DEMO_POLICY_DRAWS} draws of imperfections and +-20 % parameters on the converged reference model "
               f"({kw['max_releases']} decisions, delays up to {kw['delay_max']} s)")
         best = f"file:{EXAMPLES / 'sac_best_polished.toml'}"
